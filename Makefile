@@ -1,0 +1,41 @@
+# Convenience front end to CMake. `make run` and `make test` install what is missing
+# (Debian packages, through tools/install-deps.sh), configure and build first.
+BUILD ?= build
+SANBUILD ?= build-san
+JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+
+.PHONY: all deps build run test test-release test-sanitize docs install clean
+
+all: build
+
+deps:
+	@tools/install-deps.sh
+
+build: deps
+	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release >/dev/null
+	@cmake --build $(BUILD) -j $(JOBS)
+
+run: build
+	$(BUILD)/bin/cardiosph run scenes/default.yaml
+
+# The whole suite: the release build, then the unit tests again under AddressSanitizer
+# and UndefinedBehaviorSanitizer.
+test: test-release test-sanitize
+
+test-release: build
+	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
+
+test-sanitize: deps
+	@cmake -S . -B $(SANBUILD) -DCMAKE_BUILD_TYPE=Debug -DCSPH_SANITIZE=ON >/dev/null
+	@cmake --build $(SANBUILD) -j $(JOBS)
+	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	  ctest --test-dir $(SANBUILD) --output-on-failure -j $(JOBS) -L unit
+
+docs: build
+	$(BUILD)/bin/cardiosph plugins --markdown > docs/PLUGINS.md
+
+install: build
+	cmake --install $(BUILD)
+
+clean:
+	rm -rf $(BUILD) $(SANBUILD) out

@@ -1,0 +1,375 @@
+/*
+ * cardiosph/plugin.h -- the one header a cardiosph plug-in includes.
+ *
+ * A plug-in is a shared object exporting one symbol, CSPH_ENTRY_SYMBOL, that returns a
+ * static csph_plugin descriptor. The descriptor starts with the ABI version and a
+ * fingerprint of the numeric type sizes; the kernel refuses any mismatch. Everything else
+ * (parameters, fields, hooks) is declared in static, sentinel-terminated tables.
+ *
+ * A plug-in never links against the kernel: it calls the kernel only through the
+ * csph_api function table reachable from the csph_ctx handed to every hook.
+ *
+ * ABI policy: within one CSPH_ABI_VERSION, structures and the csph_api table only grow
+ * at their end. A plug-in that uses a csph_api slot added later checks api->size first.
+ *
+ * Units: every value crossing this interface is in SI (m, s, kg, Pa, m^3, ...).
+ */
+#ifndef CARDIOSPH_PLUGIN_H
+#define CARDIOSPH_PLUGIN_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define CSPH_ABI_VERSION 1u
+
+/* Local particle index: owned particles come first, then ghost copies (later, MPI). */
+typedef int32_t csph_index;
+/* Global particle id: stable for a particle whatever rank or run holds it. */
+typedef int64_t csph_gid;
+
+/* One byte each: sizeof(double), sizeof(csph_index), sizeof(csph_gid), sizeof(void *). */
+#define CSPH_FINGERPRINT                                                                    \
+  ((uint32_t)sizeof(double) | ((uint32_t)sizeof(csph_index) << 8) |                        \
+   ((uint32_t)sizeof(csph_gid) << 16) | ((uint32_t)sizeof(void *) << 24))
+
+#define CSPH_ENTRY_SYMBOL "csph_plugin_entry"
+
+#if defined(__GNUC__)
+#define CSPH_EXPORT __attribute__((visibility("default")))
+#define CSPH_PRINTF(fmt, args) __attribute__((format(printf, fmt, args)))
+#else
+#define CSPH_EXPORT
+#define CSPH_PRINTF(fmt, args)
+#endif
+
+/* Defines the plug-in's entry point; use once per shared object, at file scope. */
+#define CSPH_PLUGIN(descriptor)                                                             \
+  CSPH_EXPORT const struct csph_plugin *csph_plugin_entry(void);                           \
+  CSPH_EXPORT const struct csph_plugin *csph_plugin_entry(void) { return &(descriptor); }
+
+/* ------------------------------------------------------------------------------------ */
+/* Status codes. Every kernel call returns one; hooks return one.                        */
+
+typedef enum csph_status {
+  CSPH_OK = 0,
+  CSPH_ERR_INPUT = 1,    /* bad scene, parameter, file or request: the user can fix it */
+  CSPH_ERR_NUMERIC = 2,  /* numerical failure during a run: NaN, inversion, instability */
+  CSPH_ERR_INTERNAL = 3, /* a broken invariant: a bug */
+  CSPH_ERR_IO = 4,       /* a file could not be read or written */
+  CSPH_ERR_NOMEM = 5,    /* an allocation failed */
+  CSPH_ERR_ABI = 6       /* a plug-in built for another ABI or type sizes */
+} csph_status;
+
+/* Propagates a non-zero status to the caller. */
+#define CSPH_TRY(expr)                                                                      \
+  do {                                                                                      \
+    int csph_rc_ = (expr);                                                                  \
+    if (csph_rc_ != CSPH_OK) return csph_rc_;                                               \
+  } while (0)
+
+/* ------------------------------------------------------------------------------------ */
+/* Parameters: a static table per plug-in, ended by an entry whose name is NULL.         */
+/* The kernel parses the scene, checks each value against the table, converts it to SI   */
+/* and writes it at `offset` into a config struct of `config_size` bytes that it owns.   */
+
+typedef enum csph_param_type {
+  CSPH_P_END = 0,
+  CSPH_P_REAL,    /* double                                                          */
+  CSPH_P_INT,     /* int64_t                                                         */
+  CSPH_P_BOOL,    /* int, 0 or 1                                                     */
+  CSPH_P_STRING,  /* const char *, owned by the kernel, valid until the run ends     */
+  CSPH_P_CHOICE,  /* int: index into `choices`, a '|'-separated list              */
+  CSPH_P_VEC3,    /* double[3]                                                       */
+  CSPH_P_STRINGS, /* csph_strings                                                    */
+  CSPH_P_PLUGIN,  /* csph_sub *: a sub-plug-in named by `choices` + the scene value  */
+  CSPH_P_LIST,    /* csph_list of items described by `items`, each `item_size` bytes */
+  CSPH_P_PATH     /* const char *: a file path; a relative one is taken from the folder of
+                     the scene file. Owned by the kernel. */
+} csph_param_type;
+
+enum {
+  CSPH_PF_REQUIRED = 1u << 0, /* no default: the scene must give a value      */
+  CSPH_PF_MIN_OPEN = 1u << 1, /* the lower bound is exclusive (value > min)  */
+  CSPH_PF_MAX_OPEN = 1u << 2  /* the upper bound is exclusive (value < max)  */
+};
+
+typedef struct csph_param {
+  const char *name;
+  csph_param_type type;
+  size_t offset;       /* offsetof(config struct, member) */
+  const char *def;     /* default, written as in a scene ("1 mm", "lattice"); NULL if required */
+  const char *unit;    /* SI unit of the stored value ("m", "Pa", "m^2/s"); NULL: none */
+  double min, max;     /* allowed range in SI, inclusive unless flagged; min == max: none */
+  const char *choices; /* CHOICE: "a|b|c"; PLUGIN: name prefix, e.g. "kernels/" */
+  const char *doc;     /* one sentence for `cardiosph plugins` and docs/PLUGINS.md */
+  unsigned flags;      /* CSPH_PF_* */
+  const struct csph_param *items; /* LIST: table of one item's parameters */
+  size_t item_size;               /* LIST: bytes of one item's struct */
+} csph_param;
+
+typedef struct csph_strings {
+  int n;
+  const char *const *v; /* owned by the kernel */
+} csph_strings;
+
+typedef struct csph_list {
+  int n;
+  const void *items; /* n structs of item_size bytes, owned by the kernel */
+} csph_list;
+
+/* A sub-plug-in chosen by a parameter (e.g. `law: guccione` loads mech/law_guccione). */
+typedef struct csph_sub csph_sub;
+
+/* ------------------------------------------------------------------------------------ */
+/* Fields: named typed arrays in the kernel's registry. Components of one particle are   */
+/* contiguous (vec3: 3 doubles; mat3: 9 doubles, row-major). Pointers are stable from    */
+/* allocation (before init) until destroy, so a plug-in may keep them.                   */
+
+typedef enum csph_elem {
+  CSPH_SCALAR = 1, /* double     */
+  CSPH_VEC3 = 2,   /* double[3]  */
+  CSPH_MAT3 = 3,   /* double[9]  */
+  CSPH_INT32 = 4,  /* int32_t    */
+  CSPH_FLAG8 = 5   /* uint8_t    */
+} csph_elem;
+
+typedef enum csph_scope {
+  CSPH_PER_PARTICLE = 1, /* one element per particle (owned and ghost) */
+  CSPH_GLOBAL = 2        /* one element, e.g. the ventricular pressure  */
+} csph_scope;
+
+enum {
+  /* On a provided field: provided on demand only. It is allocated only when another
+     plug-in requires it or the output asks for it; otherwise the provider gets a NULL
+     view and skips it. A regular provider of the same field takes precedence.
+     On a required field: used if some plug-in provides it; a NULL view otherwise. */
+  CSPH_FF_OPTIONAL = 1u << 0
+};
+
+typedef struct csph_field_spec {
+  const char *name;
+  csph_elem elem;
+  csph_scope scope;
+  const char *unit; /* SI unit, NULL for dimensionless */
+  const char *doc;
+  unsigned flags; /* CSPH_FF_* */
+} csph_field_spec;
+
+enum { CSPH_READ = 1, CSPH_WRITE = 2 };
+
+/* A view of one field. `data` is NULL for an optional field nobody asked for. */
+typedef struct csph_view {
+  void *data;
+  csph_elem elem;
+  csph_scope scope;
+  int ncomp;    /* doubles or ints per element: 1, 3 or 9 */
+  csph_index n; /* elements: particles (owned + ghost) or 1 for a global field */
+} csph_view;
+
+typedef struct csph_particles {
+  csph_index n_owned; /* particles this process advances: indices [0, n_owned) */
+  csph_index n_total; /* owned plus ghost copies: indices [n_owned, n_total) are ghosts */
+  csph_gid n_global;  /* particles over all processes */
+  const csph_gid *gid; /* n_total global ids, indexed by local index */
+} csph_particles;
+
+/* A named particle set (a tag). `normal` and `area` describe a surface when known. */
+typedef struct csph_set {
+  const char *name;
+  csph_index n;
+  const csph_index *index; /* n sorted local indices */
+  const double *normal;    /* 3n outward unit normals of the body, or NULL */
+  const double *area;      /* n reference areas (m^2), or NULL */
+} csph_set;
+
+enum {
+  /* set_get: make normals and areas available, estimating them with the SPH
+     indicator-gradient method when the geometry did not supply exact ones. */
+  CSPH_SET_SURFACE = 1u << 0
+};
+
+/* ------------------------------------------------------------------------------------ */
+/* SPH services. Neighbour lists are built once, in the reference configuration.         */
+
+typedef struct csph_neighbours {
+  csph_index n;           /* particles with a list: the owned ones */
+  int64_t pairs;          /* total entries */
+  const int64_t *offset;  /* n + 1: the pairs of i are [offset[i], offset[i+1]) */
+  const csph_index *j;    /* neighbour local index; the particle itself is excluded */
+  const double *r;        /* |X_j - X_i| (m) */
+  const double *w;        /* W(r, h_ij) (1/m^3), or NULL where the kernel has no W */
+  const double *dwdr;     /* dW/dr (1/m^4) */
+  const double *d2wdr2;   /* d2W/dr2 (1/m^5), or NULL where the kernel has none */
+  const double *grad_w;   /* 3 per pair: dW/dr (X_i - X_j)/r, the gradient w.r.t. X_i */
+  const double *h;        /* n smoothing lengths (m); pairs use h_ij = (h_i + h_j)/2 */
+  const double *support;  /* n support radii (m) */
+  const double *w_self;   /* n values W(0, h_i), or NULL when W is singular at 0 */
+  const char *kernel;     /* kernel plug-in name */
+  csph_index min_count, max_count;
+  double mean_count;
+} csph_neighbours;
+
+/* Corrected kernel gradients (MODEL.md 1.3): K_i = sum_j V_j gradW_ij (x) (X_j - X_i),
+   L_i = K_i^-1, g_ij = L_i gradW_ij, so that sum_j V_j (u_j - u_i) (x) g_ij = A for any
+   affine u = A X + b. */
+typedef struct csph_corrected {
+  const double *L;    /* 9 per particle, row-major */
+  const double *g;    /* 3 per pair, in the pair order of the neighbour list */
+  const double *cond; /* per particle: 1-norm condition number of K_i */
+} csph_corrected;
+
+/* Which neighbourhood a plug-in wants. Zero fields take the scene's `sph` section. */
+typedef struct csph_nbr_request {
+  csph_sub *kernel;       /* a kernel sub-plug-in of the caller, or NULL */
+  double support_radius;  /* > 0: fixed support radius (m) */
+  int target_neighbours;  /* > 0: per-particle support from this neighbour count */
+} csph_nbr_request;
+
+/* Typed interface of an SPH kernel plug-in (kind CSPH_KIND_KERNEL), iface "csph_kernel". */
+#define CSPH_KERNEL_IFACE "csph_kernel"
+#define CSPH_KERNEL_IFACE_VERSION 1u
+
+enum {
+  CSPH_KCAP_W = 1u << 0,      /* W(r) for r > 0                            */
+  CSPH_KCAP_W_ZERO = 1u << 1, /* W(0) is finite (needed by Shepard volumes) */
+  CSPH_KCAP_DW = 1u << 2,     /* dW/dr                                      */
+  CSPH_KCAP_D2W = 1u << 3     /* d2W/dr2, hence the Hessian and Laplacian   */
+};
+
+typedef struct csph_kernel_fn {
+  double support; /* support radius in units of h: R = support * h */
+  unsigned caps;  /* CSPH_KCAP_* */
+  /* Evaluates n radii r[k] >= 0 with smoothing lengths h[k]; any output may be NULL.
+     Values for unsupported quantities are left untouched. One call per particle,
+     never per pair, so hot loops stay free of indirect calls. */
+  void (*eval)(size_t n, const double *r, const double *h, double *w, double *dwdr,
+               double *d2wdr2);
+} csph_kernel_fn;
+
+/* ------------------------------------------------------------------------------------ */
+/* The descriptor.                                                                       */
+
+typedef enum csph_kind {
+  CSPH_KIND_KERNEL = 1,  /* SPH smoothing kernel (plugins/kernels)    */
+  CSPH_KIND_GEOMETRY,    /* particle cloud       (plugins/geometry)   */
+  CSPH_KIND_FIBRES,      /* fibre rule           (plugins/geometry)   */
+  CSPH_KIND_EP,          /* electrophysiology    (plugins/ep)         */
+  CSPH_KIND_MECH,        /* mechanics            (plugins/mech)       */
+  CSPH_KIND_LAW,         /* constitutive law     (plugins/mech)       */
+  CSPH_KIND_SARCOMERE,   /* active contraction   (plugins/sarcomere)  */
+  CSPH_KIND_CIRCULATION, /* lumped circulation   (plugins/circulation)*/
+  CSPH_KIND_BC,          /* boundary condition   (plugins/bc)         */
+  CSPH_KIND_OTHER        /* anything else, e.g. test plug-ins         */
+} csph_kind;
+
+enum {
+  /* The plug-in sub-steps internally: its stable_dt is advice, never a refusal. */
+  CSPH_PLUGIN_SUBSTEPS = 1u << 0
+};
+
+typedef struct csph_ctx csph_ctx;
+
+typedef struct csph_plugin {
+  uint32_t abi_version; /* CSPH_ABI_VERSION: must stay the first member */
+  uint32_t fingerprint; /* CSPH_FINGERPRINT: must stay the second member */
+  const char *name;     /* "<folder>/<plug-in>", e.g. "geometry/land_ellipsoid" */
+  csph_kind kind;
+  const char *summary;  /* one line */
+  const char *version;  /* the plug-in's own version */
+  unsigned flags;       /* CSPH_PLUGIN_* */
+
+  size_t config_size;              /* bytes of the config struct the params fill */
+  const csph_param *params;        /* ends with {NULL}; may be NULL for none */
+  const csph_field_spec *provides; /* ends with {NULL}; may be NULL */
+  const csph_field_spec *requires; /* ends with {NULL}; may be NULL */
+
+  /* Hooks; any may be NULL. All but destroy return a csph_status.
+     create:    config is filled and owned by the kernel; allocate *state. A geometry
+                adds its particles here (api->particles_add).
+     init:      fields are allocated; fill what you provide.
+     step:      advance from t to t + dt.
+     stable_dt: the largest stable step from your own estimate (INFINITY: none).
+     finalize:  after the last step; report metrics.
+     destroy:   free state (may be NULL); called even after a failure. */
+  int (*create)(csph_ctx *ctx, const void *config, void **state);
+  int (*init)(csph_ctx *ctx, void *state);
+  int (*step)(csph_ctx *ctx, void *state, double t, double dt);
+  int (*stable_dt)(csph_ctx *ctx, void *state, double *dt);
+  int (*finalize)(csph_ctx *ctx, void *state);
+  void (*destroy)(void *state);
+
+  /* Typed function table for the plug-in that opens this one as a sub-plug-in. */
+  const char *iface_name;
+  uint32_t iface_version;
+  const void *iface;
+} csph_plugin;
+
+/* ------------------------------------------------------------------------------------ */
+/* The kernel's function table.                                                          */
+
+enum { CSPH_LOG_DEBUG = 0, CSPH_LOG_INFO = 1, CSPH_LOG_WARN = 2 };
+
+typedef struct csph_sub_view {
+  const char *name;   /* plug-in name, e.g. "kernels/wendland_c2" */
+  const void *iface;  /* the sub-plug-in's typed table, version checked */
+  const void *config; /* its filled config struct */
+  void *state;        /* its state after create/init */
+} csph_sub_view;
+
+typedef struct csph_api {
+  uint32_t abi_version;
+  uint32_t size; /* sizeof(csph_api) in the running kernel */
+
+  /* Sets the calling instance's error message and returns `code`:
+     `return ctx->api->error(ctx, CSPH_ERR_INPUT, "...")`. */
+  int (*error)(csph_ctx *ctx, int code, const char *fmt, ...) CSPH_PRINTF(3, 4);
+  /* As error, for a failure at particle i: the kernel adds the time, step, plug-in,
+     global id and position; `hint` says what the user might change (may be NULL). */
+  int (*fail_at)(csph_ctx *ctx, int code, csph_index i, const char *hint, const char *fmt,
+                 ...) CSPH_PRINTF(5, 6);
+  void (*log)(csph_ctx *ctx, int level, const char *fmt, ...) CSPH_PRINTF(3, 4);
+
+  /* Particles. particles_add is for geometry plug-ins, in create only. */
+  int (*particles_add)(csph_ctx *ctx, csph_index n);
+  int (*particles)(csph_ctx *ctx, csph_particles *out);
+
+  /* Fields: access is CSPH_READ for a required field, CSPH_READ|CSPH_WRITE for a
+     provided one. Only declared fields are reachable. */
+  int (*field)(csph_ctx *ctx, const char *name, int access, csph_view *out);
+
+  /* Sets. set_define copies its arrays; normal and area may be NULL. */
+  int (*set_define)(csph_ctx *ctx, const char *name, csph_index n, const csph_index *index,
+                    const double *normal, const double *area);
+  int (*set_get)(csph_ctx *ctx, const char *name, unsigned need, csph_set *out);
+
+  /* SPH: req NULL means the scene's `sph` section. Results are owned by the kernel,
+     shared between plug-ins that ask for the same neighbourhood, and live until the
+     run ends. */
+  int (*neighbours)(csph_ctx *ctx, const csph_nbr_request *req, const csph_neighbours **out);
+  int (*corrected)(csph_ctx *ctx, const csph_neighbours *nb, const csph_corrected **out);
+
+  /* Opens a sub-plug-in from one of the caller's CSPH_P_PLUGIN parameters, checking that
+     it implements `iface` at `version`. */
+  int (*sub_open)(csph_ctx *ctx, const csph_sub *sub, const char *iface, uint32_t version,
+                  csph_sub_view *out);
+
+  /* Scalar result for summary.json, stored as "<instance>.<name>". */
+  int (*metric)(csph_ctx *ctx, const char *name, double value);
+
+  /* Current simulated time (s) and step number. */
+  int (*clock)(csph_ctx *ctx, double *t, int64_t *step);
+} csph_api;
+
+/* Handed to every hook. The kernel's private part follows `api`; never copy a ctx. */
+struct csph_ctx {
+  const csph_api *api;
+};
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* CARDIOSPH_PLUGIN_H */

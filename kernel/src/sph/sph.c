@@ -1,0 +1,645 @@
+/* SPH services in the reference configuration; see sph.h. */
+#include "sph/sph.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ---- 3x3 helpers ------------------------------------------------------------------- */
+
+double csk_mat3_det(const double a[9]) {
+  return a[0] * (a[4] * a[8] - a[5] * a[7]) - a[1] * (a[3] * a[8] - a[5] * a[6]) +
+         a[2] * (a[3] * a[7] - a[4] * a[6]);
+}
+
+double csk_mat3_inv(const double a[9], double inv[9]) {
+  double c[9] = {
+      a[4] * a[8] - a[5] * a[7], a[2] * a[7] - a[1] * a[8], a[1] * a[5] - a[2] * a[4],
+      a[5] * a[6] - a[3] * a[8], a[0] * a[8] - a[2] * a[6], a[2] * a[3] - a[0] * a[5],
+      a[3] * a[7] - a[4] * a[6], a[1] * a[6] - a[0] * a[7], a[0] * a[4] - a[1] * a[3]};
+  double det = a[0] * c[0] + a[1] * c[3] + a[2] * c[6];
+  if (det != 0.0)
+    for (int k = 0; k < 9; k++) inv[k] = c[k] / det;
+  return det;
+}
+
+double csk_mat3_norm1(const double a[9]) {
+  double best = 0;
+  for (int col = 0; col < 3; col++) {
+    double s = fabs(a[col]) + fabs(a[3 + col]) + fabs(a[6 + col]);
+    if (s > best) best = s;
+  }
+  return best;
+}
+
+/* ---- cell grid --------------------------------------------------------------------- */
+
+typedef struct grid {
+  double lo[3], cell;
+  int dims[3];
+  int64_t ncell;
+  int64_t *start;    /* ncell + 1 */
+  csph_index *items; /* particle indices grouped by cell */
+} grid;
+
+static void cell_coords(const grid *g, const double *x, int c[3]) {
+  for (int a = 0; a < 3; a++) {
+    int k = (int)floor((x[a] - g->lo[a]) / g->cell);
+    c[a] = k < 0 ? 0 : k >= g->dims[a] ? g->dims[a] - 1 : k;
+  }
+}
+
+static int64_t cell_id(const grid *g, int cx, int cy, int cz) {
+  return ((int64_t)cz * g->dims[1] + cy) * g->dims[0] + cx;
+}
+
+static void grid_free(grid *g) {
+  free(g->start);
+  free(g->items);
+}
+
+static int grid_build(grid *g, const double *X, csph_index n, double cell, csk_err *e) {
+  memset(g, 0, sizeof *g);
+  double hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  for (int a = 0; a < 3; a++) g->lo[a] = INFINITY;
+  for (csph_index i = 0; i < n; i++)
+    for (int a = 0; a < 3; a++) {
+      double v = X[3 * i + a];
+      if (!isfinite(v))
+        return csk_err_set(e, CSPH_ERR_INPUT, "particle %d has a non-finite position", (int)i);
+      if (v < g->lo[a]) g->lo[a] = v;
+      if (v > hi[a]) hi[a] = v;
+    }
+  if (!(cell > 0)) cell = 1;
+  /* Keep the cell count near the particle count: a tiny support on a big box would
+     otherwise ask for billions of empty cells. Bigger cells stay correct. */
+  for (;;) {
+    int64_t total = 1;
+    for (int a = 0; a < 3; a++) {
+      double span = hi[a] - g->lo[a];
+      g->dims[a] = (int)fmin(floor(span / cell) + 1, 1e6);
+      total *= g->dims[a];
+    }
+    if (total <= 8 * (int64_t)n + 1024) {
+      g->ncell = total;
+      break;
+    }
+    cell *= 1.26;
+  }
+  g->cell = cell;
+  g->start = calloc((size_t)g->ncell + 1, sizeof *g->start);
+  g->items = malloc(sizeof *g->items * (size_t)(n ? n : 1));
+  int64_t *cid = malloc(sizeof *cid * (size_t)(n ? n : 1));
+  if (!g->start || !g->items || !cid) {
+    free(cid);
+    grid_free(g);
+    return csk_err_set(e, CSPH_ERR_NOMEM, "out of memory for the cell list");
+  }
+  for (csph_index i = 0; i < n; i++) {
+    int c[3];
+    cell_coords(g, X + 3 * i, c);
+    cid[i] = cell_id(g, c[0], c[1], c[2]);
+    g->start[cid[i] + 1]++;
+  }
+  for (int64_t c = 0; c < g->ncell; c++) g->start[c + 1] += g->start[c];
+  int64_t *fill = malloc(sizeof *fill * (size_t)g->ncell);
+  if (fill == NULL) {
+    free(cid);
+    grid_free(g);
+    return csk_err_set(e, CSPH_ERR_NOMEM, "out of memory for the cell list");
+  }
+  memcpy(fill, g->start, sizeof *fill * (size_t)g->ncell);
+  for (csph_index i = 0; i < n; i++) g->items[fill[cid[i]]++] = i;
+  free(fill);
+  free(cid);
+  return CSPH_OK;
+}
+
+/* ---- k-th nearest distance --------------------------------------------------------- */
+
+static double select_kth(double *a, long n, long k) {
+  long lo = 0, hi = n - 1;
+  while (lo < hi) {
+    double pivot = a[lo + (hi - lo) / 2];
+    long i = lo, j = hi;
+    while (i <= j) {
+      while (a[i] < pivot) i++;
+      while (a[j] > pivot) j--;
+      if (i <= j) {
+        double t = a[i];
+        a[i] = a[j];
+        a[j] = t;
+        i++;
+        j--;
+      }
+    }
+    if (k <= j)
+      hi = j;
+    else if (k >= i)
+      lo = i;
+    else
+      return a[k];
+  }
+  return a[k];
+}
+
+typedef struct dbuf {
+  double *v;
+  long n, cap;
+} dbuf;
+
+static int dbuf_push(dbuf *b, double x) {
+  if (b->n == b->cap) {
+    long nc = b->cap ? b->cap * 2 : 256;
+    double *nv = realloc(b->v, sizeof *nv * (size_t)nc);
+    if (nv == NULL) return -1;
+    b->v = nv;
+    b->cap = nc;
+  }
+  b->v[b->n++] = x;
+  return 0;
+}
+
+/* Support radius enclosing about k neighbours of particle i: halfway between the k-th
+   and (k+1)-th nearest distances, found by widening rings of cells. */
+static double target_radius(const grid *g, const double *X, csph_index i, int k, dbuf *buf,
+                            int *oom) {
+  int c[3];
+  cell_coords(g, X + 3 * i, c);
+  int max_ring = g->dims[0];
+  if (g->dims[1] > max_ring) max_ring = g->dims[1];
+  if (g->dims[2] > max_ring) max_ring = g->dims[2];
+  for (int ring = 1;; ring++) {
+    buf->n = 0;
+    for (int z = c[2] - ring; z <= c[2] + ring; z++) {
+      if (z < 0 || z >= g->dims[2]) continue;
+      for (int y = c[1] - ring; y <= c[1] + ring; y++) {
+        if (y < 0 || y >= g->dims[1]) continue;
+        for (int x = c[0] - ring; x <= c[0] + ring; x++) {
+          if (x < 0 || x >= g->dims[0]) continue;
+          int64_t id = cell_id(g, x, y, z);
+          for (int64_t p = g->start[id]; p < g->start[id + 1]; p++) {
+            csph_index j = g->items[p];
+            if (j == i) continue;
+            double d2 = 0;
+            for (int a = 0; a < 3; a++) {
+              double dx = X[3 * j + a] - X[3 * i + a];
+              d2 += dx * dx;
+            }
+            if (dbuf_push(buf, d2) != 0) {
+              *oom = 1;
+              return 0;
+            }
+          }
+        }
+      }
+    }
+    int covered = ring >= max_ring;
+    if (buf->n >= k + 1) {
+      double dk = select_kth(buf->v, buf->n, k - 1);
+      double dk1 = INFINITY;
+      for (long q = k; q < buf->n; q++)
+        if (buf->v[q] < dk1) dk1 = buf->v[q];
+      double reach = ring * g->cell;
+      if (covered || dk1 <= reach * reach) return 0.5 * (sqrt(dk) + sqrt(dk1));
+    } else if (covered) {
+      /* Fewer particles than the target in the whole cloud: take them all. */
+      double far = 0;
+      for (long q = 0; q < buf->n; q++)
+        if (buf->v[q] > far) far = buf->v[q];
+      return buf->n ? 1.05 * sqrt(far) : 0;
+    }
+  }
+}
+
+/* ---- neighbour lists --------------------------------------------------------------- */
+
+void csk_nbr_free(csk_nbr *nb) {
+  if (nb == NULL) return;
+  free(nb->offset);
+  free(nb->j);
+  free(nb->r);
+  free(nb->w);
+  free(nb->dwdr);
+  free(nb->d2wdr2);
+  free(nb->grad_w);
+  free(nb->h);
+  free(nb->support);
+  free(nb->w_self);
+  free(nb->L);
+  free(nb->g);
+  free(nb->cond);
+  free(nb);
+}
+
+static int pair_in(const double *R, int fixed, double Rfix, csph_index i, csph_index j,
+                   double d2) {
+  double Rij = fixed ? Rfix : 0.5 * (R[i] + R[j]);
+  return d2 < Rij * Rij;
+}
+
+static void sort_list(csph_index *j, double *r, int64_t n) {
+  for (int64_t a = 1; a < n; a++) {
+    csph_index kj = j[a];
+    double kr = r[a];
+    int64_t b = a - 1;
+    while (b >= 0 && j[b] > kj) {
+      j[b + 1] = j[b];
+      r[b + 1] = r[b];
+      b--;
+    }
+    j[b + 1] = kj;
+    r[b + 1] = kr;
+  }
+}
+
+int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const char *kname,
+                  double fixed_support, int target, const csph_gid *gid, csk_nbr **out,
+                  csk_err *e) {
+  if (!(k->caps & CSPH_KCAP_DW) || k->eval == NULL || !(k->support > 0))
+    return csk_err_set(e, CSPH_ERR_INPUT, "kernel %s provides no dW/dr; it cannot build "
+                                          "neighbour lists",
+                       kname);
+  int fixed = fixed_support > 0;
+  if (!fixed && target <= 0)
+    return csk_err_set(e, CSPH_ERR_INTERNAL, "neighbour request without support or target");
+  csk_nbr *nb = calloc(1, sizeof *nb);
+  if (nb == NULL) return csk_err_set(e, CSPH_ERR_NOMEM, "out of memory");
+  nb->kfn = k;
+  nb->fixed_support = fixed_support;
+  nb->target = target;
+  nb->support = malloc(sizeof *nb->support * (size_t)(n ? n : 1));
+  nb->h = malloc(sizeof *nb->h * (size_t)(n ? n : 1));
+  nb->offset = calloc((size_t)n + 1, sizeof *nb->offset);
+  int rc = CSPH_OK;
+  grid g = {0};
+  if (!nb->support || !nb->h || !nb->offset) {
+    rc = csk_err_set(e, CSPH_ERR_NOMEM, "out of memory for neighbour lists");
+    goto fail;
+  }
+
+  /* 1. Support radii. */
+  if (fixed) {
+    for (csph_index i = 0; i < n; i++) nb->support[i] = fixed_support;
+  } else {
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (csph_index i = 0; i < n; i++)
+      for (int a = 0; a < 3; a++) {
+        lo[a] = fmin(lo[a], X[3 * i + a]);
+        hi[a] = fmax(hi[a], X[3 * i + a]);
+      }
+    double vol = 1;
+    for (int a = 0; a < 3; a++) vol *= fmax(hi[a] - lo[a], 1e-12);
+    double est = cbrt(3.0 * target * vol / (4.0 * CSK_PI * (n ? n : 1)));
+    CSK_TRY(e, grid_build(&g, X, n, est, e));
+    int oom = 0;
+#pragma omp parallel
+    {
+      dbuf buf = {0};
+#pragma omp for schedule(dynamic, 64)
+      for (csph_index i = 0; i < n; i++) nb->support[i] = target_radius(&g, X, i, target, &buf, &oom);
+      free(buf.v);
+    }
+    grid_free(&g);
+    if (oom) {
+      rc = csk_err_set(e, CSPH_ERR_NOMEM, "out of memory in the neighbour search");
+      goto fail;
+    }
+  }
+  double Rmax = 0;
+  for (csph_index i = 0; i < n; i++) Rmax = fmax(Rmax, nb->support[i]);
+  for (csph_index i = 0; i < n; i++) nb->h[i] = nb->support[i] / k->support;
+
+  /* 2. Count, then fill, pairs from the 27 cells around each particle. */
+  rc = grid_build(&g, X, n, Rmax > 0 ? Rmax : 1, e);
+  if (rc != CSPH_OK) goto fail;
+  const double *R = nb->support;
+#pragma omp parallel for schedule(dynamic, 64)
+  for (csph_index i = 0; i < n; i++) {
+    int c[3];
+    cell_coords(&g, X + 3 * i, c);
+    int64_t count = 0;
+    for (int z = c[2] - 1; z <= c[2] + 1; z++) {
+      if (z < 0 || z >= g.dims[2]) continue;
+      for (int y = c[1] - 1; y <= c[1] + 1; y++) {
+        if (y < 0 || y >= g.dims[1]) continue;
+        for (int x = c[0] - 1; x <= c[0] + 1; x++) {
+          if (x < 0 || x >= g.dims[0]) continue;
+          int64_t id = cell_id(&g, x, y, z);
+          for (int64_t p = g.start[id]; p < g.start[id + 1]; p++) {
+            csph_index j = g.items[p];
+            if (j == i) continue;
+            double d2 = 0;
+            for (int a = 0; a < 3; a++) {
+              double dx = X[3 * j + a] - X[3 * i + a];
+              d2 += dx * dx;
+            }
+            if (pair_in(R, fixed, fixed_support, i, j, d2)) count++;
+          }
+        }
+      }
+    }
+    nb->offset[i + 1] = count;
+  }
+  for (csph_index i = 0; i < n; i++) nb->offset[i + 1] += nb->offset[i];
+  int64_t pairs = nb->offset[n];
+  size_t np = (size_t)(pairs ? pairs : 1);
+  nb->j = malloc(sizeof *nb->j * np);
+  nb->r = malloc(sizeof *nb->r * np);
+  nb->dwdr = malloc(sizeof *nb->dwdr * np);
+  nb->grad_w = malloc(sizeof *nb->grad_w * 3 * np);
+  if (k->caps & CSPH_KCAP_W) nb->w = malloc(sizeof *nb->w * np);
+  if (k->caps & CSPH_KCAP_D2W) nb->d2wdr2 = malloc(sizeof *nb->d2wdr2 * np);
+  if (k->caps & CSPH_KCAP_W_ZERO) nb->w_self = malloc(sizeof *nb->w_self * (size_t)(n ? n : 1));
+  if (!nb->j || !nb->r || !nb->dwdr || !nb->grad_w || ((k->caps & CSPH_KCAP_W) && !nb->w) ||
+      ((k->caps & CSPH_KCAP_D2W) && !nb->d2wdr2) ||
+      ((k->caps & CSPH_KCAP_W_ZERO) && !nb->w_self)) {
+    rc = csk_err_set(e, CSPH_ERR_NOMEM, "out of memory for %lld neighbour pairs",
+                     (long long)pairs);
+    goto fail;
+  }
+  csph_index coincide_i = -1, coincide_j = -1;
+#pragma omp parallel for schedule(dynamic, 64)
+  for (csph_index i = 0; i < n; i++) {
+    int c[3];
+    cell_coords(&g, X + 3 * i, c);
+    int64_t q = nb->offset[i];
+    for (int z = c[2] - 1; z <= c[2] + 1; z++) {
+      if (z < 0 || z >= g.dims[2]) continue;
+      for (int y = c[1] - 1; y <= c[1] + 1; y++) {
+        if (y < 0 || y >= g.dims[1]) continue;
+        for (int x = c[0] - 1; x <= c[0] + 1; x++) {
+          if (x < 0 || x >= g.dims[0]) continue;
+          int64_t id = cell_id(&g, x, y, z);
+          for (int64_t p = g.start[id]; p < g.start[id + 1]; p++) {
+            csph_index j = g.items[p];
+            if (j == i) continue;
+            double d2 = 0;
+            for (int a = 0; a < 3; a++) {
+              double dx = X[3 * j + a] - X[3 * i + a];
+              d2 += dx * dx;
+            }
+            if (!pair_in(R, fixed, fixed_support, i, j, d2)) continue;
+            if (d2 == 0.0) {
+#pragma omp critical(csk_coincide)
+              {
+                coincide_i = i;
+                coincide_j = j;
+              }
+            }
+            nb->j[q] = j;
+            nb->r[q] = sqrt(d2);
+            q++;
+          }
+        }
+      }
+    }
+    sort_list(nb->j + nb->offset[i], nb->r + nb->offset[i], nb->offset[i + 1] - nb->offset[i]);
+  }
+  grid_free(&g);
+  if (coincide_i >= 0) {
+    csph_index a = coincide_i, b = coincide_j;
+    rc = csk_err_set(e, CSPH_ERR_INPUT,
+                     "particles %lld and %lld coincide at (%g, %g, %g) m: remove duplicates "
+                     "from the cloud",
+                     (long long)(gid ? gid[a] : a), (long long)(gid ? gid[b] : b), X[3 * a],
+                     X[3 * a + 1], X[3 * a + 2]);
+    goto fail;
+  }
+
+  /* 3. Kernel values: one call per particle over its pairs. */
+  int64_t maxc = 0, minc = n ? INT64_MAX : 0;
+  for (csph_index i = 0; i < n; i++) {
+    int64_t c = nb->offset[i + 1] - nb->offset[i];
+    if (c > maxc) maxc = c;
+    if (c < minc) minc = c;
+  }
+#pragma omp parallel
+  {
+    double *hij = malloc(sizeof *hij * (size_t)(maxc ? maxc : 1));
+#pragma omp for schedule(dynamic, 64)
+    for (csph_index i = 0; i < n; i++) {
+      if (hij == NULL) continue;
+      int64_t o = nb->offset[i], c = nb->offset[i + 1] - o;
+      for (int64_t p = 0; p < c; p++) hij[p] = 0.5 * (nb->h[i] + nb->h[nb->j[o + p]]);
+      k->eval((size_t)c, nb->r + o, hij, nb->w ? nb->w + o : NULL, nb->dwdr + o,
+              nb->d2wdr2 ? nb->d2wdr2 + o : NULL);
+      for (int64_t p = 0; p < c; p++) {
+        csph_index j = nb->j[o + p];
+        double s = nb->dwdr[o + p] / nb->r[o + p];
+        for (int a = 0; a < 3; a++) nb->grad_w[3 * (o + p) + a] = s * (X[3 * i + a] - X[3 * j + a]);
+      }
+    }
+    if (hij == NULL) {
+#pragma omp atomic write
+      rc = CSPH_ERR_NOMEM;
+    }
+    free(hij);
+  }
+  if (rc != CSPH_OK) {
+    csk_err_set(e, rc, "out of memory evaluating the kernel");
+    goto fail;
+  }
+  if (nb->w_self) {
+    double *zeros = calloc((size_t)(n ? n : 1), sizeof *zeros);
+    if (zeros == NULL) {
+      rc = csk_err_set(e, CSPH_ERR_NOMEM, "out of memory");
+      goto fail;
+    }
+    k->eval((size_t)n, zeros, nb->h, nb->w_self, NULL, NULL);
+    free(zeros);
+  }
+
+  nb->pub.n = n;
+  nb->pub.pairs = pairs;
+  nb->pub.offset = nb->offset;
+  nb->pub.j = nb->j;
+  nb->pub.r = nb->r;
+  nb->pub.w = nb->w;
+  nb->pub.dwdr = nb->dwdr;
+  nb->pub.d2wdr2 = nb->d2wdr2;
+  nb->pub.grad_w = nb->grad_w;
+  nb->pub.h = nb->h;
+  nb->pub.support = nb->support;
+  nb->pub.w_self = nb->w_self;
+  nb->pub.kernel = kname;
+  nb->pub.min_count = (csph_index)minc;
+  nb->pub.max_count = (csph_index)maxc;
+  nb->pub.mean_count = n ? (double)pairs / n : 0;
+  nb->bytes = (size_t)pairs * (sizeof(csph_index) + sizeof(double) * (5 + (nb->w != NULL) +
+                                                                    (nb->d2wdr2 != NULL))) +
+              (size_t)n * sizeof(double) * (3 + (nb->w_self != NULL)) +
+              ((size_t)n + 1) * sizeof(int64_t);
+  *out = nb;
+  return CSPH_OK;
+fail:
+  grid_free(&g);
+  csk_nbr_free(nb);
+  return rc;
+}
+
+/* ---- corrected gradients ----------------------------------------------------------- */
+
+int csk_nbr_correct(csk_nbr *nb, const double *X, const double *V, const csph_gid *gid,
+                    int min_count, double max_cond, int fallback, csk_err *e) {
+  if (nb->corrected_ready) return CSPH_OK;
+  csph_index n = nb->pub.n;
+  size_t np = (size_t)(nb->pub.pairs ? nb->pub.pairs : 1);
+  nb->L = malloc(sizeof *nb->L * 9 * (size_t)(n ? n : 1));
+  nb->g = malloc(sizeof *nb->g * 3 * np);
+  nb->cond = malloc(sizeof *nb->cond * (size_t)(n ? n : 1));
+  if (!nb->L || !nb->g || !nb->cond) {
+    free(nb->L);
+    free(nb->g);
+    free(nb->cond);
+    nb->L = nb->g = nb->cond = NULL;
+    return csk_err_set(e, CSPH_ERR_NOMEM, "out of memory for corrected gradients");
+  }
+  enum { SHOW = 5 };
+  csph_index bad[SHOW];
+  int n_bad = 0;
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < n; i++) {
+    double K[9] = {0};
+    int64_t o = nb->offset[i], c = nb->offset[i + 1] - o;
+    for (int64_t p = o; p < o + c; p++) {
+      csph_index j = nb->j[p];
+      const double *gw = nb->grad_w + 3 * p;
+      double dX[3] = {X[3 * j] - X[3 * i], X[3 * j + 1] - X[3 * i + 1], X[3 * j + 2] - X[3 * i + 2]};
+      for (int a = 0; a < 3; a++)
+        for (int b = 0; b < 3; b++) K[3 * a + b] += V[j] * gw[a] * dX[b];
+    }
+    double L[9];
+    double det = csk_mat3_inv(K, L);
+    double cond = det > 0 ? csk_mat3_norm1(K) * csk_mat3_norm1(L) : INFINITY;
+    int ill = c < min_count || !(det > 0) || !(cond <= max_cond);
+    if (ill) {
+      for (int a = 0; a < 9; a++) L[a] = (a % 4 == 0) ? 1.0 : 0.0;
+#pragma omp critical(csk_bad)
+      {
+        if (n_bad < SHOW) bad[n_bad] = i;
+        n_bad++;
+      }
+    }
+    memcpy(nb->L + 9 * i, L, sizeof L);
+    nb->cond[i] = cond;
+    for (int64_t p = o; p < o + c; p++) {
+      const double *gw = nb->grad_w + 3 * p;
+      for (int a = 0; a < 3; a++)
+        nb->g[3 * p + a] = L[3 * a] * gw[0] + L[3 * a + 1] * gw[1] + L[3 * a + 2] * gw[2];
+    }
+  }
+  if (n_bad > 0 && !fallback) {
+    csk_buf b;
+    csk_buf_init(&b);
+    int shown = n_bad < SHOW ? n_bad : SHOW;
+    for (int k = 0; k < shown; k++) {
+      csph_index i = bad[k];
+      csk_buf_printf(&b, "%s particle %lld at (%g, %g, %g) m: %lld neighbours, condition %.3g",
+                     k ? ";" : "", (long long)(gid ? gid[i] : i), X[3 * i], X[3 * i + 1],
+                     X[3 * i + 2], (long long)(nb->offset[i + 1] - nb->offset[i]), nb->cond[i]);
+    }
+    int rc = csk_err_set(e, CSPH_ERR_INPUT,
+                         "corrected gradients: K_i is singular or ill-conditioned at %d "
+                         "particle%s (too few or coplanar neighbours):%s%s. Hint: enlarge "
+                         "sph.support_radius or sph.neighbours, remove isolated particles, or "
+                         "set sph.ill_conditioned: uncorrected",
+                         n_bad, n_bad == 1 ? "" : "s", csk_buf_str(&b),
+                         n_bad > shown ? "; ..." : "");
+    csk_buf_free(&b);
+    free(nb->L);
+    free(nb->g);
+    free(nb->cond);
+    nb->L = nb->g = nb->cond = NULL;
+    return rc;
+  }
+  nb->n_uncorrected = (csph_index)n_bad;
+  nb->corr.L = nb->L;
+  nb->corr.g = nb->g;
+  nb->corr.cond = nb->cond;
+  nb->corrected_ready = 1;
+  nb->bytes += (size_t)n * 10 * sizeof(double) + np * 3 * sizeof(double);
+  return CSPH_OK;
+}
+
+/* ---- volumes and surfaces ---------------------------------------------------------- */
+
+int csk_sph_shepard(const csk_nbr *nb, double *V, csk_err *e) {
+  if (nb->w == NULL || nb->w_self == NULL)
+    return csk_err_set(e, CSPH_ERR_INPUT,
+                       "Shepard volumes need W(0), which kernel %s does not provide; choose "
+                       "another sph.kernel or sph.volumes: geometry",
+                       nb->pub.kernel);
+  csph_index n = nb->pub.n;
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < n; i++) {
+    double s = nb->w_self[i];
+    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) s += nb->w[p];
+    V[i] = 1.0 / s;
+  }
+  return CSPH_OK;
+}
+
+int csk_sph_surface(const csk_nbr *nb, const double *V, csph_index n_total,
+                    const csph_index *idx, csph_index ns, double *normal, double *area,
+                    csk_err *e) {
+  csph_index n = nb->pub.n;
+  const double *grad = nb->corrected_ready ? nb->g : nb->grad_w;
+  unsigned char *in = calloc((size_t)(n_total ? n_total : 1), 1);
+  double *gc = calloc((size_t)(n ? n : 1) * 3, sizeof *gc);
+  double *share = calloc((size_t)(n_total ? n_total : 1), sizeof *share);
+  if (!in || !gc || !share) {
+    free(in);
+    free(gc);
+    free(share);
+    return csk_err_set(e, CSPH_ERR_NOMEM, "out of memory for surface normals");
+  }
+  for (csph_index k = 0; k < ns; k++) in[idx[k]] = 1;
+  /* grad c_k = sum_j V_j (c_j - c_k) g_kj for every particle. */
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < n; i++) {
+    double s[3] = {0, 0, 0};
+    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
+      csph_index j = nb->j[p];
+      double dc = (double)in[j] - (double)in[i];
+      if (dc == 0) continue;
+      for (int a = 0; a < 3; a++) s[a] += V[j] * dc * grad[3 * p + a];
+    }
+    memcpy(gc + 3 * i, s, sizeof s);
+  }
+  int rc = CSPH_OK;
+  for (csph_index k = 0; k < ns && rc == CSPH_OK; k++) {
+    csph_index i = idx[k];
+    double m = sqrt(gc[3 * i] * gc[3 * i] + gc[3 * i + 1] * gc[3 * i + 1] + gc[3 * i + 2] * gc[3 * i + 2]);
+    if (!(m > 0)) {
+      rc = csk_err_set(e, CSPH_ERR_INPUT,
+                       "cannot estimate a surface normal at particle %d: all its neighbours "
+                       "belong to the same set",
+                       (int)i);
+      break;
+    }
+    for (int a = 0; a < 3; a++) normal[3 * k + a] = gc[3 * i + a] / m;
+  }
+  /* Areas: each particle's V_k |grad c_k| goes to the set's members among itself and its
+     neighbours, weighted by the kernel, so that the total is the smoothed surface area. */
+  for (csph_index i = 0; i < n && rc == CSPH_OK; i++) {
+    double a_i = V[i] * sqrt(gc[3 * i] * gc[3 * i] + gc[3 * i + 1] * gc[3 * i + 1] +
+                             gc[3 * i + 2] * gc[3 * i + 2]);
+    if (a_i == 0) continue;
+    if (in[i]) {
+      share[i] += a_i;
+      continue;
+    }
+    double wsum = 0;
+    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++)
+      if (in[nb->j[p]]) wsum += nb->w ? nb->w[p] : -nb->dwdr[p];
+    if (!(wsum > 0)) continue;
+    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++)
+      if (in[nb->j[p]]) share[nb->j[p]] += a_i * (nb->w ? nb->w[p] : -nb->dwdr[p]) / wsum;
+  }
+  for (csph_index k = 0; k < ns && rc == CSPH_OK; k++) area[k] = share[idx[k]];
+  free(in);
+  free(gc);
+  free(share);
+  return rc;
+}

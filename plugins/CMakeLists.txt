@@ -1,0 +1,4 @@
+# One folder per plug-in, grouped by concept.
+add_custom_target(csph_all_plugins)
+add_subdirectory(kernels)
+add_subdirectory(geometry)

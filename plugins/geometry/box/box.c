@@ -1,0 +1,90 @@
+/*
+ * A box or slab [origin, origin + size], filled as a vertex lattice (particles on the cell
+ * nodes, faces included), a cell-centred lattice, or a uniform random cloud. Faces are the
+ * sets x0, x1, y0, y1, z0, z1 with exact outward normals and areas.
+ */
+#include <math.h>
+#include <stddef.h>
+#include <stdlib.h>
+
+#include <cardiosph/plugin.h>
+
+#include "../common/geo.h"
+
+typedef struct cfg {
+  double origin[3], size[3], spacing;
+  int fill;
+  int64_t seed;
+} cfg;
+
+static const csph_param params[] = {
+    {"origin", CSPH_P_VEC3, offsetof(cfg, origin), "[0, 0, 0]", "m", 0, 0, NULL,
+     "Lower corner."},
+    {"size", CSPH_P_VEC3, offsetof(cfg, size), "[10 mm, 10 mm, 10 mm]", "m", 0, INFINITY, NULL,
+     "Edge lengths along x, y and z.", CSPH_PF_MIN_OPEN},
+    {"spacing", CSPH_P_REAL, offsetof(cfg, spacing), "0.5 mm", "m", 0, INFINITY, NULL,
+     "Particle spacing. Lattices round the cell count per axis to fit the size exactly.",
+     CSPH_PF_MIN_OPEN},
+    {"fill", CSPH_P_CHOICE, offsetof(cfg, fill), "vertex", NULL, 0, 0, "vertex|centred|random",
+     "vertex: particles on cell nodes, faces included; centred: at cell centres; random: "
+     "uniform random, about size^3/spacing^3 particles."},
+    {"seed", CSPH_P_INT, offsetof(cfg, seed), "1", NULL, 0, 9.2e18, NULL,
+     "Seed of the random fill."},
+    {NULL},
+};
+
+static const csph_field_spec provides[] = {
+    {"X", CSPH_VEC3, CSPH_PER_PARTICLE, "m", "Reference position."},
+    {"volume", CSPH_SCALAR, CSPH_PER_PARTICLE, "m^3", "Reference volume (exact dual cells on lattices)."},
+    {NULL},
+};
+
+static int create(csph_ctx *ctx, const void *config, void **state) {
+  const cfg *c = config;
+  geo_cloud *g = calloc(1, sizeof *g);
+  if (g == NULL) return CSPH_ERR_NOMEM;
+  *state = g;
+  int cells[3];
+  for (int a = 0; a < 3; a++) {
+    double n = round(c->size[a] / c->spacing);
+    if (n > 1e6)
+      return ctx->api->error(ctx, CSPH_ERR_INPUT, "spacing %g m gives %g cells along an axis",
+                             c->spacing, n);
+    cells[a] = n < 1 ? 1 : (int)n;
+    double actual = c->size[a] / cells[a];
+    if (c->fill != GEO_RANDOM && fabs(actual - c->spacing) > 1e-9 * c->spacing)
+      ctx->api->log(ctx, CSPH_LOG_INFO, "spacing along %c is %g m (%d cells) to fit the size",
+                    "xyz"[a], actual, cells[a]);
+  }
+  if (geo_box(g, c->origin, c->size, cells, c->fill, c->spacing, (uint64_t)c->seed) != 0)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT, "cannot fill the box (out of memory or "
+                                                "spacing far too small)");
+  return ctx->api->particles_add(ctx, g->n);
+}
+
+static int init(csph_ctx *ctx, void *state) { return geo_write(ctx, state); }
+
+static int finalize(csph_ctx *ctx, void *state) { return geo_metrics(ctx, state, NULL, 0, NULL); }
+
+static void destroy(void *state) {
+  geo_free(state);
+  free(state);
+}
+
+static const csph_plugin desc = {
+    .abi_version = CSPH_ABI_VERSION,
+    .fingerprint = CSPH_FINGERPRINT,
+    .name = "geometry/box",
+    .kind = CSPH_KIND_GEOMETRY,
+    .summary = "Box or slab as a vertex, cell-centred or random cloud; faces tagged x0..z1",
+    .version = "1.0",
+    .config_size = sizeof(cfg),
+    .params = params,
+    .provides = provides,
+    .create = create,
+    .init = init,
+    .finalize = finalize,
+    .destroy = destroy,
+};
+
+CSPH_PLUGIN(desc)

@@ -1,0 +1,232 @@
+/* Helpers shared by the geometry plug-ins; see geo.h. */
+#include "geo.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static int grow(void **p, size_t elem, csph_index cap) {
+  void *q = realloc(*p, elem * (size_t)cap);
+  if (q == NULL) return -1;
+  *p = q;
+  return 0;
+}
+
+csph_index geo_push(geo_cloud *c, const double x[3], double volume) {
+  if (c->n == c->cap) {
+    csph_index nc = c->cap ? 2 * c->cap : 1024;
+    if (grow((void **)&c->X, 3 * sizeof(double), nc) || grow((void **)&c->V, sizeof(double), nc))
+      return -1;
+    if ((c->has & GEO_TRANSMURAL) && grow((void **)&c->transmural, sizeof(double), nc)) return -1;
+    if ((c->has & GEO_FRAME) && (grow((void **)&c->e_circ, 3 * sizeof(double), nc) ||
+                                 grow((void **)&c->e_long, 3 * sizeof(double), nc)))
+      return -1;
+    c->cap = nc;
+  }
+  csph_index i = c->n++;
+  memcpy(c->X + 3 * i, x, 3 * sizeof(double));
+  c->V[i] = volume;
+  return i;
+}
+
+geo_set *geo_find_set(geo_cloud *c, const char *name) {
+  for (int k = 0; k < c->n_sets; k++)
+    if (strcmp(c->sets[k].name, name) == 0) return &c->sets[k];
+  return NULL;
+}
+
+int geo_tag(geo_cloud *c, const char *name, csph_index i, const double normal[3], double area) {
+  geo_set *s = geo_find_set(c, name);
+  if (s == NULL) {
+    geo_set *ns = realloc(c->sets, sizeof *ns * (size_t)(c->n_sets + 1));
+    if (ns == NULL) return -1;
+    c->sets = ns;
+    s = &c->sets[c->n_sets++];
+    memset(s, 0, sizeof *s);
+    s->name = name;
+    s->surface = normal != NULL;
+  }
+  if (s->n == s->cap) {
+    csph_index nc = s->cap ? 2 * s->cap : 256;
+    if (grow((void **)&s->idx, sizeof(csph_index), nc) ||
+        grow((void **)&s->normal, 3 * sizeof(double), nc) ||
+        grow((void **)&s->area, sizeof(double), nc))
+      return -1;
+    s->cap = nc;
+  }
+  s->idx[s->n] = i;
+  if (normal)
+    memcpy(s->normal + 3 * s->n, normal, 3 * sizeof(double));
+  else
+    memset(s->normal + 3 * s->n, 0, 3 * sizeof(double));
+  s->area[s->n] = area;
+  s->n++;
+  return 0;
+}
+
+static void free_arrays(geo_cloud *c) {
+  free(c->X);
+  free(c->V);
+  free(c->transmural);
+  free(c->e_circ);
+  free(c->e_long);
+  c->X = c->V = c->transmural = c->e_circ = c->e_long = NULL;
+  for (int k = 0; k < c->n_sets; k++) {
+    free(c->sets[k].idx);
+    free(c->sets[k].normal);
+    c->sets[k].idx = NULL;
+    c->sets[k].normal = NULL;
+  }
+}
+
+void geo_free(geo_cloud *c) {
+  if (c == NULL) return;
+  free_arrays(c);
+  for (int k = 0; k < c->n_sets; k++) free(c->sets[k].area);
+  free(c->sets);
+  memset(c, 0, sizeof *c);
+}
+
+static int copy_field(csph_ctx *ctx, const char *name, const double *src, int ncomp,
+                      csph_index n) {
+  csph_view v;
+  CSPH_TRY(ctx->api->field(ctx, name, CSPH_READ | CSPH_WRITE, &v));
+  if (v.data == NULL) return CSPH_OK; /* on demand, and nobody asked */
+  if (src == NULL)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT, "field '%s' is needed but this cloud has no %s",
+                           name, name);
+  memcpy(v.data, src, sizeof(double) * (size_t)ncomp * (size_t)n);
+  return CSPH_OK;
+}
+
+int geo_write(csph_ctx *ctx, geo_cloud *c) {
+  csph_particles p;
+  CSPH_TRY(ctx->api->particles(ctx, &p));
+  if (p.n_total != c->n)
+    return ctx->api->error(ctx, CSPH_ERR_INTERNAL, "cloud has %d particles, kernel %d",
+                           (int)c->n, (int)p.n_total);
+  CSPH_TRY(copy_field(ctx, "X", c->X, 3, c->n));
+  CSPH_TRY(copy_field(ctx, "volume", c->V, 1, c->n));
+  CSPH_TRY(copy_field(ctx, "transmural", c->transmural, 1, c->n));
+  CSPH_TRY(copy_field(ctx, "e_circ", c->e_circ, 3, c->n));
+  CSPH_TRY(copy_field(ctx, "e_long", c->e_long, 3, c->n));
+  for (int k = 0; k < c->n_sets; k++) {
+    geo_set *s = &c->sets[k];
+    CSPH_TRY(ctx->api->set_define(ctx, s->name, s->n, s->idx, s->surface ? s->normal : NULL,
+                                  s->surface ? s->area : NULL));
+  }
+  c->volume_sum = 0;
+  for (csph_index i = 0; i < c->n; i++) c->volume_sum += c->V[i];
+  c->particles = c->n;
+  free_arrays(c); /* the registry holds the data now; set areas stay for the metrics */
+  return CSPH_OK;
+}
+
+int geo_metrics(csph_ctx *ctx, const geo_cloud *c, const char *const *set_names, int n_sets,
+                double *areas) {
+  CSPH_TRY(ctx->api->metric(ctx, "particles", (double)c->particles));
+  CSPH_TRY(ctx->api->metric(ctx, "volume", c->volume_sum));
+  for (int k = 0; k < c->n_sets; k++) {
+    const geo_set *s = &c->sets[k];
+    if (!s->surface) continue;
+    double a = 0;
+    for (csph_index q = 0; q < s->n; q++) a += s->area[q];
+    char name[128];
+    snprintf(name, sizeof name, "area.%s", s->name);
+    CSPH_TRY(ctx->api->metric(ctx, name, a));
+    for (int j = 0; j < n_sets; j++)
+      if (areas && strcmp(set_names[j], s->name) == 0) areas[j] = a;
+  }
+  return CSPH_OK;
+}
+
+/* ---- boxes ------------------------------------------------------------------------- */
+
+static const char *face_name[3][2] = {{"x0", "x1"}, {"y0", "y1"}, {"z0", "z1"}};
+
+int geo_box(geo_cloud *c, const double origin[3], const double size[3], const int cells[3],
+            int fill, double spacing, uint64_t seed) {
+  if (fill == GEO_RANDOM) {
+    double vol = size[0] * size[1] * size[2];
+    double count = round(vol / (spacing * spacing * spacing));
+    if (count < 1 || count > 1e9) return -1;
+    csph_index n = (csph_index)count;
+    geo_rng r;
+    geo_rng_seed(&r, seed);
+    double face_area[3] = {size[1] * size[2], size[0] * size[2], size[0] * size[1]};
+    for (csph_index i = 0; i < n; i++) {
+      double x[3];
+      for (int a = 0; a < 3; a++) x[a] = origin[a] + size[a] * geo_rng_uniform(&r);
+      if (geo_push(c, x, vol / n) < 0) return -1;
+    }
+    /* Faces: particles within spacing/2; each face's exact area shared equally. */
+    for (int a = 0; a < 3; a++)
+      for (int side = 0; side < 2; side++) {
+        double plane = origin[a] + side * size[a];
+        csph_index count_face = 0;
+        for (csph_index i = 0; i < n; i++) count_face += fabs(c->X[3 * i + a] - plane) < 0.5 * spacing;
+        double nrm[3] = {0, 0, 0};
+        nrm[a] = side ? 1 : -1;
+        for (csph_index i = 0; i < n; i++)
+          if (fabs(c->X[3 * i + a] - plane) < 0.5 * spacing &&
+              geo_tag(c, face_name[a][side], i, nrm, face_area[a] / count_face) != 0)
+            return -1;
+      }
+    return 0;
+  }
+  double d[3];
+  for (int a = 0; a < 3; a++) d[a] = size[a] / cells[a];
+  int np[3];
+  for (int a = 0; a < 3; a++) np[a] = fill == GEO_VERTEX ? cells[a] + 1 : cells[a];
+  for (int k = 0; k < np[2]; k++)
+    for (int j = 0; j < np[1]; j++)
+      for (int i = 0; i < np[0]; i++) {
+        int ijk[3] = {i, j, k};
+        double x[3], w[3];
+        for (int a = 0; a < 3; a++) {
+          int edge = ijk[a] == 0 || ijk[a] == np[a] - 1;
+          x[a] = origin[a] + (fill == GEO_VERTEX ? ijk[a] : ijk[a] + 0.5) * d[a];
+          w[a] = fill == GEO_VERTEX && edge ? 0.5 * d[a] : d[a]; /* dual-cell extent */
+        }
+        csph_index id = geo_push(c, x, w[0] * w[1] * w[2]);
+        if (id < 0) return -1;
+        for (int a = 0; a < 3; a++)
+          for (int side = 0; side < 2; side++) {
+            if (ijk[a] != (side ? np[a] - 1 : 0)) continue;
+            double nrm[3] = {0, 0, 0};
+            nrm[a] = side ? 1 : -1;
+            double area = w[(a + 1) % 3] * w[(a + 2) % 3];
+            if (geo_tag(c, face_name[a][side], id, nrm, area) != 0) return -1;
+          }
+      }
+  return 0;
+}
+
+/* ---- random numbers ---------------------------------------------------------------- */
+
+static uint64_t splitmix64(uint64_t *x) {
+  uint64_t z = (*x += 0x9e3779b97f4a7c15ull);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  return z ^ (z >> 31);
+}
+
+void geo_rng_seed(geo_rng *r, uint64_t seed) {
+  for (int k = 0; k < 4; k++) r->s[k] = splitmix64(&seed);
+}
+
+static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+
+double geo_rng_uniform(geo_rng *r) {
+  uint64_t *s = r->s;
+  uint64_t result = rotl(s[1] * 5, 7) * 9;
+  uint64_t t = s[1] << 17;
+  s[2] ^= s[0];
+  s[3] ^= s[1];
+  s[1] ^= s[2];
+  s[0] ^= s[3];
+  s[2] ^= t;
+  s[3] = rotl(s[3], 45);
+  return (double)(result >> 11) * 0x1.0p-53;
+}

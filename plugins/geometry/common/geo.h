@@ -1,0 +1,70 @@
+/*
+ * Helpers shared by the geometry plug-ins (linked into each, not part of the kernel):
+ * a cloud under construction (positions, volumes, optional local frames, tagged sets with
+ * normals and areas), the box lattices, a seeded random generator, and writing a cloud
+ * into the registry from an init hook.
+ */
+#ifndef CSPH_GEO_H
+#define CSPH_GEO_H
+
+#include <stdint.h>
+
+#include <cardiosph/plugin.h>
+
+typedef struct geo_set {
+  const char *name;
+  csph_index n, cap;
+  csph_index *idx;
+  double *normal; /* 3 per member */
+  double *area;
+  int surface; /* members carry normals and areas (tagged with a normal) */
+} geo_set;
+
+enum {
+  GEO_TRANSMURAL = 1u << 0, /* the cloud has a transmural coordinate per particle */
+  GEO_FRAME = 1u << 1       /* ... and a local circumferential/longitudinal frame  */
+};
+
+typedef struct geo_cloud {
+  csph_index n, cap;
+  unsigned has;
+  double *X, *V;
+  double *transmural, *e_circ, *e_long;
+  geo_set *sets;
+  int n_sets;
+  /* Totals kept after the arrays are freed, for the metrics. */
+  double volume_sum;
+  csph_index particles;
+} geo_cloud;
+
+/* Adds a particle; returns its index or -1 when out of memory. */
+csph_index geo_push(geo_cloud *c, const double x[3], double volume);
+/* Adds particle i to set `name` (created on first use) with an outward normal and area;
+   a set tagged with normal == NULL is a plain set, not a surface. */
+int geo_tag(geo_cloud *c, const char *name, csph_index i, const double normal[3], double area);
+geo_set *geo_find_set(geo_cloud *c, const char *name);
+void geo_free(geo_cloud *c);
+
+/* Writes X and volume, then transmural/e_circ/e_long when the cloud has them and the
+   kernel allocated them, and defines every set. Frees the arrays afterwards (totals stay). */
+int geo_write(csph_ctx *ctx, geo_cloud *c);
+/* Reports particles, volume and the area of each set as metrics. */
+int geo_metrics(csph_ctx *ctx, const geo_cloud *c, const char *const *set_names, int n_sets,
+                double *areas);
+
+/* Box [origin, origin + size] with faces tagged x0, x1, y0, y1, z0, z1 (exact normals and
+   areas). fill: GEO_VERTEX puts particles on the nodes of cells[] cells per axis (faces
+   included, dual-cell volumes); GEO_CENTRED at cell centres; GEO_RANDOM scatters about
+   volume / spacing^3 particles uniformly and tags those within spacing/2 of a face. */
+enum { GEO_VERTEX = 0, GEO_CENTRED = 1, GEO_RANDOM = 2 };
+int geo_box(geo_cloud *c, const double origin[3], const double size[3], const int cells[3],
+            int fill, double spacing, uint64_t seed);
+
+/* xoshiro256** seeded through splitmix64: reproducible on every platform. */
+typedef struct geo_rng {
+  uint64_t s[4];
+} geo_rng;
+void geo_rng_seed(geo_rng *r, uint64_t seed);
+double geo_rng_uniform(geo_rng *r); /* [0, 1) */
+
+#endif

@@ -1,0 +1,135 @@
+/*
+ * Rule-based fibres from the local frame of a ventricle geometry: with the transmural
+ * coordinate t (0 endocardium, 1 epicardium), the circumferential unit vector e_circ and
+ * the longitudinal one e_long (apex to base), the helix angle varies linearly through the
+ * wall, alpha(t) = endo_angle + (epi_angle - endo_angle) t, and
+ *   f0 = cos(alpha) e_circ + sin(alpha) e_long,
+ *   s0 = the transmural direction e_circ x e_long (outwards), n0 = f0 x s0.
+ * geometry/fibres_helix defaults to +60 deg at the endocardium and -60 deg at the
+ * epicardium (the thesis, after Greenbaum 1981). Built with LAND_P3 this source is
+ * geometry/fibres_land_p3: alpha = 90 deg - 180 deg t, the fibres of Land et al. 2015
+ * problem 3 (f = sin(alpha) e_u + cos(alpha) e_v with e_u = e_long, e_v = e_circ).
+ */
+#include <math.h>
+#include <stddef.h>
+#include <stdlib.h>
+
+#include <cardiosph/plugin.h>
+
+#define PI 3.14159265358979323846
+
+typedef struct cfg {
+  double endo_angle, epi_angle;
+} cfg;
+
+#ifdef LAND_P3
+#define PLUGIN_NAME "geometry/fibres_land_p3"
+#define PLUGIN_SUMMARY "Land et al. 2015 problem-3 fibres: helix angle 90 deg - 180 deg t"
+#define PARAMS NULL
+#else
+#define PLUGIN_NAME "geometry/fibres_helix"
+#define PLUGIN_SUMMARY "Rule-based helix fibres, angle linear in the transmural coordinate"
+static const csph_param params[] = {
+    {"endo_angle", CSPH_P_REAL, offsetof(cfg, endo_angle), "60 deg", "rad", -PI, PI, NULL,
+     "Helix angle at the endocardium (t = 0), from e_circ towards e_long."},
+    {"epi_angle", CSPH_P_REAL, offsetof(cfg, epi_angle), "-60 deg", "rad", -PI, PI, NULL,
+     "Helix angle at the epicardium (t = 1)."},
+    {NULL},
+};
+#define PARAMS params
+#endif
+
+static const csph_field_spec provides[] = {
+    {"fibre", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Fibre direction f0 (unit)."},
+    {"sheet", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Sheet direction s0: transmural, outwards."},
+    {"sheet_normal", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Sheet normal n0 = f0 x s0."},
+    {NULL},
+};
+
+static const csph_field_spec requires[] = {
+    {"transmural", CSPH_SCALAR, CSPH_PER_PARTICLE, NULL, "Transmural coordinate t."},
+    {"e_circ", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Circumferential unit vector."},
+    {"e_long", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Longitudinal unit vector."},
+    {NULL},
+};
+
+static int create(csph_ctx *ctx, const void *config, void **state) {
+  (void)ctx;
+  cfg *c = malloc(sizeof *c);
+  if (c == NULL) return CSPH_ERR_NOMEM;
+#ifdef LAND_P3
+  (void)config;
+  c->endo_angle = PI / 2;
+  c->epi_angle = -PI / 2;
+#else
+  *c = *(const cfg *)config;
+#endif
+  *state = c;
+  return CSPH_OK;
+}
+
+static int init(csph_ctx *ctx, void *state) {
+  const cfg *c = state;
+  csph_view t, ec, el, f, s, n;
+  CSPH_TRY(ctx->api->field(ctx, "transmural", CSPH_READ, &t));
+  CSPH_TRY(ctx->api->field(ctx, "e_circ", CSPH_READ, &ec));
+  CSPH_TRY(ctx->api->field(ctx, "e_long", CSPH_READ, &el));
+  CSPH_TRY(ctx->api->field(ctx, "fibre", CSPH_READ | CSPH_WRITE, &f));
+  CSPH_TRY(ctx->api->field(ctx, "sheet", CSPH_READ | CSPH_WRITE, &s));
+  CSPH_TRY(ctx->api->field(ctx, "sheet_normal", CSPH_READ | CSPH_WRITE, &n));
+  const double *T = t.data, *C = ec.data, *L = el.data;
+  double *F = f.data, *S = s.data, *N = n.data;
+  int bad = -1;
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < f.n; i++) {
+    const double *ci = C + 3 * i, *li = L + 3 * i;
+    double alpha = c->endo_angle + (c->epi_angle - c->endo_angle) * T[i];
+    double fi[3], si[3];
+    for (int a = 0; a < 3; a++) fi[a] = cos(alpha) * ci[a] + sin(alpha) * li[a];
+    si[0] = ci[1] * li[2] - ci[2] * li[1];
+    si[1] = ci[2] * li[0] - ci[0] * li[2];
+    si[2] = ci[0] * li[1] - ci[1] * li[0];
+    double d = fi[0] * si[0] + fi[1] * si[1] + fi[2] * si[2];
+    for (int a = 0; a < 3; a++) si[a] -= d * fi[a];
+    double mf = sqrt(fi[0] * fi[0] + fi[1] * fi[1] + fi[2] * fi[2]);
+    double ms = sqrt(si[0] * si[0] + si[1] * si[1] + si[2] * si[2]);
+    if (!(mf > 1e-9) || !(ms > 1e-9)) {
+#pragma omp atomic write
+      bad = i;
+      continue;
+    }
+    for (int a = 0; a < 3; a++) {
+      fi[a] /= mf;
+      si[a] /= ms;
+      F[3 * i + a] = fi[a];
+      S[3 * i + a] = si[a];
+    }
+    N[3 * i] = fi[1] * si[2] - fi[2] * si[1];
+    N[3 * i + 1] = fi[2] * si[0] - fi[0] * si[2];
+    N[3 * i + 2] = fi[0] * si[1] - fi[1] * si[0];
+  }
+  if (bad >= 0)
+    return ctx->api->fail_at(ctx, CSPH_ERR_INPUT, bad, "check e_circ and e_long of the geometry",
+                             "the local frame is degenerate (e_circ parallel to e_long)");
+  return CSPH_OK;
+}
+
+static void destroy(void *state) { free(state); }
+
+static const csph_plugin desc = {
+    .abi_version = CSPH_ABI_VERSION,
+    .fingerprint = CSPH_FINGERPRINT,
+    .name = PLUGIN_NAME,
+    .kind = CSPH_KIND_FIBRES,
+    .summary = PLUGIN_SUMMARY,
+    .version = "1.0",
+    .config_size = sizeof(cfg),
+    .params = PARAMS,
+    .provides = provides,
+    .requires = requires,
+    .create = create,
+    .init = init,
+    .destroy = destroy,
+};
+
+CSPH_PLUGIN(desc)

@@ -1,0 +1,535 @@
+/*
+ * A particle cloud read from a file: CSV (header line of column names; ',' ';' or blank
+ * separated; '#' comments) or PLY (ascii or binary_little_endian; the vertex element).
+ *
+ * Columns (PLY properties) by name; x, y, z are required, the rest optional:
+ *   x y z                      position, in `length_unit`
+ *   volume                     reference volume, in length_unit^3 (else: sph.volumes: shepard)
+ *   transmural                 transmural coordinate t in [0, 1]
+ *   e_circ_x e_circ_y e_circ_z / e_long_x ...   local circumferential / longitudinal frame
+ *   fibre_x ... / sheet_x ... / sheet_normal_x ...   fibre frame (normalised on reading)
+ *   tags                       integer bit mask; bit b puts the particle in set tag_names[b]
+ * Other columns are ignored. Errors cite the file, line and column.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cardiosph/plugin.h>
+
+#include "../common/geo.h"
+
+typedef struct cfg {
+  const char *file;
+  int format;
+  double length_unit;
+  csph_strings tag_names;
+} cfg;
+
+enum { FMT_AUTO = 0, FMT_CSV = 1, FMT_PLY = 2 };
+
+static const csph_param params[] = {
+    {"file", CSPH_P_PATH, offsetof(cfg, file), NULL, NULL, 0, 0, NULL,
+     "Cloud file (.csv or .ply); relative to the scene's folder.", CSPH_PF_REQUIRED},
+    {"format", CSPH_P_CHOICE, offsetof(cfg, format), "auto", NULL, 0, 0, "auto|csv|ply",
+     "File format; auto picks it from the extension."},
+    {"length_unit", CSPH_P_REAL, offsetof(cfg, length_unit), "1 m", "m", 0, INFINITY, NULL,
+     "Length of one coordinate unit of the file, e.g. 1 mm.", CSPH_PF_MIN_OPEN},
+    {"tag_names", CSPH_P_STRINGS, offsetof(cfg, tag_names), NULL, NULL, 0, 0, NULL,
+     "Set names of the bits of the tags column: bit 0 first (e.g. [endo, epi, base])."},
+    {NULL},
+};
+
+static const csph_field_spec provides[] = {
+    {"X", CSPH_VEC3, CSPH_PER_PARTICLE, "m", "Reference position."},
+    {"volume", CSPH_SCALAR, CSPH_PER_PARTICLE, "m^3",
+     "Reference volume from the file (NaN without a volume column)."},
+    {"transmural", CSPH_SCALAR, CSPH_PER_PARTICLE, NULL, "Transmural coordinate.",
+     CSPH_FF_OPTIONAL},
+    {"e_circ", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Circumferential unit vector.",
+     CSPH_FF_OPTIONAL},
+    {"e_long", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Longitudinal unit vector.",
+     CSPH_FF_OPTIONAL},
+    {"fibre", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Fibre direction.", CSPH_FF_OPTIONAL},
+    {"sheet", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Sheet direction.", CSPH_FF_OPTIONAL},
+    {"sheet_normal", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Sheet normal.", CSPH_FF_OPTIONAL},
+    {NULL},
+};
+
+enum {
+  C_X, C_Y, C_Z, C_VOLUME, C_T,
+  C_ECX, C_ECY, C_ECZ, C_ELX, C_ELY, C_ELZ,
+  C_FX, C_FY, C_FZ, C_SX, C_SY, C_SZ, C_NX, C_NY, C_NZ,
+  C_TAGS, NCOL
+};
+
+static const char *col_name[NCOL] = {
+    "x", "y", "z", "volume", "transmural",
+    "e_circ_x", "e_circ_y", "e_circ_z", "e_long_x", "e_long_y", "e_long_z",
+    "fibre_x", "fibre_y", "fibre_z", "sheet_x", "sheet_y", "sheet_z",
+    "sheet_normal_x", "sheet_normal_y", "sheet_normal_z", "tags"};
+
+typedef struct state {
+  geo_cloud cloud;
+  const cfg *c;
+  int have[NCOL];
+  double *frames[3]; /* fibre, sheet, sheet_normal: 3 per particle, when in the file */
+  double *rows;      /* NCOL per particle while reading */
+  csph_index n, cap;
+} state;
+
+static int col_index(const char *name, size_t len) {
+  for (int k = 0; k < NCOL; k++)
+    if (strlen(col_name[k]) == len && strncmp(col_name[k], name, len) == 0) return k;
+  return -1;
+}
+
+static int push_row(state *st, const double *row) {
+  if (st->n == st->cap) {
+    csph_index nc = st->cap ? 2 * st->cap : 4096;
+    double *nr = realloc(st->rows, sizeof *nr * NCOL * (size_t)nc);
+    if (nr == NULL) return -1;
+    st->rows = nr;
+    st->cap = nc;
+  }
+  memcpy(st->rows + (size_t)NCOL * st->n, row, sizeof *row * NCOL);
+  st->n++;
+  return 0;
+}
+
+/* ---- CSV --------------------------------------------------------------------------- */
+
+typedef struct token {
+  const char *p;
+  size_t len;
+  int col; /* 1-based */
+} token;
+
+static int split(const char *line, size_t len, char delim, token *out, int max) {
+  int n = 0;
+  size_t i = 0;
+  while (i <= len && n < max) {
+    while (i < len && (line[i] == ' ' || line[i] == '\t')) i++;
+    size_t start = i;
+    if (delim == ' ') {
+      while (i < len && line[i] != ' ' && line[i] != '\t') i++;
+      if (i == start) break;
+    } else {
+      while (i < len && line[i] != delim) i++;
+    }
+    size_t end = i;
+    while (end > start && (line[end - 1] == ' ' || line[end - 1] == '\t' || line[end - 1] == '\r'))
+      end--;
+    out[n++] = (token){line + start, end - start, (int)start + 1};
+    i++;
+  }
+  return n;
+}
+
+static int read_csv(csph_ctx *ctx, state *st, const char *path, const char *text) {
+  enum { MAXCOL = 128 };
+  int map[MAXCOL];
+  int ncols = 0, line_no = 0, header_done = 0;
+  char delim = ',';
+  token tok[MAXCOL];
+  for (const char *p = text; *p;) {
+    const char *eol = strchr(p, '\n');
+    size_t len = eol ? (size_t)(eol - p) : strlen(p);
+    line_no++;
+    const char *q = p;
+    while (q < p + len && isspace((unsigned char)*q)) q++;
+    if (q < p + len && *q != '#') {
+      if (!header_done) {
+        delim = memchr(p, ',', len) ? ',' : memchr(p, ';', len) ? ';' : ' ';
+        ncols = split(p, len, delim, tok, MAXCOL);
+        for (int k = 0; k < ncols; k++) {
+          map[k] = col_index(tok[k].p, tok[k].len);
+          if (map[k] >= 0) {
+            if (st->have[map[k]])
+              return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d:%d: column '%.*s' appears twice",
+                                     path, line_no, tok[k].col, (int)tok[k].len, tok[k].p);
+            st->have[map[k]] = 1;
+          }
+        }
+        header_done = 1;
+      } else {
+        int n = split(p, len, delim, tok, MAXCOL);
+        if (n != ncols)
+          return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                                 "%s:%d:1: %d values, but the header names %d columns", path,
+                                 line_no, n, ncols);
+        double row[NCOL];
+        for (int k = 0; k < NCOL; k++) row[k] = NAN;
+        for (int k = 0; k < n; k++) {
+          if (map[k] < 0) continue;
+          char buf[64];
+          if (tok[k].len == 0 || tok[k].len >= sizeof buf)
+            return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                                   "%s:%d:%d: expected a number in column '%s'", path, line_no,
+                                   tok[k].col, col_name[map[k]]);
+          memcpy(buf, tok[k].p, tok[k].len);
+          buf[tok[k].len] = '\0';
+          char *end;
+          errno = 0;
+          double v = strtod(buf, &end);
+          if (*end != '\0' || errno == ERANGE || !isfinite(v))
+            return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                                   "%s:%d:%d: expected a number in column '%s', found '%s'",
+                                   path, line_no, tok[k].col, col_name[map[k]], buf);
+          row[map[k]] = v;
+        }
+        if (push_row(st, row) != 0) return CSPH_ERR_NOMEM;
+      }
+    }
+    p = eol ? eol + 1 : p + len;
+  }
+  if (!header_done)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: empty file (expected a header line such as "
+                                                "'x,y,z')",
+                           path);
+  return CSPH_OK;
+}
+
+/* ---- PLY --------------------------------------------------------------------------- */
+
+typedef struct ply_prop {
+  int col;  /* column, or -1 to skip */
+  int type; /* 0 int8, 1 uint8, 2 int16, 3 uint16, 4 int32, 5 uint32, 6 float32, 7 float64 */
+} ply_prop;
+
+static int ply_type(const char *s) {
+  static const char *names[][2] = {{"char", "int8"},    {"uchar", "uint8"}, {"short", "int16"},
+                                   {"ushort", "uint16"}, {"int", "int32"},   {"uint", "uint32"},
+                                   {"float", "float32"}, {"double", "float64"}};
+  for (int k = 0; k < 8; k++)
+    if (strcmp(s, names[k][0]) == 0 || strcmp(s, names[k][1]) == 0) return k;
+  return -1;
+}
+
+static const int ply_size[8] = {1, 1, 2, 2, 4, 4, 4, 8};
+
+static double ply_value(const unsigned char *p, int type) {
+  union {
+    int8_t i8;
+    uint8_t u8;
+    int16_t i16;
+    uint16_t u16;
+    int32_t i32;
+    uint32_t u32;
+    float f;
+    double d;
+  } v;
+  memcpy(&v, p, (size_t)ply_size[type]);
+  switch (type) {
+  case 0: return v.i8;
+  case 1: return v.u8;
+  case 2: return v.i16;
+  case 3: return v.u16;
+  case 4: return v.i32;
+  case 5: return v.u32;
+  case 6: return v.f;
+  default: return v.d;
+  }
+}
+
+static int read_ply(csph_ctx *ctx, state *st, const char *path, const char *text, size_t size) {
+  enum { MAXPROP = 128 };
+  ply_prop props[MAXPROP];
+  int nprop = 0, line_no = 0, format = -1, in_vertex = 0, seen_vertex = 0;
+  long long nvert = -1;
+  const char *p = text;
+  const char *body = NULL;
+  while (p < text + size) {
+    const char *eol = memchr(p, '\n', (size_t)(text + size - p));
+    if (eol == NULL) break;
+    line_no++;
+    char line[512];
+    size_t len = (size_t)(eol - p);
+    if (len >= sizeof line) len = sizeof line - 1;
+    memcpy(line, p, len);
+    line[len] = '\0';
+    if (len && line[len - 1] == '\r') line[len - 1] = '\0';
+    p = eol + 1;
+    char w0[64] = "", w1[64] = "", w2[64] = "", w3[64] = "";
+    int nw = sscanf(line, "%63s %63s %63s %63s", w0, w1, w2, w3);
+    if (line_no == 1) {
+      if (strcmp(w0, "ply") != 0)
+        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:1:1: not a PLY file (no 'ply' line)", path);
+      continue;
+    }
+    if (nw <= 0 || strcmp(w0, "comment") == 0 || strcmp(w0, "obj_info") == 0) continue;
+    if (strcmp(w0, "format") == 0) {
+      if (strcmp(w1, "ascii") == 0)
+        format = 0;
+      else if (strcmp(w1, "binary_little_endian") == 0)
+        format = 1;
+      else
+        return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                               "%s:%d:8: PLY format '%s' is not supported (ascii or "
+                               "binary_little_endian)",
+                               path, line_no, w1);
+    } else if (strcmp(w0, "element") == 0) {
+      in_vertex = strcmp(w1, "vertex") == 0;
+      if (in_vertex) {
+        nvert = atoll(w2);
+        seen_vertex = 1;
+      } else if (!seen_vertex) {
+        return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                               "%s:%d:1: the vertex element must come first in the PLY file",
+                               path, line_no);
+      }
+    } else if (strcmp(w0, "property") == 0 && in_vertex) {
+      if (strcmp(w1, "list") == 0)
+        return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                               "%s:%d:10: list properties are not supported on vertices", path,
+                               line_no);
+      int type = ply_type(w1);
+      if (type < 0)
+        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d:10: unknown PLY type '%s'", path,
+                               line_no, w1);
+      if (nprop == MAXPROP)
+        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d: too many properties", path, line_no);
+      int col = col_index(w2, strlen(w2));
+      if (col >= 0) st->have[col] = 1;
+      props[nprop++] = (ply_prop){col, type};
+    } else if (strcmp(w0, "end_header") == 0) {
+      body = p;
+      break;
+    }
+  }
+  if (body == NULL || format < 0 || nvert < 0)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "%s: incomplete PLY header (needs format, element vertex and "
+                           "end_header)",
+                           path);
+  double row[NCOL];
+  if (format == 1) {
+    const uint16_t probe = 1;
+    if (*(const unsigned char *)&probe != 1)
+      return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: binary PLY needs a little-endian host", path);
+    size_t rec = 0;
+    for (int k = 0; k < nprop; k++) rec += (size_t)ply_size[props[k].type];
+    if ((size_t)(text + size - body) < rec * (size_t)nvert)
+      return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                             "%s: the file ends before its %lld vertices (%zu bytes each)", path,
+                             nvert, rec);
+    const unsigned char *q = (const unsigned char *)body;
+    for (long long v = 0; v < nvert; v++) {
+      for (int k = 0; k < NCOL; k++) row[k] = NAN;
+      for (int k = 0; k < nprop; k++) {
+        if (props[k].col >= 0) row[props[k].col] = ply_value(q, props[k].type);
+        q += ply_size[props[k].type];
+      }
+      if (push_row(st, row) != 0) return CSPH_ERR_NOMEM;
+    }
+    return CSPH_OK;
+  }
+  p = body;
+  for (long long v = 0; v < nvert; v++) {
+    line_no++;
+    for (int k = 0; k < NCOL; k++) row[k] = NAN;
+    const char *start = p;
+    for (int k = 0; k < nprop; k++) {
+      while (*p == ' ' || *p == '\t') p++;
+      char *end;
+      double x = strtod(p, &end);
+      if (end == p)
+        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d:%d: expected %d numbers on this line",
+                               path, line_no, (int)(p - start) + 1, nprop);
+      if (props[k].col >= 0) row[props[k].col] = x;
+      p = end;
+    }
+    while (*p && *p != '\n') p++;
+    if (*p == '\n') p++;
+    if (push_row(st, row) != 0) return CSPH_ERR_NOMEM;
+  }
+  return CSPH_OK;
+}
+
+/* ---- plug-in ----------------------------------------------------------------------- */
+
+static char *slurp(const char *path, size_t *size) {
+  FILE *f = fopen(path, "rb");
+  if (f == NULL) return NULL;
+  char *buf = NULL;
+  size_t len = 0, cap = 0, n;
+  char chunk[65536];
+  while ((n = fread(chunk, 1, sizeof chunk, f)) > 0) {
+    if (len + n + 1 > cap) {
+      cap = (len + n + 1) * 2;
+      char *nb = realloc(buf, cap);
+      if (nb == NULL) {
+        free(buf);
+        fclose(f);
+        return NULL;
+      }
+      buf = nb;
+    }
+    memcpy(buf + len, chunk, n);
+    len += n;
+  }
+  fclose(f);
+  if (buf == NULL) buf = calloc(1, 1);
+  if (buf) buf[len] = '\0';
+  *size = len;
+  return buf;
+}
+
+static int group_complete(const state *st, int first, const char *what, csph_ctx *ctx,
+                          const char *path) {
+  int n = st->have[first] + st->have[first + 1] + st->have[first + 2];
+  if (n != 0 && n != 3)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: %s needs all three columns %s, %s, %s", path,
+                           what, col_name[first], col_name[first + 1], col_name[first + 2]);
+  return CSPH_OK;
+}
+
+static int create(csph_ctx *ctx, const void *config, void **out) {
+  const cfg *c = config;
+  state *st = calloc(1, sizeof *st);
+  if (st == NULL) return CSPH_ERR_NOMEM;
+  *out = st;
+  st->c = c;
+  size_t size = 0;
+  char *text = slurp(c->file, &size);
+  if (text == NULL)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT, "cannot read cloud file '%s': %s", c->file,
+                           strerror(errno));
+  int fmt = c->format;
+  if (fmt == FMT_AUTO) {
+    size_t n = strlen(c->file);
+    fmt = n > 4 && strcmp(c->file + n - 4, ".ply") == 0 ? FMT_PLY : FMT_CSV;
+  }
+  int rc = fmt == FMT_PLY ? read_ply(ctx, st, c->file, text, size) : read_csv(ctx, st, c->file, text);
+  free(text);
+  if (rc != CSPH_OK) return rc;
+  if (!st->have[C_X] || !st->have[C_Y] || !st->have[C_Z])
+    return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: columns x, y and z are required", c->file);
+  CSPH_TRY(group_complete(st, C_ECX, "e_circ", ctx, c->file));
+  CSPH_TRY(group_complete(st, C_ELX, "e_long", ctx, c->file));
+  CSPH_TRY(group_complete(st, C_FX, "fibre", ctx, c->file));
+  CSPH_TRY(group_complete(st, C_SX, "sheet", ctx, c->file));
+  CSPH_TRY(group_complete(st, C_NX, "sheet_normal", ctx, c->file));
+  if (st->n == 0) return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s holds no particle", c->file);
+
+  geo_cloud *g = &st->cloud;
+  if (st->have[C_T]) g->has |= GEO_TRANSMURAL;
+  if (st->have[C_ECX] && st->have[C_ELX]) g->has |= GEO_FRAME | GEO_TRANSMURAL;
+  for (int k = 0; k < 3; k++)
+    if (st->have[C_FX + 3 * k]) {
+      st->frames[k] = malloc(sizeof(double) * 3 * (size_t)st->n);
+      if (st->frames[k] == NULL) return CSPH_ERR_NOMEM;
+    }
+  double L = c->length_unit, L3 = L * L * L;
+  for (csph_index i = 0; i < st->n; i++) {
+    const double *r = st->rows + (size_t)NCOL * i;
+    double x[3] = {r[C_X] * L, r[C_Y] * L, r[C_Z] * L};
+    if (!isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[2]))
+      return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: particle %d has no valid position",
+                             c->file, (int)i);
+    if (geo_push(g, x, st->have[C_VOLUME] ? r[C_VOLUME] * L3 : NAN) < 0) return CSPH_ERR_NOMEM;
+    if (g->has & GEO_TRANSMURAL) g->transmural[i] = st->have[C_T] ? r[C_T] : NAN;
+    if (g->has & GEO_FRAME)
+      for (int a = 0; a < 3; a++) {
+        g->e_circ[3 * i + a] = r[C_ECX + a];
+        g->e_long[3 * i + a] = r[C_ELX + a];
+      }
+    for (int k = 0; k < 3; k++) {
+      if (st->frames[k] == NULL) continue;
+      const double *v = r + C_FX + 3 * k;
+      double m = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+      if (!(m > 0))
+        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: particle %d has a zero %s vector",
+                               c->file, (int)i, k == 0 ? "fibre" : k == 1 ? "sheet" : "sheet_normal");
+      for (int a = 0; a < 3; a++) st->frames[k][3 * i + a] = v[a] / m;
+    }
+    if (st->have[C_TAGS]) {
+      double tv = r[C_TAGS];
+      if (!(tv >= 0 && tv < 2147483648.0) || tv != floor(tv))
+        return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                               "%s: particle %d: tags must be a non-negative integer bit mask",
+                               c->file, (int)i);
+      unsigned long mask = (unsigned long)tv;
+      for (int b = 0; b < 31; b++) {
+        if (!(mask & (1ul << b))) continue;
+        if (b >= c->tag_names.n)
+          return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                                 "%s: particle %d has tag bit %d, but tag_names names only %d "
+                                 "bits",
+                                 c->file, (int)i, b, c->tag_names.n);
+        if (geo_tag(g, c->tag_names.v[b], i, NULL, 0) != 0) return CSPH_ERR_NOMEM;
+      }
+    }
+  }
+  free(st->rows);
+  st->rows = NULL;
+  if (!st->have[C_VOLUME])
+    ctx->api->log(ctx, CSPH_LOG_INFO, "%s has no volume column: use sph.volumes: shepard",
+                  c->file);
+  return ctx->api->particles_add(ctx, st->n);
+}
+
+static int need_columns(csph_ctx *ctx, state *st, const char *field, int first, int count) {
+  csph_view v;
+  CSPH_TRY(ctx->api->field(ctx, field, CSPH_READ, &v));
+  if (v.data == NULL || st->have[first]) return CSPH_OK;
+  return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                         "field '%s' is needed, but %s has no %s column%s (add %s%s)", field,
+                         st->c->file, col_name[first], count > 1 ? "s" : "", col_name[first],
+                         count > 1 ? " and its two companions" : "");
+}
+
+static int init(csph_ctx *ctx, void *state_) {
+  state *st = state_;
+  CSPH_TRY(need_columns(ctx, st, "transmural", C_T, 1));
+  CSPH_TRY(need_columns(ctx, st, "e_circ", C_ECX, 3));
+  CSPH_TRY(need_columns(ctx, st, "e_long", C_ELX, 3));
+  static const char *names[3] = {"fibre", "sheet", "sheet_normal"};
+  for (int k = 0; k < 3; k++) {
+    CSPH_TRY(need_columns(ctx, st, names[k], C_FX + 3 * k, 3));
+    csph_view v;
+    CSPH_TRY(ctx->api->field(ctx, names[k], CSPH_READ | CSPH_WRITE, &v));
+    if (v.data && st->frames[k]) memcpy(v.data, st->frames[k], sizeof(double) * 3 * (size_t)st->n);
+    free(st->frames[k]);
+    st->frames[k] = NULL;
+  }
+  return geo_write(ctx, &st->cloud);
+}
+
+static int finalize(csph_ctx *ctx, void *state_) {
+  state *st = state_;
+  return geo_metrics(ctx, &st->cloud, NULL, 0, NULL);
+}
+
+static void destroy(void *state_) {
+  state *st = state_;
+  if (st == NULL) return;
+  geo_free(&st->cloud);
+  for (int k = 0; k < 3; k++) free(st->frames[k]);
+  free(st->rows);
+  free(st);
+}
+
+static const csph_plugin desc = {
+    .abi_version = CSPH_ABI_VERSION,
+    .fingerprint = CSPH_FINGERPRINT,
+    .name = "geometry/point_cloud",
+    .kind = CSPH_KIND_GEOMETRY,
+    .summary = "Particle cloud read from a CSV or PLY file (positions; optional volumes, tags, "
+               "frames and fibres)",
+    .version = "1.0",
+    .config_size = sizeof(cfg),
+    .params = params,
+    .provides = provides,
+    .create = create,
+    .init = init,
+    .finalize = finalize,
+    .destroy = destroy,
+};
+
+CSPH_PLUGIN(desc)

@@ -1,0 +1,24 @@
+#!/bin/sh
+# Installs, with apt-get, the Debian 12 packages cardiosph needs to build and test.
+# Does nothing when they are all present. Run as root (or it says what to run).
+set -eu
+
+packages="gcc make cmake pkg-config libyaml-dev libhdf5-dev check libsubunit-dev"
+[ "${1:-}" = "--verify" ] && packages="$packages python3 python3-numpy python3-matplotlib python3-h5py"
+
+missing=""
+for p in $packages; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
+done
+[ -z "$missing" ] && exit 0
+
+if [ "$(id -u)" -ne 0 ]; then
+  echo "cardiosph needs:$missing" >&2
+  echo "run: sudo apt-get update && sudo apt-get install -y$missing" >&2
+  exit 1
+fi
+echo "installing:$missing" >&2
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -qq
+# shellcheck disable=SC2086
+apt-get install -y -qq --no-install-recommends $missing
