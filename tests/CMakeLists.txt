@@ -1,1 +1,64 @@
+# Unit tests (Check, one suite per kernel module and per plug-in) and the test plug-ins.
+set(CSPH_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/tests/plugins)      # well-formed test plug-ins
+set(CSPH_TEST_BAD_PLUGIN_DIR ${CMAKE_BINARY_DIR}/tests/bad_plugins) # refused on purpose
 
+function(csph_test_plugin name)
+  cmake_parse_arguments(T "BAD" "" "SOURCES;DEFINES" ${ARGN})
+  if(T_BAD)
+    set(dir ${CSPH_TEST_BAD_PLUGIN_DIR})
+  else()
+    set(dir ${CSPH_TEST_PLUGIN_DIR})
+  endif()
+  cardiosph_add_plugin(test/${name} SOURCES ${T_SOURCES} OUTPUT_DIRECTORY ${dir} NO_INSTALL)
+  if(T_DEFINES)
+    target_compile_definitions(${CARDIOSPH_LAST_PLUGIN_TARGET} PRIVATE ${T_DEFINES})
+  endif()
+  add_dependencies(csph_test_plugins ${CARDIOSPH_LAST_PLUGIN_TARGET})
+endfunction()
+
+add_custom_target(csph_test_plugins)
+csph_test_plugin(abi_mismatch BAD SOURCES test_plugins/abi_mismatch.c)
+csph_test_plugin(fingerprint_mismatch BAD SOURCES test_plugins/fingerprint_mismatch.c)
+csph_test_plugin(counter_a SOURCES test_plugins/counter.c)
+csph_test_plugin(counter_b SOURCES test_plugins/counter.c DEFINES COUNTER_B)
+csph_test_plugin(counter_sub SOURCES test_plugins/counter.c DEFINES COUNTER_SUB)
+csph_test_plugin(cycle_a SOURCES test_plugins/cycle.c)
+csph_test_plugin(cycle_b SOURCES test_plugins/cycle.c DEFINES CYCLE_B)
+csph_test_plugin(fake_ep SOURCES test_plugins/fake_ep.c)
+csph_test_plugin(needs_activation SOURCES test_plugins/needs_activation.c)
+csph_test_plugin(failer SOURCES test_plugins/failer.c)
+csph_test_plugin(law_linear SOURCES test_plugins/law.c)
+csph_test_plugin(law_future SOURCES test_plugins/law.c DEFINES LAW_FUTURE)
+csph_test_plugin(sub_user SOURCES test_plugins/sub_user.c)
+csph_test_plugin(misbehave SOURCES test_plugins/misbehave.c)
+
+add_library(csph_testutil STATIC support/testutil.c)
+target_include_directories(csph_testutil PUBLIC support)
+target_link_libraries(csph_testutil PUBLIC csph_core PkgConfig::CHECK)
+target_compile_definitions(csph_testutil PUBLIC
+  CSPH_TEST_BAD_PLUGIN_DIR="${CSPH_TEST_BAD_PLUGIN_DIR}"
+  CSPH_TEST_PLUGIN_DIR="${CSPH_TEST_PLUGIN_DIR}"
+  CSPH_BUILD_PLUGIN_DIR="${CSPH_PLUGIN_BUILD_DIR}"
+  CSPH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  CSPH_CLI="$<TARGET_FILE:cardiosph_cli>"
+  CSPH_LIB_FILE="$<TARGET_FILE:cardiosph>")
+
+set(CSPH_TEST_ENV
+  "CARDIOSPH_PLUGIN_PATH=${CSPH_TEST_PLUGIN_DIR}:${CSPH_PLUGIN_BUILD_DIR}"
+  "CK_DEFAULT_TIMEOUT=120")
+
+function(csph_unit_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE csph_testutil)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_dependencies(${name} csph_test_plugins csph_all_plugins cardiosph_cli)
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS unit ENVIRONMENT "${CSPH_TEST_ENV}" TIMEOUT 300)
+endfunction()
+
+csph_unit_test(test_units kernel/test_units.c)
+csph_unit_test(test_input kernel/test_input.c)
+csph_unit_test(test_loader kernel/test_loader.c)
+csph_unit_test(test_registry kernel/test_registry.c)
+csph_unit_test(test_scheduler kernel/test_scheduler.c)
+csph_unit_test(test_output kernel/test_output.c)

@@ -3,8 +3,8 @@
  * allocate the fields, order the instances by the provides/requires graph, init them,
  * ask their stable steps and build the multi-rate schedule.
  *
- * Order: an instance runs after every instance that provides a field it requires. The
- * built-in `sph` section comes right after the geometry. Instances in a dependency cycle
+ * Order: an instance runs after every instance that provides a field it requires; among
+ * those ready, geometries come first, then the built-in `sph` section, then scene order. Instances in a dependency cycle
  * (mechanics <-> circulation) run in scene order; a field flowing backwards along that
  * order is read as it was after the previous step (explicit, staggered coupling).
  *

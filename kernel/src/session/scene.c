@@ -206,7 +206,10 @@ static int load_instance(csph_session *s, loading *ld, const csk_ynode *key,
   ld->current = NULL;
   if (rc == CSPH_OK) rc = prc;
   if (rc != CSPH_OK) return rc;
-  return push_inst(s, in);
+  CSK_TRY(&s->err, push_inst(s, in));
+  /* Geometries init first: others read their particles and sets. */
+  if (lib->desc->kind == CSPH_KIND_GEOMETRY) in->order_key -= 1000000;
+  return CSPH_OK;
 }
 
 static int load_probes(csph_session *s, loading *ld, const csk_ynode *node) {

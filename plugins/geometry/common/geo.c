@@ -108,9 +108,11 @@ int geo_write(csph_ctx *ctx, geo_cloud *c) {
                            (int)c->n, (int)p.n_total);
   CSPH_TRY(copy_field(ctx, "X", c->X, 3, c->n));
   CSPH_TRY(copy_field(ctx, "volume", c->V, 1, c->n));
-  CSPH_TRY(copy_field(ctx, "transmural", c->transmural, 1, c->n));
-  CSPH_TRY(copy_field(ctx, "e_circ", c->e_circ, 3, c->n));
-  CSPH_TRY(copy_field(ctx, "e_long", c->e_long, 3, c->n));
+  if (c->has & GEO_TRANSMURAL) CSPH_TRY(copy_field(ctx, "transmural", c->transmural, 1, c->n));
+  if (c->has & GEO_FRAME) {
+    CSPH_TRY(copy_field(ctx, "e_circ", c->e_circ, 3, c->n));
+    CSPH_TRY(copy_field(ctx, "e_long", c->e_long, 3, c->n));
+  }
   for (int k = 0; k < c->n_sets; k++) {
     geo_set *s = &c->sets[k];
     CSPH_TRY(ctx->api->set_define(ctx, s->name, s->n, s->idx, s->surface ? s->normal : NULL,

@@ -45,8 +45,8 @@ int geo_tag(geo_cloud *c, const char *name, csph_index i, const double normal[3]
 geo_set *geo_find_set(geo_cloud *c, const char *name);
 void geo_free(geo_cloud *c);
 
-/* Writes X and volume, then transmural/e_circ/e_long when the cloud has them and the
-   kernel allocated them, and defines every set. Frees the arrays afterwards (totals stay). */
+/* Writes X and volume, then transmural/e_circ/e_long when the cloud has them (the
+   plug-in must declare them then) and the kernel allocated them, and defines every set. Frees the arrays afterwards (totals stay). */
 int geo_write(csph_ctx *ctx, geo_cloud *c);
 /* Reports particles, volume and the area of each set as metrics. */
 int geo_metrics(csph_ctx *ctx, const geo_cloud *c, const char *const *set_names, int n_sets,
