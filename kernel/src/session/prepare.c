@@ -367,7 +367,7 @@ int csk_sph_set_surface(csph_session *s, csk_inst *caller, csk_pset *set) {
   CSPH_TRY(csk_sph_neighbours(s, caller, NULL, &nb));
   const csph_corrected *corr;
   CSPH_TRY(caller->ctx.api->corrected(&caller->ctx, &nb->pub, &corr));
-  csk_field *V = csk_reg_find(&s->reg, "volume");
+  csk_field *V = csk_reg_find(&s->reg, "volume"), *X = csk_reg_find(&s->reg, "X");
   double *normal = malloc(sizeof *normal * 3 * (size_t)(set->n ? set->n : 1));
   double *area = malloc(sizeof *area * (size_t)(set->n ? set->n : 1));
   if (!normal || !area) {
@@ -375,7 +375,7 @@ int csk_sph_set_surface(csph_session *s, csk_inst *caller, csk_pset *set) {
     free(area);
     return csk_err_set(&s->err, CSPH_ERR_NOMEM, "out of memory");
   }
-  int rc = csk_sph_surface(nb, V->data, s->reg.n_total, set->index, set->n, normal, area, &s->err);
+  int rc = csk_sph_surface(nb, X->data, V->data, s->reg.n_total, set->index, set->n, normal, area, &s->err);
   if (rc != CSPH_OK) {
     free(normal);
     free(area);

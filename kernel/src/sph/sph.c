@@ -56,6 +56,8 @@ static int64_t cell_id(const grid *g, int cx, int cy, int cz) {
 static void grid_free(grid *g) {
   free(g->start);
   free(g->items);
+  g->start = NULL;
+  g->items = NULL;
 }
 
 static int grid_build(grid *g, const double *X, csph_index n, double cell, csk_err *e) {
@@ -580,66 +582,159 @@ int csk_sph_shepard(const csk_nbr *nb, double *V, csk_err *e) {
   return CSPH_OK;
 }
 
-int csk_sph_surface(const csk_nbr *nb, const double *V, csph_index n_total,
+/* ---- tangent-plane Voronoi areas --------------------------------------------------- */
+
+typedef struct pt2 {
+  double x, y;
+} pt2;
+
+enum { POLY_MAX = 512 };
+
+/* Keeps the part of the convex polygon where a x + b y <= c. */
+static int clip(const pt2 *in, int n, double a, double b, double c, pt2 *out) {
+  int m = 0;
+  for (int k = 0; k < n && m < POLY_MAX - 1; k++) {
+    pt2 p = in[k], q = in[(k + 1) % n];
+    double fp = a * p.x + b * p.y - c, fq = a * q.x + b * q.y - c;
+    if (fp <= 0) out[m++] = p;
+    if ((fp < 0 && fq > 0) || (fp > 0 && fq < 0)) {
+      double t = fp / (fp - fq);
+      out[m++] = (pt2){p.x + t * (q.x - p.x), p.y + t * (q.y - p.y)};
+    }
+  }
+  return m;
+}
+
+static double poly_area(const pt2 *p, int n) {
+  double s = 0;
+  for (int k = 0; k < n; k++) s += p[k].x * p[(k + 1) % n].y - p[(k + 1) % n].x * p[k].y;
+  return 0.5 * fabs(s);
+}
+
+static int cmp_pt(const void *a, const void *b) {
+  const pt2 *p = a, *q = b;
+  if (p->x != q->x) return p->x < q->x ? -1 : 1;
+  return (p->y > q->y) - (p->y < q->y);
+}
+
+static double cross3(pt2 o, pt2 a, pt2 b) {
+  return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
+}
+
+/* Convex hull, counter-clockwise (monotone chain); sorts pts. */
+static int hull(pt2 *pts, int n, pt2 *h) {
+  qsort(pts, (size_t)n, sizeof *pts, cmp_pt);
+  int k = 0;
+  for (int i = 0; i < n; i++) {
+    while (k >= 2 && cross3(h[k - 2], h[k - 1], pts[i]) <= 0) k--;
+    h[k++] = pts[i];
+  }
+  for (int i = n - 2, t = k + 1; i >= 0; i--) {
+    while (k >= t && cross3(h[k - 2], h[k - 1], pts[i]) <= 0) k--;
+    h[k++] = pts[i];
+  }
+  return k > 1 ? k - 1 : k;
+}
+
+/* Area of member i's Voronoi cell among the projected members pts[0..n) (i at the
+   origin, not in pts), clipped to the convex hull of i and them. */
+static double voronoi_area(pt2 *pts, int n, double reach) {
+  pt2 a[POLY_MAX], b[POLY_MAX], h[POLY_MAX];
+  int m = 4;
+  a[0] = (pt2){-reach, -reach};
+  a[1] = (pt2){reach, -reach};
+  a[2] = (pt2){reach, reach};
+  a[3] = (pt2){-reach, reach};
+  for (int k = 0; k < n && m > 0; k++) {
+    double d2 = pts[k].x * pts[k].x + pts[k].y * pts[k].y;
+    if (d2 == 0) continue;
+    m = clip(a, m, pts[k].x, pts[k].y, 0.5 * d2, b);
+    memcpy(a, b, sizeof *a * (size_t)m);
+  }
+  pts[n] = (pt2){0, 0};
+  int nh = hull(pts, n + 1, h);
+  if (nh < 3) return 0;
+  for (int k = 0; k < nh && m > 0; k++) {
+    pt2 p = h[k], q = h[(k + 1) % nh];
+    double ea = q.y - p.y, eb = -(q.x - p.x);
+    m = clip(a, m, ea, eb, ea * p.x + eb * p.y + 1e-12 * reach * reach, b);
+    memcpy(a, b, sizeof *a * (size_t)m);
+  }
+  return m >= 3 ? poly_area(a, m) : 0;
+}
+
+int csk_sph_surface(const csk_nbr *nb, const double *X, const double *V, csph_index n_total,
                     const csph_index *idx, csph_index ns, double *normal, double *area,
                     csk_err *e) {
-  csph_index n = nb->pub.n;
   const double *grad = nb->corrected_ready ? nb->g : nb->grad_w;
   unsigned char *in = calloc((size_t)(n_total ? n_total : 1), 1);
-  double *gc = calloc((size_t)(n ? n : 1) * 3, sizeof *gc);
-  double *share = calloc((size_t)(n_total ? n_total : 1), sizeof *share);
-  if (!in || !gc || !share) {
-    free(in);
-    free(gc);
-    free(share);
-    return csk_err_set(e, CSPH_ERR_NOMEM, "out of memory for surface normals");
-  }
+  if (in == NULL) return csk_err_set(e, CSPH_ERR_NOMEM, "out of memory for surface normals");
   for (csph_index k = 0; k < ns; k++) in[idx[k]] = 1;
-  /* grad c_k = sum_j V_j (c_j - c_k) g_kj for every particle. */
+  /* Normals: n_i = grad c_i / |grad c_i| with c the indicator of the set and
+     grad c_i = sum_j V_j (c_j - c_i) g_ij (corrected where available). */
+  csph_index bad = -1;
 #pragma omp parallel for schedule(static)
-  for (csph_index i = 0; i < n; i++) {
+  for (csph_index k = 0; k < ns; k++) {
+    csph_index i = idx[k];
     double s[3] = {0, 0, 0};
     for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
       csph_index j = nb->j[p];
-      double dc = (double)in[j] - (double)in[i];
-      if (dc == 0) continue;
-      for (int a = 0; a < 3; a++) s[a] += V[j] * dc * grad[3 * p + a];
+      if (in[j]) continue;
+      for (int a = 0; a < 3; a++) s[a] -= V[j] * grad[3 * p + a];
     }
-    memcpy(gc + 3 * i, s, sizeof s);
-  }
-  int rc = CSPH_OK;
-  for (csph_index k = 0; k < ns && rc == CSPH_OK; k++) {
-    csph_index i = idx[k];
-    double m = sqrt(gc[3 * i] * gc[3 * i] + gc[3 * i + 1] * gc[3 * i + 1] + gc[3 * i + 2] * gc[3 * i + 2]);
+    double m = sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
     if (!(m > 0)) {
-      rc = csk_err_set(e, CSPH_ERR_INPUT,
-                       "cannot estimate a surface normal at particle %d: all its neighbours "
-                       "belong to the same set",
-                       (int)i);
-      break;
-    }
-    for (int a = 0; a < 3; a++) normal[3 * k + a] = gc[3 * i + a] / m;
-  }
-  /* Areas: each particle's V_k |grad c_k| goes to the set's members among itself and its
-     neighbours, weighted by the kernel, so that the total is the smoothed surface area. */
-  for (csph_index i = 0; i < n && rc == CSPH_OK; i++) {
-    double a_i = V[i] * sqrt(gc[3 * i] * gc[3 * i] + gc[3 * i + 1] * gc[3 * i + 1] +
-                             gc[3 * i + 2] * gc[3 * i + 2]);
-    if (a_i == 0) continue;
-    if (in[i]) {
-      share[i] += a_i;
+#pragma omp atomic write
+      bad = i;
       continue;
     }
-    double wsum = 0;
-    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++)
-      if (in[nb->j[p]]) wsum += nb->w ? nb->w[p] : -nb->dwdr[p];
-    if (!(wsum > 0)) continue;
-    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++)
-      if (in[nb->j[p]]) share[nb->j[p]] += a_i * (nb->w ? nb->w[p] : -nb->dwdr[p]) / wsum;
+    for (int a = 0; a < 3; a++) normal[3 * k + a] = s[a] / m;
   }
-  for (csph_index k = 0; k < ns && rc == CSPH_OK; k++) area[k] = share[idx[k]];
+  if (bad >= 0) {
+    free(in);
+    return csk_err_set(e, CSPH_ERR_INPUT,
+                       "cannot estimate a surface normal at particle %d: none of its "
+                       "neighbours lies outside the set, so it is not on a surface",
+                       (int)bad);
+  }
+  /* Areas: the member's Voronoi cell in its tangent plane, among the set's members in its
+     neighbourhood, clipped to their convex hull (half a cell on a rim, a quarter at a
+     corner), so that the cells tile the surface. */
+  int oom = 0;
+#pragma omp parallel
+  {
+    pt2 *pts = malloc(sizeof *pts * POLY_MAX);
+    if (pts == NULL) oom = 1;
+#pragma omp for schedule(dynamic, 32)
+    for (csph_index k = 0; k < ns; k++) {
+      if (pts == NULL) continue;
+      csph_index i = idx[k];
+      const double *nk = normal + 3 * k;
+      /* Tangent basis t1, t2 of the normal. */
+      double t1[3], t2[3];
+      double ax = fabs(nk[0]) < 0.9 ? 1 : 0, ay = 1 - ax;
+      double helper[3] = {ax, ay, 0};
+      t1[0] = helper[1] * nk[2] - helper[2] * nk[1];
+      t1[1] = helper[2] * nk[0] - helper[0] * nk[2];
+      t1[2] = helper[0] * nk[1] - helper[1] * nk[0];
+      double m = sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
+      for (int a = 0; a < 3; a++) t1[a] /= m;
+      t2[0] = nk[1] * t1[2] - nk[2] * t1[1];
+      t2[1] = nk[2] * t1[0] - nk[0] * t1[2];
+      t2[2] = nk[0] * t1[1] - nk[1] * t1[0];
+      int np = 0;
+      for (int64_t p = nb->offset[i]; p < nb->offset[i + 1] && np < POLY_MAX - 8; p++) {
+        csph_index j = nb->j[p];
+        if (!in[j]) continue;
+        double d[3] = {X[3 * j] - X[3 * i], X[3 * j + 1] - X[3 * i + 1], X[3 * j + 2] - X[3 * i + 2]};
+        pts[np++] = (pt2){d[0] * t1[0] + d[1] * t1[1] + d[2] * t1[2],
+                          d[0] * t2[0] + d[1] * t2[1] + d[2] * t2[2]};
+      }
+      area[k] = voronoi_area(pts, np, nb->support[i]);
+    }
+    free(pts);
+  }
   free(in);
-  free(gc);
-  free(share);
-  return rc;
+  if (oom) return csk_err_set(e, CSPH_ERR_NOMEM, "out of memory for surface areas");
+  return CSPH_OK;
 }

@@ -43,10 +43,11 @@ int csk_nbr_correct(csk_nbr *nb, const double *X, const double *V, const csph_gi
 /* Shepard volumes V_i = 1 / (W(0, h_i) + sum_j W_ij). */
 int csk_sph_shepard(const csk_nbr *nb, double *V, csk_err *e);
 
-/* Normals and areas of the particle set `idx` (ns sorted indices) from the SPH gradient of
-   its indicator function c (1 on the set, 0 elsewhere): n_i = grad c_i / |grad c_i|, and
-   the total sum_k V_k |grad c_k| (the surface area) shared out to the set's members. */
-int csk_sph_surface(const csk_nbr *nb, const double *V, csph_index n_total,
+/* Normals and areas of the particle set `idx` (ns sorted indices): normals by the SPH
+   indicator-gradient method, n_i = grad c_i / |grad c_i| for c the indicator of the set;
+   areas as each member's Voronoi cell in its tangent plane among the set's neighbouring
+   members, clipped to their convex hull, so that the cells tile the surface. */
+int csk_sph_surface(const csk_nbr *nb, const double *X, const double *V, csph_index n_total,
                     const csph_index *idx, csph_index ns, double *normal, double *area,
                     csk_err *e);
 
