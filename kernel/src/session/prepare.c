@@ -287,9 +287,11 @@ int csk_prepare(csph_session *s) {
   for (int i = 0; i < s->n_inst; i++) CSK_TRY(&s->err, create_one(s, s->inst[i]));
   CSK_TRY(&s->err, csk_reg_allocate(&s->reg, &s->err));
   CSK_TRY(&s->err, build_order(s));
+  /* Volumes are checked once final: after the geometry, or after sph replaced them. */
+  int shepard = s->sph && ((const csk_sph_cfg *)s->sph->config)->volumes == CSK_VOLUMES_SHEPARD;
   for (int k = 0; k < s->n_order; k++) {
     CSK_TRY(&s->err, init_tree(s, s->order[k]));
-    if (s->order[k] == s->sph || s->order[k]->desc->kind == CSPH_KIND_GEOMETRY)
+    if (shepard ? s->order[k] == s->sph : s->order[k]->desc->kind == CSPH_KIND_GEOMETRY)
       CSK_TRY(&s->err, check_volumes(s));
   }
   CSK_TRY(&s->err, schedule(s));

@@ -636,19 +636,50 @@ static int hull(pt2 *pts, int n, pt2 *h) {
   return k > 1 ? k - 1 : k;
 }
 
+static int cmp_double(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
 /* Area of member i's Voronoi cell among the projected members pts[0..n) (i at the
-   origin, not in pts), clipped to the convex hull of i and them. */
+   origin, not in pts). On a rim of the set, the neighbours leave a wide angular gap; the
+   cell is cut there: by the gap's two edge rays when the gap exceeds half a turn (a
+   convex rim or a corner), by the line across the gap's bisector when it is nearly half
+   a turn (a straight or concave rim). The convex hull of the points bounds it too. */
 static double voronoi_area(pt2 *pts, int n, double reach) {
   pt2 a[POLY_MAX], b[POLY_MAX], h[POLY_MAX];
+  double ang[POLY_MAX];
   int m = 4;
   a[0] = (pt2){-reach, -reach};
   a[1] = (pt2){reach, -reach};
   a[2] = (pt2){reach, reach};
   a[3] = (pt2){-reach, reach};
+  int na = 0;
   for (int k = 0; k < n && m > 0; k++) {
     double d2 = pts[k].x * pts[k].x + pts[k].y * pts[k].y;
     if (d2 == 0) continue;
+    ang[na++] = atan2(pts[k].y, pts[k].x);
     m = clip(a, m, pts[k].x, pts[k].y, 0.5 * d2, b);
+    memcpy(a, b, sizeof *a * (size_t)m);
+  }
+  if (na < 2) return 0;
+  qsort(ang, (size_t)na, sizeof *ang, cmp_double);
+  double gap = ang[0] + 2 * CSK_PI - ang[na - 1], from = ang[na - 1];
+  for (int k = 1; k < na; k++)
+    if (ang[k] - ang[k - 1] > gap) {
+      gap = ang[k] - ang[k - 1];
+      from = ang[k - 1];
+    }
+  double to = from + gap;
+  if (gap > CSK_PI) {
+    /* Occupied wedge: clockwise of the ray at `from`, counter-clockwise of the one at `to`. */
+    m = clip(a, m, -sin(from), cos(from), 0, b);
+    memcpy(a, b, sizeof *a * (size_t)m);
+    m = clip(a, m, sin(to), -cos(to), 0, b);
+    memcpy(a, b, sizeof *a * (size_t)m);
+  } else if (gap > 5 * CSK_PI / 6) {
+    double mid = from + 0.5 * gap; /* keep the side away from the gap */
+    m = clip(a, m, cos(mid), sin(mid), 0, b);
     memcpy(a, b, sizeof *a * (size_t)m);
   }
   pts[n] = (pt2){0, 0};

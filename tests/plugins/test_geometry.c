@@ -1,0 +1,423 @@
+/* Geometry plug-ins, one suite each: counts, bounds, tags, exact normals and areas against
+   formulas written here independently of the plug-ins, random fills, file readers. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "session/session.h"
+#include "testutil.h"
+
+static const double *field(tu_run *r, const char *name) {
+  csk_field *f = csk_reg_find(&r->s->reg, name);
+  ck_assert_msg(f && f->data, "no field %s", name);
+  return f->data;
+}
+
+static const csk_pset *set(tu_run *r, const char *name) {
+  const csk_pset *s = csk_reg_set_find(&r->s->reg, name);
+  ck_assert_msg(s != NULL, "no set %s", name);
+  return s;
+}
+
+static double sum(const double *v, csph_index n) {
+  double s = 0;
+  for (csph_index i = 0; i < n; i++) s += v[i];
+  return s;
+}
+
+static tu_run ok_scene(const char *yaml) {
+  tu_run r = tu_scene(yaml, NULL, 0);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  return r;
+}
+
+/* ---- geometry/land_beam -------------------------------------------------------------- */
+
+START_TEST(beam_counts_match_the_thesis) {
+  const int d[5] = {4, 5, 7, 9, 11}, count[5] = {1025, 1836, 4544, 9100, 15984};
+  for (int k = 0; k < 3; k++) { /* the two largest are slow under sanitizers; same code */
+    char yaml[128];
+    snprintf(yaml, sizeof yaml, "beam: {plugin: geometry/land_beam, divisions: %d}\n", d[k]);
+    tu_run r = ok_scene(yaml);
+    ck_assert_int_eq(r.s->reg.n_owned, count[k]);
+    tu_done(&r);
+  }
+}
+END_TEST
+
+START_TEST(beam_faces_exact) {
+  tu_run r = ok_scene("beam: {plugin: geometry/land_beam, divisions: 4}\n");
+  csph_index n = r.s->reg.n_owned;
+  const double *X = field(&r, "X"), *V = field(&r, "volume");
+  ck_assert_double_eq_tol(sum(V, n), 10e-9, 1e-20);
+  for (csph_index i = 0; i < n; i++) {
+    ck_assert(X[3 * i] >= 0 && X[3 * i] <= 10e-3 + 1e-15);
+    ck_assert(X[3 * i + 1] >= 0 && X[3 * i + 1] <= 1e-3 + 1e-15);
+  }
+  const char *faces[6] = {"x0", "x1", "y0", "y1", "z0", "z1"};
+  const double area[6] = {1e-6, 1e-6, 1e-5, 1e-5, 1e-5, 1e-5};
+  for (int f = 0; f < 6; f++) {
+    const csk_pset *s = set(&r, faces[f]);
+    int axis = f / 2;
+    double plane = (f % 2) ? (axis == 0 ? 10e-3 : 1e-3) : 0;
+    ck_assert_double_eq_tol(sum(s->area, s->n), area[f], 1e-12 * area[f]);
+    for (csph_index k = 0; k < s->n; k++) {
+      ck_assert_double_eq_tol(X[3 * s->index[k] + axis], plane, 1e-15);
+      for (int a = 0; a < 3; a++)
+        ck_assert_double_eq(s->normal[3 * k + a], a == axis ? (f % 2 ? 1 : -1) : 0);
+    }
+  }
+  ck_assert_int_eq(set(&r, "x0")->n, 25); /* 5 x 5 nodes on the clamped face */
+  tu_done(&r);
+}
+END_TEST
+
+/* ---- geometry/box ------------------------------------------------------------------ */
+
+START_TEST(box_vertex_and_centred) {
+  tu_run r = ok_scene("g: {plugin: geometry/box, origin: [1 mm, 0, 0], size: [2 mm, 3 mm, 4 mm], "
+                      "spacing: 1 mm}\n");
+  ck_assert_int_eq(r.s->reg.n_owned, 3 * 4 * 5);
+  ck_assert_double_eq_tol(sum(field(&r, "volume"), r.s->reg.n_owned), 24e-9, 1e-21);
+  ck_assert_double_eq_tol(sum(set(&r, "z1")->area, set(&r, "z1")->n), 6e-6, 1e-18);
+  tu_done(&r);
+  r = ok_scene("g: {plugin: geometry/box, size: [2 mm, 3 mm, 4 mm], spacing: 1 mm, fill: centred}\n");
+  ck_assert_int_eq(r.s->reg.n_owned, 24);
+  const double *X = field(&r, "X"), *V = field(&r, "volume");
+  for (csph_index i = 0; i < 24; i++) {
+    ck_assert_double_eq_tol(V[i], 1e-9, 1e-21);
+    ck_assert_double_eq_tol(fmod(X[3 * i] * 1e3, 1.0), 0.5, 1e-9);
+  }
+  ck_assert_int_eq(set(&r, "x0")->n, 12);
+  ck_assert_double_eq_tol(sum(set(&r, "x0")->area, 12), 12e-6, 1e-18);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(box_random) {
+  tu_run r = ok_scene("g: {plugin: geometry/box, size: [10 mm, 5 mm, 4 mm], spacing: 0.5 mm, "
+                      "fill: random, seed: 3}\n");
+  csph_index n = r.s->reg.n_owned;
+  ck_assert_int_eq(n, 1600);
+  ck_assert_double_eq_tol(sum(field(&r, "volume"), n), 200e-9, 1e-18);
+  const csk_pset *s = set(&r, "y1");
+  ck_assert_int_gt(s->n, 10);
+  ck_assert_double_eq_tol(sum(s->area, s->n), 40e-6, 1e-15);
+  const double *X = field(&r, "X");
+  for (csph_index k = 0; k < s->n; k++) {
+    ck_assert(X[3 * s->index[k] + 1] > 4.75e-3);
+    ck_assert_double_eq(s->normal[3 * k + 1], 1);
+  }
+  double first = X[0];
+  tu_done(&r);
+  r = ok_scene("g: {plugin: geometry/box, size: [10 mm, 5 mm, 4 mm], spacing: 0.5 mm, "
+               "fill: random, seed: 3}\n");
+  ck_assert_double_eq(field(&r, "X")[0], first); /* the seed reproduces the cloud */
+  tu_done(&r);
+}
+END_TEST
+
+/* ---- geometry/land_ellipsoid ------------------------------------------------------- */
+
+/* Independent of the plug-in: the truncated spheroid (x^2+y^2)/a^2 + z^2/c^2 = 1, z <= zb. */
+static double spheroid_volume(double a, double c, double zb) {
+  return TU_PI * a * a * (zb + c) - TU_PI * a * a / (3 * c * c) * (zb * zb * zb + c * c * c);
+}
+
+static double spheroid_area(double a, double c, double zb) {
+  /* 2 pi int rho sqrt(1 + rho'^2) dz, Gauss-Legendre on many panels. */
+  static const double x[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563,
+                              0.8611363115940526},
+                      w[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461,
+                              0.3478548451374538};
+  double s = 0;
+  int panels = 20000;
+  for (int p = 0; p < panels; p++) {
+    double lo = -c + (zb + c) * p / panels, hi = -c + (zb + c) * (p + 1) / panels;
+    for (int q = 0; q < 4; q++) {
+      double z = 0.5 * (lo + hi) + 0.5 * (hi - lo) * x[q];
+      s += 0.5 * (hi - lo) * w[q] * 2 * TU_PI * (a / c) * sqrt(c * c - (1 - a * a / (c * c)) * z * z);
+    }
+  }
+  return s;
+}
+
+static void check_land_ellipsoid(tu_run *r, double scale, int lattice, double res) {
+  double rs0 = 7e-3 * scale, rl0 = 17e-3 * scale, rs1 = 10e-3 * scale, rl1 = 20e-3 * scale,
+         zb = 5e-3 * scale;
+  csph_index n = r->s->reg.n_owned;
+  const double *X = field(r, "X"), *V = field(r, "volume");
+  double wall = spheroid_volume(rs1, rl1, zb) - spheroid_volume(rs0, rl0, zb);
+  ck_assert_msg(fabs(sum(V, n) / wall - 1) < 1e-6, "volume %g, exact %g", sum(V, n), wall);
+  double tol = 1e-9;
+  for (csph_index i = 0; i < n; i++) {
+    const double *x = X + 3 * i;
+    double rho2 = x[0] * x[0] + x[1] * x[1];
+    ck_assert(x[2] <= zb * (1 + tol));
+    ck_assert(rho2 / (rs0 * rs0) + x[2] * x[2] / (rl0 * rl0) >= 1 - tol);
+    ck_assert(rho2 / (rs1 * rs1) + x[2] * x[2] / (rl1 * rl1) <= 1 + tol);
+  }
+  double endo_area = spheroid_area(rs0, rl0, zb), epi_area = spheroid_area(rs1, rl1, zb);
+  double base_area = TU_PI * (rs1 * rs1 * (1 - zb * zb / (rl1 * rl1)) - rs0 * rs0 * (1 - zb * zb / (rl0 * rl0)));
+  const char *names[3] = {"endo", "epi", "base"};
+  double want[3] = {endo_area, epi_area, base_area};
+  for (int k = 0; k < 3; k++) {
+    const csk_pset *s = set(r, names[k]);
+    double got = sum(s->area, s->n);
+    ck_assert_msg(fabs(got / want[k] - 1) < 1e-6, "%s area %g, exact %g (the issue asks 1%%)",
+                  names[k], got, want[k]);
+    for (csph_index q = 0; q < s->n; q++) {
+      const double *nq = s->normal + 3 * q, *x = X + 3 * s->index[q];
+      ck_assert_double_eq_tol(nq[0] * nq[0] + nq[1] * nq[1] + nq[2] * nq[2], 1, 1e-12);
+      if (k == 2) {
+        ck_assert_double_eq(nq[2], 1);
+        if (lattice) ck_assert_double_eq_tol(x[2], zb, 1e-15);
+      } else if (lattice) {
+        /* On the surface, with the outward normal of the wall. */
+        double a = k ? rs1 : rs0, c = k ? rl1 : rl0, sign = k ? 1 : -1;
+        double F = (x[0] * x[0] + x[1] * x[1]) / (a * a) + x[2] * x[2] / (c * c);
+        ck_assert_double_eq_tol(F, 1, 1e-12);
+        double g[3] = {x[0] / (a * a), x[1] / (a * a), x[2] / (c * c)};
+        double m = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+        for (int b = 0; b < 3; b++) ck_assert_double_eq_tol(nq[b], sign * g[b] / m, 1e-12);
+      }
+    }
+  }
+  const csk_pset *apex = set(r, "apex");
+  ck_assert_int_gt(apex->n, 0);
+  ck_assert_ptr_null(apex->normal);
+  for (csph_index q = 0; q < apex->n; q++) {
+    const double *x = X + 3 * apex->index[q];
+    ck_assert(sqrt(x[0] * x[0] + x[1] * x[1]) < res * (1 + 1e-9) && x[2] < 0);
+  }
+}
+
+START_TEST(ellipsoid_lattice) {
+  tu_run r = ok_scene("g: {plugin: geometry/land_ellipsoid}\noutput: {fields: [transmural, e_circ, e_long]}\n");
+  check_land_ellipsoid(&r, 1, 1, 1e-3);
+  const double *t = field(&r, "transmural"), *ec = field(&r, "e_circ"), *el = field(&r, "e_long");
+  const csk_pset *endo = set(&r, "endo"), *epi = set(&r, "epi");
+  for (csph_index q = 0; q < endo->n; q++) ck_assert_double_eq(t[endo->index[q]], 0);
+  for (csph_index q = 0; q < epi->n; q++) ck_assert_double_eq(t[epi->index[q]], 1);
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
+    const double *c = ec + 3 * i, *l = el + 3 * i;
+    ck_assert_double_eq_tol(c[0] * l[0] + c[1] * l[1] + c[2] * l[2], 0, 1e-12);
+    ck_assert_double_eq_tol(l[0] * l[0] + l[1] * l[1] + l[2] * l[2], 1, 1e-12);
+    ck_assert(t[i] >= 0 && t[i] <= 1);
+  }
+  csph_index n1 = r.s->reg.n_owned;
+  tu_done(&r);
+  r = ok_scene("g: {plugin: geometry/land_ellipsoid, resolution: 0.5 mm}\n");
+  double ratio = (double)r.s->reg.n_owned / n1;
+  ck_assert_msg(ratio > 6 && ratio < 9, "halving the spacing multiplied the count by %g", ratio);
+  check_land_ellipsoid(&r, 1, 1, 0.5e-3);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(ellipsoid_scaled) {
+  tu_run r = ok_scene("g: {plugin: geometry/land_ellipsoid, scale: 3, resolution: 3 mm}\n");
+  check_land_ellipsoid(&r, 3, 1, 3e-3);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(ellipsoid_random) {
+  tu_run r = ok_scene("g: {plugin: geometry/land_ellipsoid, fill: random, seed: 5}\n");
+  double wall = spheroid_volume(10e-3, 20e-3, 5e-3) - spheroid_volume(7e-3, 17e-3, 5e-3);
+  double expect = wall / 1e-9; /* particles at density 1 / resolution^3 */
+  ck_assert_msg(fabs(r.s->reg.n_owned / expect - 1) < 0.05, "%d particles, expected about %g",
+                (int)r.s->reg.n_owned, expect);
+  check_land_ellipsoid(&r, 1, 0, 1e-3);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(ellipsoid_bad_shape) {
+  tu_run r = tu_scene("g: {plugin: geometry/land_ellipsoid, epi_short: 6 mm}\n", NULL, 0);
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "the epicardium must enclose the endocardium");
+  tu_done(&r);
+  r = tu_scene("g: {plugin: geometry/land_ellipsoid, base_z: 18 mm}\n", NULL, 0);
+  tu_assert_error_has(r.s, "must cut the endocardium");
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(ellipsoid_indicator_surfaces) {
+  /* The SPH indicator-gradient estimate against the exact surfaces of the same cloud. */
+  const char *yaml = "g: {plugin: geometry/land_ellipsoid, resolution: 0.75 mm}\n"
+                     "sph: {neighbours: 40, surfaces: %s}\n"
+                     "probe: {plugin: test/surface_probe, set: %s}\n";
+  const char *sets[3] = {"endo", "epi", "base"};
+  for (int k = 0; k < 3; k++) {
+    char a[512], b[512];
+    snprintf(a, sizeof a, yaml, "geometry", sets[k]);
+    snprintf(b, sizeof b, yaml, "indicator", sets[k]);
+    tu_run exact = ok_scene(a), est = ok_scene(b);
+    const double *n0 = field(&exact, "set_normal"), *n1 = field(&est, "set_normal");
+    const double *a0 = field(&exact, "set_area"), *a1 = field(&est, "set_area");
+    const csk_pset *s = set(&exact, sets[k]);
+    double worst = 0, mean = 0, A0 = 0, A1 = 0;
+    for (csph_index q = 0; q < s->n; q++) {
+      csph_index i = s->index[q];
+      double c = n0[3 * i] * n1[3 * i] + n0[3 * i + 1] * n1[3 * i + 1] + n0[3 * i + 2] * n1[3 * i + 2];
+      double ang = acos(fmin(1, c)) * 180 / TU_PI;
+      worst = fmax(worst, ang);
+      mean += ang / s->n;
+      A0 += a0[i];
+      A1 += a1[i];
+    }
+    fprintf(stderr, "indicator %s: normals mean %.2f deg, worst %.2f deg; area %.4f of exact\n",
+            sets[k], mean, worst, A1 / A0);
+    /* Measured at 0.75 mm: mean 0.1-0.8 deg, worst 0.8-3.6 deg, areas within 0.3%. */
+    ck_assert_msg(mean < 1.5 && worst < 6, "%s: normal error mean %g, worst %g deg", sets[k],
+                  mean, worst);
+    ck_assert_msg(fabs(A1 / A0 - 1) < 0.01, "%s: area ratio %g", sets[k], A1 / A0);
+    tu_done(&exact);
+    tu_done(&est);
+  }
+}
+END_TEST
+
+/* ---- geometry/point_cloud ---------------------------------------------------------- */
+
+static tu_run cloud_scene(const char *file, const char *extra) {
+  char yaml[1024];
+  snprintf(yaml, sizeof yaml,
+           "g: {plugin: geometry/point_cloud, file: %s, length_unit: 1 mm, tag_names: [endo, base]}\n%s",
+           file, extra ? extra : "");
+  return tu_scene(yaml, NULL, 0);
+}
+
+START_TEST(cloud_csv) {
+  const char *f = tu_write("c.csv", "# a comment\n"
+                                    "x, y, z, volume, tags, unused\n"
+                                    "0, 0, 0, 1, 1, 9\n"
+                                    "\n"
+                                    "1, 0, 0, 1, 3, 9\n"
+                                    "0, 2, 0, 0.5, 0, 9\n"
+                                    "0, 0, 3, 2, 2, 9\n");
+  tu_run r = cloud_scene(f, NULL);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  ck_assert_int_eq(r.s->reg.n_owned, 4);
+  const double *X = field(&r, "X"), *V = field(&r, "volume");
+  ck_assert_double_eq_tol(X[3 * 2 + 1], 2e-3, 1e-18);
+  ck_assert_double_eq_tol(V[3], 2e-9, 1e-24);
+  ck_assert_int_eq(set(&r, "endo")->n, 2);
+  ck_assert_int_eq(set(&r, "base")->n, 2);
+  ck_assert_int_eq(set(&r, "base")->index[1], 3);
+  ck_assert_ptr_null(set(&r, "endo")->normal);
+  tu_done(&r);
+  f = tu_write("s.csv", "x;y;z;volume\n0;0;0;1\n1;1;1;1\n");
+  r = cloud_scene(f, NULL);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  ck_assert_int_eq(r.s->reg.n_owned, 2);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(cloud_csv_errors) {
+  const char *f = tu_write("bad.csv", "x,y,z\n0,0,0\n1,0\n");
+  tu_run r = cloud_scene(f, NULL);
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "bad.csv:3:1: 2 values, but the header names 3 columns");
+  tu_done(&r);
+  f = tu_write("bad2.csv", "x,y,z\n0,0,0\n1,abc,0\n");
+  r = cloud_scene(f, NULL);
+  tu_assert_error_has(r.s, "bad2.csv:3:3: expected a number in column 'y', found 'abc'");
+  tu_done(&r);
+  f = tu_write("bad3.csv", "x,z\n0,0\n");
+  r = cloud_scene(f, NULL);
+  tu_assert_error_has(r.s, "columns x, y and z are required");
+  tu_done(&r);
+  f = tu_write("bad4.csv", "x,y,z,volume,tags\n0,0,0,1,4\n");
+  r = cloud_scene(f, NULL);
+  tu_assert_error_has(r.s, "has tag bit 2, but tag_names names only 2 bits");
+  tu_done(&r);
+  r = cloud_scene("/nonexistent/cloud.csv", NULL);
+  tu_assert_error_has(r.s, "cannot read cloud file '/nonexistent/cloud.csv'");
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(cloud_fibres_on_demand) {
+  const char *f = tu_write("f.csv", "x,y,z,volume,fibre_x,fibre_y,fibre_z\n0,0,0,1,2,0,0\n1,0,0,1,0,3,4\n");
+  tu_run r = cloud_scene(f, "output: {fields: [fibre]}\n");
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  const double *fib = field(&r, "fibre");
+  ck_assert_double_eq(fib[0], 1);
+  ck_assert_double_eq_tol(fib[4], 0.6, 1e-15);
+  ck_assert_double_eq_tol(fib[5], 0.8, 1e-15);
+  tu_done(&r);
+  f = tu_write("nf.csv", "x,y,z,volume\n0,0,0,1\n");
+  r = cloud_scene(f, "output: {fields: [fibre]}\n");
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "field 'fibre' is needed, but");
+  tu_assert_error_has(r.s, "has no fibre_x columns");
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(cloud_ply) {
+  const char *f = tu_write("a.ply", "ply\nformat ascii 1.0\ncomment made by hand\n"
+                                    "element vertex 3\nproperty float x\nproperty float y\n"
+                                    "property float z\nproperty double volume\nproperty uchar tags\n"
+                                    "element face 1\nproperty list uchar int vertex_indices\n"
+                                    "end_header\n0 0 0 1 1\n1 0 0 1 0\n0 1 0 1 2\n3 0 1 2\n");
+  tu_run r = cloud_scene(f, NULL);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  ck_assert_int_eq(r.s->reg.n_owned, 3);
+  ck_assert_int_eq(set(&r, "base")->index[0], 2);
+  tu_done(&r);
+  /* The same cloud as binary little-endian. */
+  char path[512];
+  snprintf(path, sizeof path, "%s/b.ply", tu_tmpdir());
+  FILE *fp = fopen(path, "wb");
+  fputs("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+        "property float y\nproperty float z\nproperty double volume\nproperty uchar tags\n"
+        "end_header\n", fp);
+  float xyz[3][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  unsigned char tags[3] = {1, 0, 2};
+  for (int k = 0; k < 3; k++) {
+    double v = 1;
+    fwrite(xyz[k], sizeof(float), 3, fp);
+    fwrite(&v, sizeof v, 1, fp);
+    fwrite(&tags[k], 1, 1, fp);
+  }
+  fclose(fp);
+  r = cloud_scene(path, NULL);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  ck_assert_int_eq(r.s->reg.n_owned, 3);
+  ck_assert_double_eq_tol(field(&r, "X")[3], 1e-3, 1e-18);
+  ck_assert_int_eq(set(&r, "endo")->index[0], 0);
+  tu_done(&r);
+  f = tu_write("t.ply", "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty "
+                        "float y\nproperty float z\nend_header\n0 0 0\n1 1\n");
+  r = cloud_scene(f, NULL);
+  tu_assert_error_has(r.s, "t.ply:9:4: expected 3 numbers on this line");
+  tu_done(&r);
+}
+END_TEST
+
+static Suite *suite(const char *name, const TTest *const *tests, int n) {
+  Suite *s = suite_create(name);
+  TCase *tc = tcase_create("geometry");
+  tcase_set_timeout(tc, 300);
+  for (int k = 0; k < n; k++) tcase_add_test(tc, tests[k]);
+  suite_add_tcase(s, tc);
+  return s;
+}
+
+int main(void) {
+  const TTest *beam[] = {beam_counts_match_the_thesis, beam_faces_exact};
+  const TTest *box[] = {box_vertex_and_centred, box_random};
+  const TTest *ell[] = {ellipsoid_lattice, ellipsoid_scaled, ellipsoid_random, ellipsoid_bad_shape,
+                        ellipsoid_indicator_surfaces};
+  const TTest *cloud[] = {cloud_csv, cloud_csv_errors, cloud_fibres_on_demand, cloud_ply};
+  return tu_main(suite("geometry/land_beam", beam, 2), suite("geometry/box", box, 2),
+                 suite("geometry/land_ellipsoid", ell, 5), suite("geometry/point_cloud", cloud, 4),
+                 NULL);
+}
