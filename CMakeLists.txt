@@ -43,6 +43,7 @@ target_include_directories(cardiosph_plugin INTERFACE
   $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/kernel/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(cardiosph_plugin INTERFACE c_std_11)
+set_target_properties(cardiosph_plugin PROPERTIES EXPORT_NAME plugin)
 
 # ---- the kernel -------------------------------------------------------------------------
 set(CSPH_KERNEL_SOURCES

@@ -67,3 +67,14 @@ csph_unit_test(test_sph kernel/test_sph.c)
 csph_unit_test(test_session kernel/test_session.c)
 csph_unit_test(test_kernels plugins/test_kernels.c)
 csph_unit_test(test_geometry plugins/test_geometry.c)
+csph_unit_test(test_fibres plugins/test_fibres.c)
+csph_unit_test(test_cli cli/test_cli.c)
+
+add_test(NAME plugin_symbols COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/plugin_symbols.sh ${CSPH_PLUGIN_BUILD_DIR})
+set_tests_properties(plugin_symbols PROPERTIES LABELS unit)
+
+# Needs an install and a second CMake project: release build only.
+add_test(NAME out_of_tree_plugin
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree/run.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
+          ${CMAKE_BINARY_DIR}/tests/out_of_tree)
+set_tests_properties(out_of_tree_plugin PROPERTIES LABELS integration TIMEOUT 300)

@@ -275,9 +275,10 @@ int csk_reg_set_define(csk_reg *r, const char *owner_name, const char *name, csp
   qsort(items, (size_t)n, sizeof *items, cmp_item);
   for (csph_index k = 1; k < n; k++)
     if (items[k].idx == items[k - 1].idx) {
+      int twice = (int)items[k].idx;
       free(items);
       return csk_err_set(e, CSPH_ERR_INPUT, "%s: set '%s' lists particle %d twice", owner_name,
-                         name, (int)items[k].idx);
+                         name, twice);
     }
   s->name = csk_arena_strdup(r->arena, name);
   s->owner_name = owner_name;

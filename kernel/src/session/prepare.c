@@ -39,10 +39,10 @@ static int create_one(csph_session *s, csk_inst *in) {
     return CSPH_OK;
   }
   in->phase = CSK_PHASE_CREATE;
+  in->created = 1; /* destroy runs from now on, also when create fails halfway */
   int rc = in->desc->create(&in->ctx, in->config, &in->state);
   in->phase = CSK_PHASE_NONE;
   if (rc != CSPH_OK) return hook_failed(s, in, "create", rc);
-  in->created = 1;
   return CSPH_OK;
 }
 

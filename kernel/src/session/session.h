@@ -52,7 +52,7 @@ struct csk_inst {
   double dt_stable;         /* from the stable_dt hook; INFINITY when none */
   double dt_chosen;         /* the step the instance asked for */
   int64_t cadence;          /* steps of the finest step between calls; 0: never stepped */
-  int created;
+  int created; /* create was called: destroy must be too */
   csk_phase phase;
   struct csph_sub handle;
   int n_calls;              /* step calls made */

@@ -1,0 +1,22 @@
+#!/bin/sh
+# Installs cardiosph from the build tree into a scratch prefix, builds the out-of-tree
+# plug-in against the installed package, and runs a scene with the installed command.
+set -eu
+build=$1
+src=$2
+work=$3
+rm -rf "$work"
+mkdir -p "$work"
+cmake --install "$build" --prefix "$work/prefix" >"$work/install.log"
+cmake -S "$src/tests/out_of_tree" -B "$work/oot" -DCMAKE_PREFIX_PATH="$work/prefix" >"$work/configure.log"
+cmake --build "$work/oot" >"$work/build.log"
+env -u CARDIOSPH_PLUGIN_PATH "$work/prefix/bin/cardiosph" run "$src/tests/out_of_tree/scene.yaml" \
+  --plugin-dir "$work/oot/plugins" --out "$work/out" --quiet
+# 8 mm^3 of box times weight 3
+total=$(sed -n 's/.*"sum.total": \([^,]*\),*/\1/p' "$work/out/summary.json")
+awk -v v="$total" 'BEGIN { d = v - 2.4e-8; exit !(d < 1e-20 && d > -1e-20) }' || {
+  echo "unexpected summary:"
+  cat "$work/out/summary.json"
+  exit 1
+}
+echo "out-of-tree plug-in built against the installed package and run: ok"
