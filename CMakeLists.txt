@@ -25,6 +25,8 @@ if(CSPH_WERROR)
   list(APPEND CSPH_WARNINGS -Werror)
 endif()
 add_compile_options(${CSPH_WARNINGS})
+# __FILE__ in messages reads kernel/src/..., not the path of this checkout.
+add_compile_options(-fmacro-prefix-map=${CMAKE_SOURCE_DIR}/=)
 if(CSPH_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

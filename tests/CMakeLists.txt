@@ -73,6 +73,10 @@ csph_unit_test(test_cli cli/test_cli.c)
 add_test(NAME plugin_symbols COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/plugin_symbols.sh ${CSPH_PLUGIN_BUILD_DIR})
 set_tests_properties(plugin_symbols PROPERTIES LABELS unit)
 
+add_test(NAME scenes_check COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/scenes_check.sh
+  $<TARGET_FILE:cardiosph_cli> ${CMAKE_SOURCE_DIR})
+set_tests_properties(scenes_check PROPERTIES LABELS unit)
+
 # Needs an install and a second CMake project: release build only.
 add_test(NAME out_of_tree_plugin
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree/run.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}

@@ -34,7 +34,9 @@ static void usage(FILE *out) {
 
 static int fail(csph_session *s, int status, const char *what) {
   const char *msg = csph_session_error(s);
-  fprintf(stderr, "cardiosph %s: %s\n", what, msg && *msg ? msg : "failed");
+  if (msg == NULL || *msg == '\0') msg = "failed";
+  /* Several problems (one per line, each with its place) go below a header line. */
+  fprintf(stderr, strchr(msg, '\n') ? "cardiosph %s:\n%s\n" : "cardiosph %s: %s\n", what, msg);
   return csph_exit_code(status);
 }
 
@@ -132,9 +134,16 @@ int main(int argc, char **argv) {
       rc = csph_session_report(s, stdout);
     } else if (rc == CSPH_OK) {
       rc = csph_session_run(s);
-      if (rc == CSPH_OK && !quiet) fprintf(stderr, "cardiosph run: done\n");
+      if (rc != CSPH_OK) {
+        code = fail(s, rc, cmd);
+        fprintf(stderr, "cardiosph run: what was written before the failure is in %s/\n",
+                csph_session_output_dir(s));
+      } else if (!quiet) {
+        fprintf(stderr, "cardiosph run: wrote %s/ (run.h5, run.xdmf, series.csv, summary.json)\n",
+                csph_session_output_dir(s));
+      }
     }
-    if (rc != CSPH_OK) code = fail(s, rc, cmd);
+    if (rc != CSPH_OK && code == 0) code = fail(s, rc, cmd);
   }
   csph_session_destroy(&s);
   return code;

@@ -52,6 +52,9 @@ CSPH_PUBLIC int csph_session_run(csph_session *s);
 /* What `cardiosph check` prints: particles, neighbours, steps, memory. */
 CSPH_PUBLIC int csph_session_report(csph_session *s, FILE *out);
 
+/* The folder a run writes to (after load), or NULL before. */
+CSPH_PUBLIC const char *csph_session_output_dir(csph_session *s);
+
 /* The last error's message (with file, line and column for scene errors), or "". */
 CSPH_PUBLIC const char *csph_session_error(const csph_session *s);
 /* 0 ok, 1 bad input, 2 numerical failure, 3 internal error: the command's exit code. */

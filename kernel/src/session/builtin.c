@@ -60,6 +60,9 @@ static const csph_param sph_params[] = {
      NULL, "Fewer neighbours than this makes K_i ill-conditioned."},
     {"max_condition", CSPH_P_REAL, offsetof(csk_sph_cfg, max_condition), "1e6", NULL, 1,
      INFINITY, NULL, "A 1-norm condition number of K_i above this makes it ill-conditioned."},
+    {"surface_sets", CSPH_P_STRINGS, offsetof(csk_sph_cfg, surface_sets), NULL, NULL, 0, 0, NULL,
+     "Sets given normals and areas at the start (written to the output), estimated where "
+     "the geometry has none; otherwise surfaces are made when a plug-in asks."},
     {NULL},
 };
 
@@ -92,6 +95,10 @@ static int sph_init(csph_ctx *ctx, void *state) {
   if (c->volumes == CSK_VOLUMES_SHEPARD && V && V->data) {
     CSPH_TRY(csk_sph_shepard(nb, V->data, &s->err));
     ctx->api->log(ctx, CSPH_LOG_INFO, "reference volumes replaced by Shepard volumes");
+  }
+  for (int k = 0; k < c->surface_sets.n; k++) {
+    csph_set set;
+    CSPH_TRY(ctx->api->set_get(ctx, c->surface_sets.v[k], CSPH_SET_SURFACE, &set));
   }
   return CSPH_OK;
 }

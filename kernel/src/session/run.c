@@ -35,6 +35,10 @@ static const char *output_dir(csph_session *s) {
   return csk_arena_printf(&s->arena, "out/%s", s->scene_name);
 }
 
+const char *csph_session_output_dir(csph_session *s) {
+  return s && s->state >= 1 ? output_dir(s) : NULL;
+}
+
 static int want_output_field(const csph_session *s, const csk_field *f) {
   if (!f->allocated || f->scope != CSPH_PER_PARTICLE) return 0;
   if (s->out.fields.n == 0) return 1;

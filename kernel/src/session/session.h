@@ -169,6 +169,7 @@ typedef struct csk_sph_cfg {
   int ill_conditioned; /* 0 error, 1 uncorrected */
   int64_t min_neighbours;
   double max_condition;
+  csph_strings surface_sets;
 } csk_sph_cfg;
 
 enum { CSK_VOLUMES_GEOMETRY = 0, CSK_VOLUMES_SHEPARD = 1 };

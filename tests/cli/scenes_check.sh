@@ -1,0 +1,14 @@
+#!/bin/sh
+# Every example scene passes `cardiosph check`.
+set -eu
+cli=$1
+src=$2
+status=0
+for scene in "$src"/scenes/*.yaml; do
+  if ! out=$(env -u CARDIOSPH_PLUGIN_PATH "$cli" check "$scene" --quiet 2>&1); then
+    echo "$scene fails check:"
+    echo "$out"
+    status=1
+  fi
+done
+exit $status
