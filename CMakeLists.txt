@@ -118,3 +118,8 @@ add_custom_target(docs
   COMMAND $<TARGET_FILE:cardiosph_cli> plugins --markdown > ${CMAKE_SOURCE_DIR}/docs/PLUGINS.md
   DEPENDS cardiosph_cli csph_all_plugins
   COMMENT "Regenerating docs/PLUGINS.md")
+
+# Benchmarks: bench/run_sph.sh builds and runs this one (not part of the tests).
+add_executable(bench_sph EXCLUDE_FROM_ALL bench/bench_sph.c)
+target_link_libraries(bench_sph PRIVATE csph_core)
+set_target_properties(bench_sph PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

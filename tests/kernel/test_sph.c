@@ -205,7 +205,7 @@ START_TEST(too_few_neighbours_detected) {
   csk_err e;
   csk_err_clear(&e);
   ck_assert_int_eq(csk_nbr_correct(nb, c.X, c.V, NULL, 10, 1e6, 0, &e), CSPH_ERR_INPUT);
-  ck_assert_ptr_nonnull(strstr(e.msg, "neighbours, condition"));
+  ck_assert_ptr_nonnull(strstr(e.msg, "particle 0 at (0, 0, 0) m with 6 neighbours"));
   csk_nbr_free(nb);
   cloud_free(&c);
 }

@@ -219,7 +219,8 @@ typedef struct csph_neighbours {
 typedef struct csph_corrected {
   const double *L;    /* 9 per particle, row-major */
   const double *g;    /* 3 per pair, in the pair order of the neighbour list */
-  const double *cond; /* per particle: 1-norm condition number of K_i */
+  const double *cond; /* per particle: 1-norm condition number of K_i; INFINITY where K_i
+                         was ill-conditioned (L_i = I there, under the fallback) */
 } csph_corrected;
 
 /* Which neighbourhood a plug-in wants. Zero fields take the scene's `sph` section. */

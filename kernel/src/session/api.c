@@ -206,8 +206,8 @@ static int api_corrected(csph_ctx *ctx, const csph_neighbours *pub, const csph_c
   if (!X || !X->data || !V || !V->data)
     return csk_inst_error(in, CSPH_ERR_INPUT,
                           "corrected gradients need the fields X and volume from a geometry");
-  int min_count = 4, fallback = 0;
-  double max_cond = 1e6;
+  int min_count = CSK_MIN_NEIGHBOURS, fallback = 0;
+  double max_cond = CSK_MAX_CONDITION;
   if (s->sph) {
     const csk_sph_cfg *c = s->sph->config;
     min_count = (int)c->min_neighbours;
@@ -217,8 +217,9 @@ static int api_corrected(csph_ctx *ctx, const csph_neighbours *pub, const csph_c
   CSPH_TRY(csk_nbr_correct(nb, X->data, V->data, s->reg.gid, min_count, max_cond, fallback,
                            &s->err));
   if (nb->n_uncorrected > 0)
-    fprintf(stderr, "warning: %d particle(s) keep the uncorrected kernel gradient "
-                    "(sph.ill_conditioned: uncorrected)\n",
+    api_log(ctx, CSPH_LOG_WARN,
+            "%d particle(s) keep the uncorrected kernel gradient (sph.ill_conditioned: "
+            "uncorrected)",
             (int)nb->n_uncorrected);
   *out = &nb->corr;
   return CSPH_OK;

@@ -56,10 +56,13 @@ static const csph_param sph_params[] = {
      0, "error|uncorrected",
      "What to do where the gradient correction K_i is singular or ill-conditioned: stop, or "
      "keep the plain kernel gradient there (with a warning)."},
-    {"min_neighbours", CSPH_P_INT, offsetof(csk_sph_cfg, min_neighbours), "4", NULL, 0, 1000,
+    {"min_neighbours", CSPH_P_INT, offsetof(csk_sph_cfg, min_neighbours),
+     CSK_XSTR(CSK_MIN_NEIGHBOURS), NULL, 0, 1000,
      NULL, "Fewer neighbours than this makes K_i ill-conditioned."},
-    {"max_condition", CSPH_P_REAL, offsetof(csk_sph_cfg, max_condition), "1e6", NULL, 1,
-     INFINITY, NULL, "A 1-norm condition number of K_i above this makes it ill-conditioned."},
+    {"max_condition", CSPH_P_REAL, offsetof(csk_sph_cfg, max_condition),
+     CSK_XSTR(CSK_MAX_CONDITION), NULL, 1, INFINITY, NULL,
+     "A 1-norm condition number of K_i above this makes it ill-conditioned (sound clouds stay "
+     "below a few hundred)."},
     {"surface_sets", CSPH_P_STRINGS, offsetof(csk_sph_cfg, surface_sets), NULL, NULL, 0, 0, NULL,
      "Sets given normals and areas at the start (written to the output), estimated where "
      "the geometry has none; otherwise surfaces are made when a plug-in asks."},

@@ -172,6 +172,14 @@ typedef struct csk_sph_cfg {
   csph_strings surface_sets;
 } csk_sph_cfg;
 
+/* Defaults of the corrected-gradient checks, also used without an `sph` section. The
+   worst K_i on the example clouds has a condition number of about 400 (random fill, 15
+   neighbours); coplanar or too few neighbours give infinity. */
+#define CSK_MIN_NEIGHBOURS 4
+#define CSK_MAX_CONDITION 1e4
+#define CSK_XSTR(x) CSK_STR(x)
+#define CSK_STR(x) #x
+
 enum { CSK_VOLUMES_GEOMETRY = 0, CSK_VOLUMES_SHEPARD = 1 };
 enum { CSK_SURFACES_GEOMETRY = 0, CSK_SURFACES_INDICATOR = 1 };
 

@@ -360,7 +360,7 @@ int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const 
                      (long long)pairs);
     goto fail;
   }
-  csph_index coincide_i = -1, coincide_j = -1;
+  csph_index coincide_i = -1;
 #pragma omp parallel for schedule(dynamic, 64)
   for (csph_index i = 0; i < n; i++) {
     int c[3];
@@ -383,11 +383,8 @@ int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const 
             }
             if (!pair_in(R, fixed, fixed_support, i, j, d2)) continue;
             if (d2 == 0.0) {
-#pragma omp critical(csk_coincide)
-              {
-                coincide_i = i;
-                coincide_j = j;
-              }
+#pragma omp atomic write
+              coincide_i = i;
             }
             nb->j[q] = j;
             nb->r[q] = sqrt(d2);
@@ -400,7 +397,9 @@ int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const 
   }
   grid_free(&g);
   if (coincide_i >= 0) {
-    csph_index a = coincide_i, b = coincide_j;
+    csph_index a = coincide_i, b = a;
+    for (int64_t p = nb->offset[a]; p < nb->offset[a + 1]; p++)
+      if (nb->r[p] == 0.0) b = nb->j[p];
     rc = csk_err_set(e, CSPH_ERR_INPUT,
                      "particles %lld and %lld coincide at (%g, %g, %g) m: remove duplicates "
                      "from the cloud",
@@ -517,11 +516,9 @@ int csk_nbr_correct(csk_nbr *nb, const double *X, const double *V, const csph_gi
     int ill = c < min_count || !(det > 0) || !(cond <= max_cond);
     if (ill) {
       for (int a = 0; a < 9; a++) L[a] = (a % 4 == 0) ? 1.0 : 0.0;
-#pragma omp critical(csk_bad)
-      {
-        if (n_bad < SHOW) bad[n_bad] = i;
-        n_bad++;
-      }
+      cond = INFINITY; /* marks the particle for the report below */
+#pragma omp atomic
+      n_bad++;
     }
     memcpy(nb->L + 9 * i, L, sizeof L);
     nb->cond[i] = cond;
@@ -531,15 +528,18 @@ int csk_nbr_correct(csk_nbr *nb, const double *X, const double *V, const csph_gi
         nb->g[3 * p + a] = L[3 * a] * gw[0] + L[3 * a + 1] * gw[1] + L[3 * a + 2] * gw[2];
     }
   }
+  /* The first ill-conditioned particles by index, whatever the thread order. */
+  int shown = 0;
+  for (csph_index i = 0; i < n && shown < SHOW && n_bad > 0; i++)
+    if (!isfinite(nb->cond[i])) bad[shown++] = i;
   if (n_bad > 0 && !fallback) {
     csk_buf b;
     csk_buf_init(&b);
-    int shown = n_bad < SHOW ? n_bad : SHOW;
     for (int k = 0; k < shown; k++) {
       csph_index i = bad[k];
-      csk_buf_printf(&b, "%s particle %lld at (%g, %g, %g) m: %lld neighbours, condition %.3g",
+      csk_buf_printf(&b, "%s particle %lld at (%g, %g, %g) m with %lld neighbours",
                      k ? ";" : "", (long long)(gid ? gid[i] : i), X[3 * i], X[3 * i + 1],
-                     X[3 * i + 2], (long long)(nb->offset[i + 1] - nb->offset[i]), nb->cond[i]);
+                     X[3 * i + 2], (long long)(nb->offset[i + 1] - nb->offset[i]));
     }
     int rc = csk_err_set(e, CSPH_ERR_INPUT,
                          "corrected gradients: K_i is singular or ill-conditioned at %d "
