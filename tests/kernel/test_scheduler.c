@@ -143,6 +143,23 @@ START_TEST(cycle_uses_previous_step) {
 }
 END_TEST
 
+START_TEST(cycle_broken_inside_the_cycle) {
+  /* c reads a but is not in the cycle a <-> b; listed first, it must still wait for a. */
+  tu_run r = tu_scene("time: {end: 3 ms, dt: 1 ms}\n"
+                      "c: {plugin: test/cycle_c}\n"
+                      "b: {plugin: test/cycle_b}\na: {plugin: test/cycle_a}\n",
+                      NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  ck_assert_str_eq(r.s->order[0]->name, "b"); /* the cycle breaks at its first in the scene */
+  ck_assert_str_eq(r.s->order[1]->name, "a");
+  ck_assert_str_eq(r.s->order[2]->name, "c");
+  ck_assert_double_eq(global(r.s, "b"), 5);
+  ck_assert_double_eq(global(r.s, "a"), 6);
+  ck_assert_double_eq(global(r.s, "c"), 7); /* this step's a */
+  tu_done(&r);
+}
+END_TEST
+
 START_TEST(steps_cover_end_time) {
   tu_run r = tu_scene("time: {end: 10.5 ms, dt: 1 ms}\na: {plugin: test/counter_a}\n", NULL, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
@@ -165,6 +182,7 @@ static Suite *scheduler_suite(void) {
   tcase_add_test(tc, dt_on_non_stepping_plugin);
   tcase_add_test(tc, order_follows_dependencies);
   tcase_add_test(tc, cycle_uses_previous_step);
+  tcase_add_test(tc, cycle_broken_inside_the_cycle);
   tcase_add_test(tc, steps_cover_end_time);
   suite_add_tcase(s, tc);
   return s;

@@ -1,13 +1,17 @@
 /*
  * Two plug-ins that need each other (built as test/cycle_a and test/cycle_b): each step
  * sets its own global to the other's plus one, so the values show the order and the lag.
+ * test/cycle_c reads a without being read: downstream of the cycle, not in it.
  */
 #include <stdlib.h>
 
 #include <cardiosph/plugin.h>
 
-#ifdef CYCLE_B
+#if defined(CYCLE_B)
 #define MINE "b"
+#define OTHER "a"
+#elif defined(CYCLE_C)
+#define MINE "c"
 #define OTHER "a"
 #else
 #define MINE "a"

@@ -59,6 +59,24 @@ static int init_tree(csph_session *s, csk_inst *top) {
   return CSPH_OK;
 }
 
+/* Whether `to` is reachable from `from` along edges between instances not yet placed. */
+static int reaches(const unsigned char *edge, const unsigned char *done, int n, int from, int to,
+                   unsigned char *seen) {
+  memset(seen, 0, (size_t)n);
+  int stack[256], top = 0;
+  stack[top++] = from;
+  while (top > 0) {
+    int q = stack[--top];
+    for (int r = 0; r < n; r++) {
+      if (!edge[q * n + r] || done[r] || seen[r]) continue;
+      if (r == to) return 1;
+      seen[r] = 1;
+      if (top < 256) stack[top++] = r;
+    }
+  }
+  return 0;
+}
+
 static int build_order(csph_session *s) {
   int n = 0;
   for (int i = 0; i < s->n_inst; i++) n += s->inst[i]->parent == NULL;
@@ -66,7 +84,8 @@ static int build_order(csph_session *s) {
   csk_inst **nodes = csk_arena_alloc(&s->arena, sizeof *nodes * (size_t)(n ? n : 1));
   unsigned char *edge = csk_arena_alloc(&s->arena, (size_t)(n ? n : 1) * (size_t)(n ? n : 1));
   unsigned char *done = csk_arena_alloc(&s->arena, (size_t)(n ? n : 1));
-  if (!s->order || !nodes || !edge || !done) return CSPH_ERR_NOMEM;
+  unsigned char *seen = csk_arena_alloc(&s->arena, (size_t)(n ? n : 1));
+  if (!s->order || !nodes || !edge || !done || !seen) return CSPH_ERR_NOMEM;
   int k = 0;
   for (int i = 0; i < s->n_inst; i++)
     if (s->inst[i]->parent == NULL) nodes[k++] = s->inst[i];
@@ -95,14 +114,23 @@ static int build_order(csph_session *s) {
       if (ready && (pick < 0 || nodes[q]->order_key < nodes[pick]->order_key)) pick = q;
     }
     if (pick < 0) {
+      /* Only cycles remain ahead: break one at its first instance in scene order. */
       cycle = 1;
       for (int q = 0; q < n; q++)
-        if (!done[q] && (pick < 0 || nodes[q]->order_key < nodes[pick]->order_key)) pick = q;
+        if (!done[q] && (pick < 0 || nodes[q]->order_key < nodes[pick]->order_key) &&
+            reaches(edge, done, n, q, q, seen))
+          pick = q;
     }
-    if (cycle && !s->quiet)
-      fprintf(stderr, "[kernel] %s is in a dependency cycle: it runs first and reads what "
-                      "the others of the cycle provide as it was after the previous step\n",
-              nodes[pick]->label);
+    if (cycle && !s->quiet) {
+      fprintf(stderr, "[kernel] dependency cycle: %s runs first and reads, as they were after "
+                      "the previous step, the fields of",
+              nodes[pick]->name);
+      for (int q = 0; q < n; q++)
+        if (q != pick && !done[q] && reaches(edge, done, n, pick, q, seen) &&
+            reaches(edge, done, n, q, pick, seen))
+          fprintf(stderr, " %s", nodes[q]->name);
+      fputc('\n', stderr);
+    }
     done[pick] = 1;
     s->order[placed] = nodes[pick];
   }

@@ -240,6 +240,43 @@ static int pair_in(const double *R, int fixed, double Rfix, csph_index i, csph_i
   return d2 < Rij * Rij;
 }
 
+/* Visits the 27 cells around particle i and counts its neighbours; with j_out and r_out,
+   also writes them (unsorted). Sets *coincide when a neighbour sits on i. */
+static int64_t scan_block(const grid *g, const double *X, const double *R, int fixed,
+                          double Rfix, csph_index i, csph_index *j_out, double *r_out,
+                          int *coincide) {
+  int c[3];
+  cell_coords(g, X + 3 * i, c);
+  int64_t q = 0;
+  for (int z = c[2] - 1; z <= c[2] + 1; z++) {
+    if (z < 0 || z >= g->dims[2]) continue;
+    for (int y = c[1] - 1; y <= c[1] + 1; y++) {
+      if (y < 0 || y >= g->dims[1]) continue;
+      for (int x = c[0] - 1; x <= c[0] + 1; x++) {
+        if (x < 0 || x >= g->dims[0]) continue;
+        int64_t id = cell_id(g, x, y, z);
+        for (int64_t p = g->start[id]; p < g->start[id + 1]; p++) {
+          csph_index j = g->items[p];
+          if (j == i) continue;
+          double d2 = 0;
+          for (int a = 0; a < 3; a++) {
+            double dx = X[3 * j + a] - X[3 * i + a];
+            d2 += dx * dx;
+          }
+          if (!pair_in(R, fixed, Rfix, i, j, d2)) continue;
+          if (j_out) {
+            j_out[q] = j;
+            r_out[q] = sqrt(d2);
+            if (d2 == 0.0) *coincide = 1;
+          }
+          q++;
+        }
+      }
+    }
+  }
+  return q;
+}
+
 static void sort_list(csph_index *j, double *r, int64_t n) {
   for (int64_t a = 1; a < n; a++) {
     csph_index kj = j[a];
@@ -293,7 +330,8 @@ int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const 
     double vol = 1;
     for (int a = 0; a < 3; a++) vol *= fmax(hi[a] - lo[a], 1e-12);
     double est = cbrt(3.0 * target * vol / (4.0 * CSK_PI * (n ? n : 1)));
-    CSK_TRY(e, grid_build(&g, X, n, est, e));
+    rc = grid_build(&g, X, n, est, e);
+    if (rc != CSPH_OK) goto fail;
     int oom = 0;
 #pragma omp parallel
     {
@@ -317,32 +355,8 @@ int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const 
   if (rc != CSPH_OK) goto fail;
   const double *R = nb->support;
 #pragma omp parallel for schedule(dynamic, 64)
-  for (csph_index i = 0; i < n; i++) {
-    int c[3];
-    cell_coords(&g, X + 3 * i, c);
-    int64_t count = 0;
-    for (int z = c[2] - 1; z <= c[2] + 1; z++) {
-      if (z < 0 || z >= g.dims[2]) continue;
-      for (int y = c[1] - 1; y <= c[1] + 1; y++) {
-        if (y < 0 || y >= g.dims[1]) continue;
-        for (int x = c[0] - 1; x <= c[0] + 1; x++) {
-          if (x < 0 || x >= g.dims[0]) continue;
-          int64_t id = cell_id(&g, x, y, z);
-          for (int64_t p = g.start[id]; p < g.start[id + 1]; p++) {
-            csph_index j = g.items[p];
-            if (j == i) continue;
-            double d2 = 0;
-            for (int a = 0; a < 3; a++) {
-              double dx = X[3 * j + a] - X[3 * i + a];
-              d2 += dx * dx;
-            }
-            if (pair_in(R, fixed, fixed_support, i, j, d2)) count++;
-          }
-        }
-      }
-    }
-    nb->offset[i + 1] = count;
-  }
+  for (csph_index i = 0; i < n; i++)
+    nb->offset[i + 1] = scan_block(&g, X, R, fixed, fixed_support, i, NULL, NULL, NULL);
   for (csph_index i = 0; i < n; i++) nb->offset[i + 1] += nb->offset[i];
   int64_t pairs = nb->offset[n];
   size_t np = (size_t)(pairs ? pairs : 1);
@@ -363,37 +377,14 @@ int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const 
   csph_index coincide_i = -1;
 #pragma omp parallel for schedule(dynamic, 64)
   for (csph_index i = 0; i < n; i++) {
-    int c[3];
-    cell_coords(&g, X + 3 * i, c);
-    int64_t q = nb->offset[i];
-    for (int z = c[2] - 1; z <= c[2] + 1; z++) {
-      if (z < 0 || z >= g.dims[2]) continue;
-      for (int y = c[1] - 1; y <= c[1] + 1; y++) {
-        if (y < 0 || y >= g.dims[1]) continue;
-        for (int x = c[0] - 1; x <= c[0] + 1; x++) {
-          if (x < 0 || x >= g.dims[0]) continue;
-          int64_t id = cell_id(&g, x, y, z);
-          for (int64_t p = g.start[id]; p < g.start[id + 1]; p++) {
-            csph_index j = g.items[p];
-            if (j == i) continue;
-            double d2 = 0;
-            for (int a = 0; a < 3; a++) {
-              double dx = X[3 * j + a] - X[3 * i + a];
-              d2 += dx * dx;
-            }
-            if (!pair_in(R, fixed, fixed_support, i, j, d2)) continue;
-            if (d2 == 0.0) {
+    int64_t o = nb->offset[i];
+    int coincide = 0;
+    scan_block(&g, X, R, fixed, fixed_support, i, nb->j + o, nb->r + o, &coincide);
+    sort_list(nb->j + o, nb->r + o, nb->offset[i + 1] - o);
+    if (coincide) {
 #pragma omp atomic write
-              coincide_i = i;
-            }
-            nb->j[q] = j;
-            nb->r[q] = sqrt(d2);
-            q++;
-          }
-        }
-      }
+      coincide_i = i;
     }
-    sort_list(nb->j + nb->offset[i], nb->r + nb->offset[i], nb->offset[i + 1] - nb->offset[i]);
   }
   grid_free(&g);
   if (coincide_i >= 0) {
