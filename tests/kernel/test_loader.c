@@ -161,6 +161,13 @@ START_TEST(descriptor_checks) {
   d.provides = NULL;
   d.iface = &d;
   ck_assert_int_eq(csk_loader_check_desc(&d, "x.so", &e), CSPH_ERR_ABI);
+  d.iface = NULL;
+  static const csph_param reserved[] = {{"dt", CSPH_P_REAL, 0, "1 s", "s"}, {NULL}};
+  d.params = reserved;
+  d.config_size = sizeof(double);
+  csk_err_clear(&e);
+  ck_assert_int_eq(csk_loader_check_desc(&d, "x.so", &e), CSPH_ERR_ABI);
+  ck_assert_ptr_nonnull(strstr(e.msg, "parameter name 'dt' is reserved"));
 }
 END_TEST
 

@@ -261,6 +261,25 @@ START_TEST(isolated_particle_named) {
 }
 END_TEST
 
+START_TEST(names_are_checked) {
+  tu_run r = tu_scene("scene: ../up\ngeometry: {plugin: geometry/box}\n", NULL, 0);
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "the scene name '../up' must use letters, digits");
+  tu_done(&r);
+  r = tu_scene("geometry: {plugin: geometry/box}\nprobes:\n  'a b': [0, 0, 0]\n", NULL, 0);
+  tu_assert_error_has(r.s, "probe name 'a b' must use letters, digits");
+  tu_done(&r);
+  const char *csv = tu_write("tags.csv", "x,y,z,volume,tags\n0,0,0,1,1\n");
+  char scene[512];
+  snprintf(scene, sizeof scene,
+           "geometry: {plugin: geometry/point_cloud, file: %s, tag_names: ['left/side']}\n", csv);
+  r = tu_scene(scene, NULL, 0);
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "particle set name 'left/side' must use letters, digits");
+  tu_done(&r);
+}
+END_TEST
+
 static Suite *session_suite(void) {
   Suite *s = suite_create("session");
   TCase *tc = tcase_create("scenes");
@@ -277,6 +296,7 @@ static Suite *session_suite(void) {
   tcase_add_test(tc, probes_pick_nearest_particle);
   tcase_add_test(tc, volumes_must_be_positive);
   tcase_add_test(tc, isolated_particle_named);
+  tcase_add_test(tc, names_are_checked);
   suite_add_tcase(s, tc);
   return s;
 }

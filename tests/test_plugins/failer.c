@@ -11,15 +11,15 @@
 typedef struct cfg {
   int mode;
   int64_t at_step, particle;
-  double dt;
+  double stable;
 } cfg;
 
 static const csph_param params[] = {
     {"mode", CSPH_P_CHOICE, offsetof(cfg, mode), "nan", NULL, 0, 0, "nan|error", "how to fail"},
     {"at_step", CSPH_P_INT, offsetof(cfg, at_step), "5", NULL, 0, 1e9, NULL, "when"},
     {"particle", CSPH_P_INT, offsetof(cfg, particle), "3", NULL, 0, 1e9, NULL, "where"},
-    {"dt", CSPH_P_REAL, offsetof(cfg, dt), "1 ms", "s", 0, INFINITY, NULL, "its stable step",
-     CSPH_PF_MIN_OPEN},
+    {"stable", CSPH_P_REAL, offsetof(cfg, stable), "1 ms", "s", 0, INFINITY, NULL,
+     "its stable step", CSPH_PF_MIN_OPEN},
     {NULL},
 };
 
@@ -69,7 +69,7 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
 
 static int stable_dt(csph_ctx *ctx, void *st, double *dt) {
   (void)ctx;
-  *dt = ((state *)st)->c.dt;
+  *dt = ((state *)st)->c.stable;
   return CSPH_OK;
 }
 

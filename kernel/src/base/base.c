@@ -2,6 +2,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "base/base.h"
 
+#include <ctype.h>
 #include <errno.h>
 #include <math.h>
 #include <stdlib.h>
@@ -218,6 +219,13 @@ void csk_json_number(csk_buf *b, double v) {
 }
 
 /* ---- text -------------------------------------------------------------------------- */
+
+int csk_valid_name(const char *s) {
+  if (s == NULL || *s == '\0' || *s == '.' || strlen(s) > 128) return 0;
+  for (const char *p = s; *p; p++)
+    if (!(isalnum((unsigned char)*p) || *p == '_' || *p == '-' || *p == '.')) return 0;
+  return 1;
+}
 
 size_t csk_edit_distance(const char *a, const char *b) {
   /* Damerau-Levenshtein (optimal string alignment) on short names. */

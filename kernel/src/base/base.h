@@ -83,6 +83,9 @@ void csk_json_string(csk_buf *b, const char *s);
 void csk_json_number(csk_buf *b, double v); /* shortest round-trip form; NaN/inf: null */
 
 /* ---- text -------------------------------------------------------------------------- */
+/* Names that become HDF5 paths, XDMF attributes, CSV columns or folders (fields, sets,
+   probes, instances, scenes): letters, digits, '_', '-' and '.', not starting with '.'. */
+int csk_valid_name(const char *s);
 size_t csk_edit_distance(const char *a, const char *b);
 /* The candidate closest to `word`, or NULL when none is close enough to suggest. */
 const char *csk_suggest(const char *word, const char *const *candidates, size_t n);

@@ -108,9 +108,11 @@ int csk_loader_is_path(const char *ref) {
 static int check_fields(const csph_field_spec *t, const char *what, const char *file,
                         csk_err *e) {
   for (const csph_field_spec *f = t; f && f->name; f++) {
-    if (!*f->name)
-      return csk_err_set(e, CSPH_ERR_ABI, "plug-in file '%s': a %s field has an empty name", file,
-                         what);
+    if (!csk_valid_name(f->name))
+      return csk_err_set(e, CSPH_ERR_ABI,
+                         "plug-in file '%s': %s field name '%s' must use letters, digits, '_', "
+                         "'-' or '.'",
+                         file, what, f->name);
     if (f->elem < CSPH_SCALAR || f->elem > CSPH_FLAG8)
       return csk_err_set(e, CSPH_ERR_ABI,
                          "plug-in file '%s': %s field '%s' has an unknown element type %d", file,
@@ -157,6 +159,11 @@ int csk_loader_check_desc(const csph_plugin *d, const char *file, csk_err *e) {
                        file);
   CSK_TRY(e, check_fields(d->provides, "provided", file, e));
   CSK_TRY(e, check_fields(d->requires, "required", file, e));
+  for (const csph_param *p = d->params; p && p->name; p++)
+    if (strcmp(p->name, "plugin") == 0 || strcmp(p->name, "dt") == 0)
+      return csk_err_set(e, CSPH_ERR_ABI,
+                         "plug-in %s (%s): parameter name '%s' is reserved by the kernel", d->name,
+                         file, p->name);
   CSK_TRY(e, csk_params_check_table(d->params, d->config_size, d->name, e));
   return CSPH_OK;
 }

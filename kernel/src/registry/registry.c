@@ -250,8 +250,10 @@ static int cmp_item(const void *a, const void *b) {
 int csk_reg_set_define(csk_reg *r, const char *owner_name, const char *name, csph_index n,
                        const csph_index *index, const double *normal, const double *area,
                        csk_err *e) {
-  if (name == NULL || !*name)
-    return csk_err_set(e, CSPH_ERR_INPUT, "%s: a particle set needs a name", owner_name);
+  if (!csk_valid_name(name))
+    return csk_err_set(e, CSPH_ERR_INPUT,
+                       "%s: particle set name '%s' must use letters, digits, '_', '-' or '.'",
+                       owner_name, name ? name : "");
   csk_pset *old = csk_reg_set_find(r, name);
   if (old)
     return csk_err_set(e, CSPH_ERR_INPUT, "particle set '%s' is defined by both %s and %s",

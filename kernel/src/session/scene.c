@@ -152,6 +152,8 @@ char *csk_plugins_json(csph_session *s) {
 static int load_instance(csph_session *s, loading *ld, const csk_ynode *key,
                          const csk_ynode *map) {
   const char *name = key->scalar;
+  if (!csk_valid_name(name))
+    return mark_error(s, key, "section name '%s' must use letters, digits, '_', '-' or '.'", name);
   if (map->type != CSK_Y_MAP) {
     const char *sug = csk_suggest(name, (const char *const *)kernel_sections, 6);
     if (sug)
@@ -230,6 +232,11 @@ static int load_probes(csph_session *s, loading *ld, const csk_ynode *node) {
     csk_probe *p = &s->probes[s->n_probes];
     p->name = node->keys[i]->scalar;
     p->where = node->keys[i];
+    if (!csk_valid_name(p->name)) {
+      rc = mark_error(s, p->where, "probe name '%s' must use letters, digits, '_', '-' or '.'",
+                      p->name);
+      continue;
+    }
     const csk_ynode *v = node->items[i];
     const csk_ynode *map = v;
     if (v->type == CSK_Y_SEQ) {
@@ -309,15 +316,19 @@ int csk_scene_load(csph_session *s, const char *path) {
   const csk_ynode *name = csk_ymap_get(s->root, "scene");
   if (name && name->type != CSK_Y_SCALAR) mark_error(s, name, "scene: expected a name");
   s->scene_name = name && name->type == CSK_Y_SCALAR ? name->scalar : stem_of(&s->arena, path);
+  if (!csk_valid_name(s->scene_name))
+    mark_error(s, name, "the scene name '%s' must use letters, digits, '_', '-' or '.' (it names "
+                        "the output folder); set `scene:`",
+               s->scene_name);
   const csk_ynode *desc = csk_ymap_get(s->root, "description");
   if (desc && desc->type != CSK_Y_SCALAR) mark_error(s, desc, "description: expected text");
   s->description = desc && desc->type == CSK_Y_SCALAR ? desc->scalar : "";
 
   loading ld = {s, NULL};
   csk_params_env env = params_env(&ld);
-  csk_params_fill(&env, "time", "the kernel", csk_time_params, csk_ymap_get(s->root, "time"),
-                  NULL, &s->time);
-  csk_params_fill(&env, "output", "the kernel", csk_output_params,
+  csk_params_fill(&env, "time", "time", csk_time_params, csk_ymap_get(s->root, "time"), NULL,
+                  &s->time);
+  csk_params_fill(&env, "output", "output", csk_output_params,
                   csk_ymap_get(s->root, "output"), NULL, &s->out);
 
   CSK_TRY(&s->err, csk_loader_init(&s->loader, &s->arena, s->plugin_dirs, s->n_plugin_dirs,
