@@ -9,8 +9,9 @@
  * A plug-in never links against the kernel: it calls the kernel only through the
  * csph_api function table reachable from the csph_ctx handed to every hook.
  *
- * ABI policy: within one CSPH_ABI_VERSION, structures and the csph_api table only grow
- * at their end. A plug-in that uses a csph_api slot added later checks api->size first.
+ * ABI policy: any change to a type or structure in this header bumps CSPH_ABI_VERSION,
+ * with one exception: new slots may be appended to csph_api, whose `size` a plug-in checks
+ * before it uses a slot newer than the kernels it must run on.
  *
  * Units: every value crossing this interface is in SI (m, s, kg, Pa, m^3, ...).
  */
@@ -146,7 +147,8 @@ enum {
   /* On a provided field: provided on demand only. It is allocated only when another
      plug-in requires it or the output asks for it; otherwise the provider gets a NULL
      view and skips it. A regular provider of the same field takes precedence.
-     On a required field: used if some plug-in provides it; a NULL view otherwise. */
+     On a required field: used when it exists (a regular provider, or an on-demand one
+     that something else asked for); a NULL view otherwise. It asks for nothing itself. */
   CSPH_FF_OPTIONAL = 1u << 0
 };
 

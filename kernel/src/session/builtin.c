@@ -15,7 +15,8 @@ const csph_param csk_time_params[] = {
      "Finest time step. 0 takes the smallest step the plug-ins ask for; a value above a "
      "plug-in's stability limit is refused."},
     {"check_every", CSPH_P_INT, offsetof(csk_time_cfg, check_every), "100", NULL, 1, 1e12,
-     NULL, "Steps between scans of the changing fields for NaN or infinity."},
+     NULL, "Steps between scans of the changing fields for NaN or infinity (they are also "
+     "scanned before every output)."},
     {NULL},
 };
 

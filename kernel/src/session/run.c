@@ -228,11 +228,12 @@ int csk_run(csph_session *s) {
     s->step++;
     s->t = (double)s->step * s->dt;
     int last = s->step == s->n_steps;
-    if (s->step % s->time.check_every == 0 || last) rc = check_finite(s);
-    if (rc == CSPH_OK && ((s->out_every && s->step % s->out_every == 0) || last))
-      rc = write_state(s);
-    if (rc == CSPH_OK && ((s->series_every && s->step % s->series_every == 0) || last))
-      rc = write_series(s);
+    int state_due = (s->out_every && s->step % s->out_every == 0) || last;
+    int series_due = (s->series_every && s->step % s->series_every == 0) || last;
+    /* Scanned before anything is written, so that no output step holds a NaN. */
+    if (s->step % s->time.check_every == 0 || state_due || series_due) rc = check_finite(s);
+    if (rc == CSPH_OK && state_due) rc = write_state(s);
+    if (rc == CSPH_OK && series_due) rc = write_series(s);
     progress(s, &last_print, 0);
   }
   if (rc == CSPH_OK) {
