@@ -136,8 +136,9 @@ int main(int argc, char **argv) {
       rc = csph_session_run(s);
       if (rc != CSPH_OK) {
         code = fail(s, rc, cmd);
-        fprintf(stderr, "cardiosph run: what was written before the failure is in %s/\n",
-                csph_session_output_dir(s));
+        if (rc == CSPH_ERR_NUMERIC) /* the output was open: what it holds is valid */
+          fprintf(stderr, "cardiosph run: what was written before the failure is in %s/\n",
+                  csph_session_output_dir(s));
       } else if (!quiet) {
         fprintf(stderr, "cardiosph run: wrote %s/ (run.h5, run.xdmf, series.csv, summary.json)\n",
                 csph_session_output_dir(s));

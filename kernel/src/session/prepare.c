@@ -213,7 +213,15 @@ static int schedule(csph_session *s) {
       return csk_err_set(&s->err, CSPH_ERR_INPUT,
                          "no plug-in sets a time step and time.dt is 0: set time.dt");
     s->dt = finest;
-    s->n_steps = (int64_t)ceil(s->time.end / s->dt - 1e-9);
+    double steps = ceil(s->time.end / s->dt - 1e-9);
+    if (!(steps <= 1e15)) {
+      csk_fmt_seconds(a, sizeof a, s->dt);
+      return csk_err_set(&s->err, CSPH_ERR_INPUT,
+                         "time.end / dt = %.3g steps of %s (from %s): too many; shorten "
+                         "time.end or enlarge the step",
+                         steps, a, s->dt_from);
+    }
+    s->n_steps = (int64_t)steps;
   }
   for (int k = 0; k < s->n_order; k++) {
     csk_inst *in = s->order[k];

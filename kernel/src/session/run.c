@@ -246,8 +246,11 @@ int csk_run(csph_session *s) {
   csk_err_clear(&close_err);
   int crc = csk_out_close(&s->output, &close_err);
   if (rc == CSPH_OK && crc != CSPH_OK) rc = csk_err_set(&s->err, crc, "%s", close_err.msg);
-  int src = csk_write_summary(s, rc);
-  if (rc == CSPH_OK) rc = src;
+  /* A failure keeps its own message; the summary's problem is reported only on success. */
+  if (rc == CSPH_OK) return csk_write_summary(s, rc);
+  csk_err saved = s->err;
+  csk_write_summary(s, rc);
+  s->err = saved;
   return rc;
 }
 
