@@ -243,6 +243,65 @@ START_TEST(table_checks) {
 }
 END_TEST
 
+typedef struct region {
+  double centre[3], radius;
+} region;
+
+typedef struct list_cfg {
+  csph_list regions;
+} list_cfg;
+
+static const csph_param region_table[] = {
+    {"centre", CSPH_P_VEC3, offsetof(region, centre), NULL, "m", 0, 0, NULL, "centre",
+     CSPH_PF_REQUIRED},
+    {"radius", CSPH_P_REAL, offsetof(region, radius), "1 mm", "m", 0, 1, NULL, "radius",
+     CSPH_PF_MIN_OPEN},
+    {NULL},
+};
+
+static const csph_param list_table[] = {
+    {"regions", CSPH_P_LIST, offsetof(list_cfg, regions), "[]", NULL, 0, 0, NULL, "regions", 0,
+     region_table, sizeof(region)},
+    {NULL},
+};
+
+static int fill_list(const char *yaml, list_cfg *c, csk_arena *a, csk_err *e) {
+  csk_err_clear(e);
+  csk_ynode *root;
+  ck_assert_int_eq(csk_yaml_parse(a, "l.yaml", yaml, strlen(yaml), &root, e), CSPH_OK);
+  csk_params_env env = {a, e, NULL, NULL, NULL, NULL};
+  memset(c, 0, sizeof *c);
+  return csk_params_fill(&env, "ep", "test/list", list_table, csk_ymap_get(root, "ep"), NULL, c);
+}
+
+START_TEST(list_of_tables) {
+  csk_arena a = {0};
+  csk_err e;
+  list_cfg c;
+  ck_assert_int_eq(csk_params_check_table(list_table, sizeof c, "test/list", &e), CSPH_OK);
+  ck_assert_int_eq(fill_list("ep:\n  regions:\n    - {centre: [1 mm, 0, 0]}\n"
+                             "    - {centre: [0, 2 mm, 0], radius: 3 mm}\n",
+                             &c, &a, &e),
+                   CSPH_OK);
+  ck_assert_int_eq(c.regions.n, 2);
+  const region *r = c.regions.items;
+  ck_assert_double_eq_tol(r[0].centre[0], 1e-3, 1e-18);
+  ck_assert_double_eq_tol(r[0].radius, 1e-3, 1e-18); /* the item's default */
+  ck_assert_double_eq_tol(r[1].radius, 3e-3, 1e-18);
+  ck_assert_int_eq(fill_list("ep: {}\n", &c, &a, &e), CSPH_OK); /* default: empty */
+  ck_assert_int_eq(c.regions.n, 0);
+  ck_assert_int_eq(fill_list("ep:\n  regions:\n    - {centre: [0, 0, 0]}\n    - {radius: 2 m}\n",
+                             &c, &a, &e),
+                   CSPH_ERR_INPUT);
+  ck_assert_msg(strstr(e.msg, "l.yaml:4:16: ep.regions[1].radius: 2 m is out of range") &&
+                    strstr(e.msg, "ep.regions[1].centre: missing required value"),
+                "%s", e.msg);
+  ck_assert_int_eq(fill_list("ep:\n  regions: {centre: [0, 0, 0]}\n", &c, &a, &e), CSPH_ERR_INPUT);
+  ck_assert_ptr_nonnull(strstr(e.msg, "expected a list of mappings"));
+  csk_arena_free(&a);
+}
+END_TEST
+
 static Suite *yaml_suite(void) {
   Suite *s = suite_create("yaml");
   TCase *tc = tcase_create("tree");
@@ -267,6 +326,7 @@ static Suite *params_suite(void) {
   tcase_add_test(tc, vec3_mixed_units);
   tcase_add_test(tc, every_problem_reported);
   tcase_add_test(tc, table_checks);
+  tcase_add_test(tc, list_of_tables);
   suite_add_tcase(s, tc);
   return s;
 }

@@ -102,7 +102,8 @@ typedef struct csph_param {
   const char *name;
   csph_param_type type;
   size_t offset;       /* offsetof(config struct, member) */
-  const char *def;     /* default, written as in a scene ("1 mm", "lattice"); NULL if required */
+  const char *def;     /* default, written as in a scene ("1 mm", "lattice"); NULL: the
+                          value is required (CSPH_PF_REQUIRED) or may be absent (left zero) */
   const char *unit;    /* SI unit of the stored value ("m", "Pa", "m^2/s"); NULL: none */
   double min, max;     /* allowed range in SI, inclusive unless flagged; min == max: none */
   const char *choices; /* CHOICE: "a|b|c"; PLUGIN: name prefix, e.g. "kernels/" */
