@@ -58,6 +58,7 @@ function(csph_unit_test name)
   set_tests_properties(${name} PROPERTIES LABELS unit ENVIRONMENT "${CSPH_TEST_ENV}" TIMEOUT 300)
 endfunction()
 
+csph_unit_test(test_base kernel/test_base.c)
 csph_unit_test(test_units kernel/test_units.c)
 csph_unit_test(test_input kernel/test_input.c)
 csph_unit_test(test_loader kernel/test_loader.c)
