@@ -66,13 +66,15 @@ int main(int argc, char **argv) {
   csk_err_clear(&e);
   const char *dirs[] = {argv[1]};
   csk_lib *lib;
-  if (csk_loader_init(&L, &a, dirs, 1, &e) || csk_loader_open(&L, "kernels/wendland_c2", NULL, &lib, &e)) {
+  if (csk_loader_init(&L, &a, dirs, 1, &e) ||
+      csk_loader_open(&L, "kernels/wendland_c2", NULL, &lib, &e)) {
     fprintf(stderr, "%s\n", e.msg);
     return 1;
   }
   csph_index n = (csph_index)m * m * m;
   double d = 1e-3;
-  double *lat = malloc(sizeof(double) * 3 * (size_t)n), *rnd = malloc(sizeof(double) * 3 * (size_t)n);
+  double *lat = malloc(sizeof(double) * 3 * (size_t)n),
+         *rnd = malloc(sizeof(double) * 3 * (size_t)n);
   double *V = malloc(sizeof(double) * (size_t)n);
   unsigned seed = 1;
   for (csph_index i = 0; i < n; i++) {
@@ -98,7 +100,8 @@ int main(int argc, char **argv) {
       {"random, 40 target neighbours + corrected gradients", rnd, 0, 40, 1},
   };
   for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
-    job j = {cases[c].X, V, n, lib->desc->iface, cases[c].support, cases[c].target, cases[c].correct, 0};
+    job j = {cases[c].X,       V, n, lib->desc->iface, cases[c].support, cases[c].target,
+             cases[c].correct, 0};
     double t = best_of(repeat, run, &j);
     printf("| %s | %d | %lld | %d | %.3f | %.3g | %.3g |\n", cases[c].name, (int)n,
            (long long)j.pairs, threads, t, n / t, j.pairs / t);

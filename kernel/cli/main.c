@@ -122,8 +122,7 @@ int main(int argc, char **argv) {
     rc = csph_plugins_describe(s, name, markdown, stdout);
     code = rc == CSPH_OK ? 0 : fail(s, rc, cmd);
   } else if (scene == NULL) {
-    fprintf(stderr, "cardiosph %s: which scene? e.g. cardiosph %s scenes/default.yaml\n", cmd,
-            cmd);
+    fprintf(stderr, "cardiosph %s: which scene? e.g. cardiosph %s scenes/default.yaml\n", cmd, cmd);
     code = 1;
   } else {
     csph_session_set_quiet(s, quiet);

@@ -30,7 +30,8 @@ static int sh(const char *cmd, char **out) {
 
 static int cli(const char *args, char **out) {
   char cmd[4096];
-  snprintf(cmd, sizeof cmd, "CARDIOSPH_PLUGIN_PATH=%s %s %s 2>&1", CSPH_TEST_PLUGIN_DIR, CSPH_CLI, args);
+  snprintf(cmd, sizeof cmd, "CARDIOSPH_PLUGIN_PATH=%s %s %s 2>&1", CSPH_TEST_PLUGIN_DIR, CSPH_CLI,
+           args);
   return sh(cmd, out);
 }
 
@@ -53,8 +54,13 @@ END_TEST
 START_TEST(check_prints_the_plan) {
   char *out;
   ck_assert_int_eq(cli("check " CSPH_SOURCE_DIR "/scenes/default.yaml", &out), 0);
-  const char *want[] = {"particles", "neighbours   kernel kernels/wendland_c2", "finest step",
-                        "steps", "memory", "order", "probe        endo_apex"};
+  const char *want[] = {"particles",
+                        "neighbours   kernel kernels/wendland_c2",
+                        "finest step",
+                        "steps",
+                        "memory",
+                        "order",
+                        "probe        endo_apex"};
   for (size_t k = 0; k < sizeof want / sizeof want[0]; k++)
     ck_assert_msg(strstr(out, want[k]), "check output lacks '%s':\n%s", want[k], out);
   free(out);
@@ -91,7 +97,8 @@ START_TEST(exit_codes) {
   char args[1024];
   snprintf(args, sizeof args, "run %s --out %s/bad", bad, tu_tmpdir());
   ck_assert_int_eq(cli(args, &out), 1);
-  ck_assert_msg(strstr(out, "bad.yaml:3:12: geometry.spacing: -0.001 m is out of range"), "%s", out);
+  ck_assert_msg(strstr(out, "bad.yaml:3:12: geometry.spacing: -0.001 m is out of range"), "%s",
+                out);
   free(out);
   const char *num = tu_write("num.yaml", "time: {end: 10 ms, check_every: 1}\n"
                                          "geometry: {plugin: geometry/box, spacing: 5 mm}\n"
@@ -114,11 +121,18 @@ END_TEST
 START_TEST(plugins_listed) {
   char *out;
   ck_assert_int_eq(cli("plugins", &out), 0);
-  const char *names[] = {"kernels/wendland_c2", "kernels/cubic_spline", "kernels/gaussian",
-                         "kernels/mueller_viscosity", "geometry/land_beam",
-                         "geometry/land_ellipsoid", "geometry/box", "geometry/point_cloud",
-                         "geometry/fibres_constant", "geometry/fibres_helix",
-                         "geometry/fibres_land_p3", "kernel/sph"};
+  const char *names[] = {"kernels/wendland_c2",
+                         "kernels/cubic_spline",
+                         "kernels/gaussian",
+                         "kernels/mueller_viscosity",
+                         "geometry/land_beam",
+                         "geometry/land_ellipsoid",
+                         "geometry/box",
+                         "geometry/point_cloud",
+                         "geometry/fibres_constant",
+                         "geometry/fibres_helix",
+                         "geometry/fibres_land_p3",
+                         "kernel/sph"};
   for (size_t k = 0; k < sizeof names / sizeof names[0]; k++)
     ck_assert_msg(strstr(out, names[k]), "plugins does not list %s", names[k]);
   free(out);

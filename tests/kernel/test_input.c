@@ -118,15 +118,13 @@ static void fill(fixture *f, const char *yaml) {
   csk_ynode *root;
   ck_assert_int_eq(csk_yaml_parse(&f->a, "s.yaml", yaml, strlen(yaml), &root, &f->e), CSPH_OK);
   csk_params_env env = {&f->a, &f->e, NULL, NULL, NULL, NULL};
-  f->rc = csk_params_fill(&env, "sec", "test/table", table, csk_ymap_get(root, "sec"), NULL,
-                          &f->c);
+  f->rc = csk_params_fill(&env, "sec", "test/table", table, csk_ymap_get(root, "sec"), NULL, &f->c);
 }
 
-#define assert_error(f, text)                                                               \
-  do {                                                                                      \
-    ck_assert_int_eq((f)->rc, CSPH_ERR_INPUT);                                              \
-    ck_assert_msg(strstr((f)->e.msg, (text)) != NULL, "expected '%s' in: %s", (text),       \
-                  (f)->e.msg);                                                              \
+#define assert_error(f, text)                                                                      \
+  do {                                                                                             \
+    ck_assert_int_eq((f)->rc, CSPH_ERR_INPUT);                                                     \
+    ck_assert_msg(strstr((f)->e.msg, (text)) != NULL, "expected '%s' in: %s", (text), (f)->e.msg); \
   } while (0)
 
 START_TEST(values_and_defaults) {
@@ -158,7 +156,8 @@ END_TEST
 START_TEST(wrong_type) {
   fixture f;
   fill(&f, "sec:\n  count: 7\n  length: [1, 2]\n");
-  assert_error(&f, "s.yaml:3:11: sec.length: expected a number with an optional unit, found a list");
+  assert_error(&f,
+               "s.yaml:3:11: sec.length: expected a number with an optional unit, found a list");
   csk_arena_free(&f.a);
   fill(&f, "sec:\n  count: seven\n");
   assert_error(&f, "s.yaml:2:10: sec.count: expected an integer, found 'seven'");
@@ -172,7 +171,8 @@ END_TEST
 START_TEST(out_of_range) {
   fixture f;
   fill(&f, "sec:\n  count: 7\n  length: -1 mm\n");
-  assert_error(&f, "s.yaml:3:11: sec.length: -0.001 m is out of range: it must be > 0 m and <= 1 m");
+  assert_error(&f,
+               "s.yaml:3:11: sec.length: -0.001 m is out of range: it must be > 0 m and <= 1 m");
   csk_arena_free(&f.a);
   fill(&f, "sec:\n  count: 1000\n");
   assert_error(&f, "s.yaml:2:10: sec.count: 1000 is out of range");
@@ -290,9 +290,9 @@ START_TEST(list_of_tables) {
   ck_assert_double_eq_tol(r[1].radius, 3e-3, 1e-18);
   ck_assert_int_eq(fill_list("ep: {}\n", &c, &a, &e), CSPH_OK); /* default: empty */
   ck_assert_int_eq(c.regions.n, 0);
-  ck_assert_int_eq(fill_list("ep:\n  regions:\n    - {centre: [0, 0, 0]}\n    - {radius: 2 m}\n",
-                             &c, &a, &e),
-                   CSPH_ERR_INPUT);
+  ck_assert_int_eq(
+      fill_list("ep:\n  regions:\n    - {centre: [0, 0, 0]}\n    - {radius: 2 m}\n", &c, &a, &e),
+      CSPH_ERR_INPUT);
   ck_assert_msg(strstr(e.msg, "l.yaml:4:16: ep.regions[1].radius: 2 m is out of range") &&
                     strstr(e.msg, "ep.regions[1].centre: missing required value"),
                 "%s", e.msg);

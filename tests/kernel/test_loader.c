@@ -172,7 +172,8 @@ START_TEST(descriptor_checks) {
 END_TEST
 
 START_TEST(abi_refused_from_scene) {
-  tu_run r = tu_scene("bad:\n  plugin: " CSPH_TEST_BAD_PLUGIN_DIR "/test/abi_mismatch.so\n", NULL, 0);
+  tu_run r =
+      tu_scene("bad:\n  plugin: " CSPH_TEST_BAD_PLUGIN_DIR "/test/abi_mismatch.so\n", NULL, 0);
   ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
   tu_assert_error_has(r.s, ".yaml:2:11: bad: plug-in file");
   tu_assert_error_has(r.s, "this kernel speaks ABI 1");

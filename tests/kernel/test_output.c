@@ -136,15 +136,25 @@ START_TEST(series_csv_and_summary) {
   char *csv = tu_read(cp), *js = tu_read(sp);
   ck_assert_ptr_nonnull(csv);
   ck_assert_ptr_nonnull(js);
-  ck_assert_msg(strncmp(csv, "time,calls_a,reached_a,corner.x.x,corner.x.y,corner.x.z,corner.volume\n", 70) == 0, "%s", csv);
+  ck_assert_msg(strncmp(csv,
+                        "time,calls_a,reached_a,corner.x.x,corner.x.y,corner.x.z,corner.volume\n",
+                        70) == 0,
+                "%s", csv);
   int lines = 0;
   for (const char *p = csv; *p; p++) lines += *p == '\n';
   ck_assert_int_eq(lines, 6);
-  const char *keys[] = {"\"scene\": \"out_test\"", "\"particles\": 24", "\"steps\": 4",
-                        "\"simulated_time\": 0.004", "\"wall_seconds\": ", "\"threads\": ",
-                        "\"probes\": {", "\"corner\": {\"reference\": [0.003, 0.002, 0.001]",
-                        "\"final\": {\"x\": [0.003, 0.002, 0.001]", "\"metrics\": {",
-                        "\"a.calls\": 4", "\"status\": \"ok\""};
+  const char *keys[] = {"\"scene\": \"out_test\"",
+                        "\"particles\": 24",
+                        "\"steps\": 4",
+                        "\"simulated_time\": 0.004",
+                        "\"wall_seconds\": ",
+                        "\"threads\": ",
+                        "\"probes\": {",
+                        "\"corner\": {\"reference\": [0.003, 0.002, 0.001]",
+                        "\"final\": {\"x\": [0.003, 0.002, 0.001]",
+                        "\"metrics\": {",
+                        "\"a.calls\": 4",
+                        "\"status\": \"ok\""};
   for (size_t k = 0; k < sizeof keys / sizeof keys[0]; k++)
     ck_assert_msg(strstr(js, keys[k]), "summary.json lacks %s:\n%s", keys[k], js);
   free(csv);

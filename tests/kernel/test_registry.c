@@ -25,17 +25,17 @@ static void teardown(fx *f) {
 }
 
 static int owner_a, owner_b, owner_c;
-static const csph_field_spec geo[] = {{"X", CSPH_VEC3, CSPH_PER_PARTICLE, "m"},
-                                      {"t", CSPH_SCALAR, CSPH_PER_PARTICLE, NULL, NULL, CSPH_FF_OPTIONAL},
-                                      {NULL}};
+static const csph_field_spec geo[] = {
+    {"X", CSPH_VEC3, CSPH_PER_PARTICLE, "m"},
+    {"t", CSPH_SCALAR, CSPH_PER_PARTICLE, NULL, NULL, CSPH_FF_OPTIONAL},
+    {NULL}};
 static const csph_field_spec needs_t[] = {{"t", CSPH_SCALAR, CSPH_PER_PARTICLE}, {NULL}};
 static const csph_field_spec needs_x[] = {{"X", CSPH_VEC3, CSPH_PER_PARTICLE}, {NULL}};
 static const csph_field_spec gives_t[] = {{"t", CSPH_SCALAR, CSPH_PER_PARTICLE}, {NULL}};
 static const csph_field_spec needs_p[] = {{"pressure", CSPH_SCALAR, CSPH_GLOBAL}, {NULL}};
 static const csph_field_spec x_as_scalar[] = {{"X", CSPH_SCALAR, CSPH_PER_PARTICLE}, {NULL}};
-static const csph_field_spec maybe_p[] = {{"pressure", CSPH_SCALAR, CSPH_GLOBAL, NULL, NULL,
-                                           CSPH_FF_OPTIONAL},
-                                          {NULL}};
+static const csph_field_spec maybe_p[] = {
+    {"pressure", CSPH_SCALAR, CSPH_GLOBAL, NULL, NULL, CSPH_FF_OPTIONAL}, {NULL}};
 
 static void hint(void *user, const char *field, csk_buf *out) {
   (void)user;
@@ -157,8 +157,10 @@ START_TEST(sets_sorted_with_surface_data) {
   ck_assert_int_eq(csk_reg_set_define(&f.r, "other", "endo", 1, idx, NULL, NULL, &f.e),
                    CSPH_ERR_INPUT);
   csph_index dup[2] = {1, 1}, out[1] = {10};
-  ck_assert_int_eq(csk_reg_set_define(&f.r, "geo", "dup", 2, dup, NULL, NULL, &f.e), CSPH_ERR_INPUT);
-  ck_assert_int_eq(csk_reg_set_define(&f.r, "geo", "out", 1, out, NULL, NULL, &f.e), CSPH_ERR_INPUT);
+  ck_assert_int_eq(csk_reg_set_define(&f.r, "geo", "dup", 2, dup, NULL, NULL, &f.e),
+                   CSPH_ERR_INPUT);
+  ck_assert_int_eq(csk_reg_set_define(&f.r, "geo", "out", 1, out, NULL, NULL, &f.e),
+                   CSPH_ERR_INPUT);
   teardown(&f);
 }
 END_TEST

@@ -7,19 +7,7 @@
 #include "session/session.h"
 #include "testutil.h"
 
-static double metric(csph_session *s, const char *name) {
-  for (int i = 0; i < s->n_metrics; i++)
-    if (strcmp(s->metrics[i].name, name) == 0) return s->metrics[i].value;
-  ck_abort_msg("no metric %s", name);
-  return NAN;
-}
-
-static double global(csph_session *s, const char *name) {
-  csk_field *f = csk_reg_find(&s->reg, name);
-  ck_assert_ptr_nonnull(f);
-  ck_assert_ptr_nonnull(f->data);
-  return *(const double *)f->data;
-}
+static double global(csph_session *s, const char *name) { return *tu_field(s, name); }
 
 START_TEST(cadence_follows_stable_steps) {
   tu_run r = tu_scene("time: {end: 10 ms}\n"
@@ -29,10 +17,10 @@ START_TEST(cadence_follows_stable_steps) {
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   ck_assert_double_eq_tol(r.s->dt, 1e-3, 1e-15);
   ck_assert_int_eq(r.s->n_steps, 10);
-  ck_assert_double_eq(metric(r.s, "a.calls"), 10);
-  ck_assert_double_eq(metric(r.s, "b.calls"), 4); /* at steps 0, 3, 6, 9 */
-  ck_assert_double_eq_tol(metric(r.s, "b.reached"), 10e-3, 1e-15);
-  ck_assert_double_eq_tol(metric(r.s, "b.last_dt"), 1e-3, 1e-15); /* the last span is clipped */
+  ck_assert_double_eq(tu_metric(r.s, "a.calls"), 10);
+  ck_assert_double_eq(tu_metric(r.s, "b.calls"), 4); /* at steps 0, 3, 6, 9 */
+  ck_assert_double_eq_tol(tu_metric(r.s, "b.reached"), 10e-3, 1e-15);
+  ck_assert_double_eq_tol(tu_metric(r.s, "b.last_dt"), 1e-3, 1e-15); /* the last span is clipped */
   tu_done(&r);
 }
 END_TEST
@@ -44,9 +32,9 @@ START_TEST(fixed_finest_step) {
                       NULL, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   ck_assert_int_eq(r.s->n_steps, 20);
-  ck_assert_double_eq(metric(r.s, "a.calls"), 10); /* cadence 2 */
-  ck_assert_double_eq(metric(r.s, "b.calls"), 3);  /* cadence 7: steps 0, 7, 14 */
-  ck_assert_double_eq_tol(metric(r.s, "b.reached"), 10e-3, 1e-15);
+  ck_assert_double_eq(tu_metric(r.s, "a.calls"), 10); /* cadence 2 */
+  ck_assert_double_eq(tu_metric(r.s, "b.calls"), 3);  /* cadence 7: steps 0, 7, 14 */
+  ck_assert_double_eq_tol(tu_metric(r.s, "b.reached"), 10e-3, 1e-15);
   tu_done(&r);
 }
 END_TEST
@@ -56,7 +44,7 @@ START_TEST(instance_dt_sets_cadence) {
                       "a: {plugin: test/counter_a, dt: 2 ms}\n",
                       NULL, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
-  ck_assert_double_eq(metric(r.s, "a.calls"), 2);
+  ck_assert_double_eq(tu_metric(r.s, "a.calls"), 2);
   tu_done(&r);
 }
 END_TEST
@@ -86,7 +74,7 @@ START_TEST(substepping_plugin_not_refused) {
   tu_run r = tu_scene("time: {end: 6 ms, dt: 2 ms}\ns: {plugin: test/counter_sub, stable: 1 ms}\n",
                       NULL, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
-  ck_assert_double_eq(metric(r.s, "s.calls"), 3);
+  ck_assert_double_eq(tu_metric(r.s, "s.calls"), 3);
   tu_done(&r);
 }
 END_TEST
@@ -119,7 +107,7 @@ START_TEST(order_follows_dependencies) {
   ck_assert_str_eq(r.s->order[1]->name, "ep");
   ck_assert_str_eq(r.s->order[2]->name, "act");
   /* 27 particles with activation 0..26 ms: the consumer saw them filled. */
-  ck_assert_double_eq_tol(metric(r.s, "act.mean_activation"), 13e-3, 1e-12);
+  ck_assert_double_eq_tol(tu_metric(r.s, "act.mean_activation"), 13e-3, 1e-12);
   tu_done(&r);
 }
 END_TEST

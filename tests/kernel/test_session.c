@@ -8,13 +8,6 @@
 #include "session/session.h"
 #include "testutil.h"
 
-static double metric(csph_session *s, const char *name) {
-  for (int i = 0; i < s->n_metrics; i++)
-    if (strcmp(s->metrics[i].name, name) == 0) return s->metrics[i].value;
-  ck_abort_msg("no metric %s", name);
-  return NAN;
-}
-
 /* Asserts the loaded plug-ins are exactly `want` (NULL-terminated), in any order. */
 static void assert_loaded(csph_session *s, const char *const *want) {
   int n = 0;
@@ -87,8 +80,8 @@ START_TEST(sph_section_loads_its_kernel) {
 END_TEST
 
 START_TEST(missing_provider_names_who_would) {
-  tu_run r = tu_scene("geometry: {plugin: geometry/box}\nact: {plugin: test/needs_activation}\n",
-                      NULL, 0);
+  tu_run r =
+      tu_scene("geometry: {plugin: geometry/box}\nact: {plugin: test/needs_activation}\n", NULL, 0);
   ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
   ck_assert_str_eq(r.stage, "load");
   tu_assert_error_has(r.s, "plug-in act (test/needs_activation) requires field 'activation_time'; "
@@ -110,17 +103,18 @@ END_TEST
 START_TEST(sub_plugin_by_name) {
   tu_run r = tu_scene("user: {plugin: test/sub_user}\n", NULL, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
-  ck_assert_double_eq_tol(metric(r.s, "user.stress"), 500, 1e-9);
+  ck_assert_double_eq_tol(tu_metric(r.s, "user.stress"), 500, 1e-9);
   assert_loaded(r.s, (const char *[]){"test/sub_user", "test/law_linear", NULL});
   tu_done(&r);
-  r = tu_scene("user:\n  plugin: test/sub_user\n  law: {plugin: linear, modulus: 4 kPa}\n", NULL, 1);
+  r = tu_scene("user:\n  plugin: test/sub_user\n  law: {plugin: linear, modulus: 4 kPa}\n", NULL,
+               1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
-  ck_assert_double_eq_tol(metric(r.s, "user.stress"), 2000, 1e-9);
+  ck_assert_double_eq_tol(tu_metric(r.s, "user.stress"), 2000, 1e-9);
   tu_done(&r);
   const char *const set[] = {"user.law.modulus=2kPa", "user.strain=0.25", NULL};
   r = tu_scene("user: {plugin: test/sub_user, law: linear}\n", set, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
-  ck_assert_double_eq_tol(metric(r.s, "user.stress"), 500, 1e-9);
+  ck_assert_double_eq_tol(tu_metric(r.s, "user.stress"), 500, 1e-9);
   tu_done(&r);
 }
 END_TEST
@@ -138,7 +132,8 @@ START_TEST(sub_plugin_errors) {
   tu_done(&r);
   r = tu_scene("user: {plugin: test/sub_user, law: future}\n", NULL, 1);
   ck_assert_int_eq(r.status, CSPH_ERR_ABI);
-  tu_assert_error_has(r.s, "test/law_future implements test_law version 2, but version 1 is needed");
+  tu_assert_error_has(r.s,
+                      "test/law_future implements test_law version 2, but version 1 is needed");
   tu_done(&r);
   r = tu_scene("k: {plugin: kernels/gaussian}\n", NULL, 0);
   ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
@@ -193,7 +188,8 @@ START_TEST(kernel_rules_enforced) {
   for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
     char scene[256];
     snprintf(scene, sizeof scene,
-             "geometry: {plugin: geometry/box, spacing: 5 mm}\nbad: {plugin: test/misbehave, what: %s}\n",
+             "geometry: {plugin: geometry/box, spacing: 5 mm}\nbad: {plugin: test/misbehave, what: "
+             "%s}\n",
              cases[k][0]);
     tu_run r = tu_scene(scene, NULL, 0);
     ck_assert_int_ne(r.status, CSPH_OK);
@@ -227,9 +223,11 @@ START_TEST(probes_pick_nearest_particle) {
 END_TEST
 
 START_TEST(volumes_must_be_positive) {
-  const char *csv = tu_write("novol.csv", "x,y,z\n0,0,0\n1,0,0\n0,1,0\n0,0,1\n1,1,0\n1,0,1\n0,1,1\n1,1,1\n");
+  const char *csv =
+      tu_write("novol.csv", "x,y,z\n0,0,0\n1,0,0\n0,1,0\n0,0,1\n1,1,0\n1,0,1\n0,1,1\n1,1,1\n");
   char scene[512];
-  snprintf(scene, sizeof scene, "geometry: {plugin: geometry/point_cloud, file: %s, length_unit: 1 mm}\n", csv);
+  snprintf(scene, sizeof scene,
+           "geometry: {plugin: geometry/point_cloud, file: %s, length_unit: 1 mm}\n", csv);
   tu_run r = tu_scene(scene, NULL, 0);
   ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
   tu_assert_error_has(r.s, "particle 0 has reference volume nan");
@@ -237,7 +235,8 @@ START_TEST(volumes_must_be_positive) {
   tu_done(&r);
   snprintf(scene, sizeof scene,
            "geometry: {plugin: geometry/point_cloud, file: %s, length_unit: 1 mm}\n"
-           "sph: {volumes: shepard, support_radius: 2 mm}\n", csv);
+           "sph: {volumes: shepard, support_radius: 2 mm}\n",
+           csv);
   r = tu_scene(scene, NULL, 0);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   const double *V = csk_reg_find(&r.s->reg, "volume")->data;
@@ -252,7 +251,8 @@ START_TEST(isolated_particle_named) {
   char scene[512];
   snprintf(scene, sizeof scene,
            "geometry: {plugin: geometry/point_cloud, file: %s, length_unit: 1 mm}\n"
-           "sph: {support_radius: 2 mm}\n", csv);
+           "sph: {support_radius: 2 mm}\n",
+           csv);
   tu_run r = tu_scene(scene, NULL, 0);
   ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
   tu_assert_error_has(r.s, "particle 8 at (0.009, 0.009, 0.009) m has no neighbour within the "

@@ -31,7 +31,8 @@ typedef struct cloud {
 
 /* Vertex lattice of nx*ny*nz points, spacing d, dual-cell volumes. */
 static cloud lattice(int nx, int ny, int nz, double d) {
-  cloud c = {nx * ny * nz, malloc(sizeof(double) * 3 * nx * ny * nz), malloc(sizeof(double) * nx * ny * nz)};
+  cloud c = {nx * ny * nz, malloc(sizeof(double) * 3 * nx * ny * nz),
+             malloc(sizeof(double) * nx * ny * nz)};
   int k = 0;
   for (int z = 0; z < nz; z++)
     for (int y = 0; y < ny; y++)
@@ -82,11 +83,13 @@ static void check_against_brute_force(const cloud *c, const csk_nbr *nb) {
       if (j == i) continue;
       double r = dist(c->X, i, j), R = 0.5 * (nb->support[i] + nb->support[j]);
       if (r < R) {
-        ck_assert_msg(p < nb->offset[i + 1] && nb->j[p] == j, "particle %d misses neighbour %d", i, j);
+        ck_assert_msg(p < nb->offset[i + 1] && nb->j[p] == j, "particle %d misses neighbour %d", i,
+                      j);
         ck_assert_double_eq_tol(nb->r[p], r, 1e-15);
         /* gradient with respect to X_i points towards j for a decreasing kernel */
         double dot = 0;
-        for (int a = 0; a < 3; a++) dot += nb->grad_w[3 * p + a] * (c->X[3 * j + a] - c->X[3 * i + a]);
+        for (int a = 0; a < 3; a++)
+          dot += nb->grad_w[3 * p + a] * (c->X[3 * j + a] - c->X[3 * i + a]);
         ck_assert(dot >= 0);
         p++;
       }
@@ -130,8 +133,9 @@ START_TEST(coincident_particles_refused) {
   csk_err e;
   csk_err_clear(&e);
   csk_nbr *nb;
-  ck_assert_int_eq(csk_nbr_build(c.X, c.n, kernel("kernels/wendland_c2"), "w", 2e-3, 0, NULL, &nb, &e),
-                   CSPH_ERR_INPUT);
+  ck_assert_int_eq(
+      csk_nbr_build(c.X, c.n, kernel("kernels/wendland_c2"), "w", 2e-3, 0, NULL, &nb, &e),
+      CSPH_ERR_INPUT);
   ck_assert_ptr_nonnull(strstr(e.msg, "coincide"));
   cloud_free(&c);
 }
@@ -150,7 +154,8 @@ static void check_affine_exact(const cloud *c, const csk_nbr *nb, double tol) {
     for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
       csph_index j = nb->j[p];
       for (int a = 0; a < 3; a++)
-        for (int k = 0; k < 3; k++) G[3 * a + k] += c->V[j] * (u[3 * j + a] - u[3 * i + a]) * nb->g[3 * p + k];
+        for (int k = 0; k < 3; k++)
+          G[3 * a + k] += c->V[j] * (u[3 * j + a] - u[3 * i + a]) * nb->g[3 * p + k];
     }
     for (int k = 0; k < 9; k++) worst = fmax(worst, fabs(G[k] - A[k]));
   }
@@ -222,7 +227,8 @@ START_TEST(shepard_volumes_on_lattice) {
   double worst = 0;
   for (int z = 3; z < 6; z++)
     for (int y = 3; y < 6; y++)
-      for (int x = 3; x < 6; x++) worst = fmax(worst, fabs(V[x + 9 * (y + 9 * z)] / (d * d * d) - 1));
+      for (int x = 3; x < 6; x++)
+        worst = fmax(worst, fabs(V[x + 9 * (y + 9 * z)] / (d * d * d) - 1));
   ck_assert_msg(worst < 0.02, "interior Shepard volume off by %g", worst);
   free(V);
   csk_nbr_free(nb);

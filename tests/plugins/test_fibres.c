@@ -7,17 +7,14 @@
 #include "session/session.h"
 #include "testutil.h"
 
-static const double *field(tu_run *r, const char *name) {
-  csk_field *f = csk_reg_find(&r->s->reg, name);
-  ck_assert_msg(f && f->data, "no field %s", name);
-  return f->data;
+static double dot(const double *a, const double *b) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
-
-static double dot(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
 /* Unit, mutually orthogonal, n = f x s at every particle. */
 static void check_frames(tu_run *r) {
-  const double *F = field(r, "fibre"), *S = field(r, "sheet"), *N = field(r, "sheet_normal");
+  const double *F = tu_field(r->s, "fibre"), *S = tu_field(r->s, "sheet"),
+               *N = tu_field(r->s, "sheet_normal");
   for (csph_index i = 0; i < r->s->reg.n_owned; i++) {
     const double *f = F + 3 * i, *s = S + 3 * i, *n = N + 3 * i;
     ck_assert_double_eq_tol(dot(f, f), 1, 1e-12);
@@ -29,12 +26,13 @@ static void check_frames(tu_run *r) {
 }
 
 START_TEST(constant_frame) {
-  tu_run r = tu_scene("g: {plugin: geometry/land_beam}\n"
-                      "f: {plugin: geometry/fibres_constant, direction: [1, 1, 0], sheet: [0, 1, 1]}\n",
-                      NULL, 0);
+  tu_run r =
+      tu_scene("g: {plugin: geometry/land_beam}\n"
+               "f: {plugin: geometry/fibres_constant, direction: [1, 1, 0], sheet: [0, 1, 1]}\n",
+               NULL, 0);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   check_frames(&r);
-  const double *F = field(&r, "fibre");
+  const double *F = tu_field(r.s, "fibre");
   csph_index last = r.s->reg.n_owned - 1;
   ck_assert_double_eq_tol(F[3 * last], sqrt(0.5), 1e-15);
   ck_assert_double_eq_tol(F[3 * last + 1], sqrt(0.5), 1e-15);
@@ -50,9 +48,10 @@ END_TEST
 
 /* Helix angle alpha = atan2(f . e_long, f . e_circ) must be endo + (epi - endo) t. */
 static void check_helix(tu_run *r, double endo, double epi) {
-  const double *F = field(r, "fibre"), *S = field(r, "sheet"), *T = field(r, "transmural");
-  const double *C = field(r, "e_circ"), *L = field(r, "e_long");
-  const double *X = field(r, "X");
+  const double *F = tu_field(r->s, "fibre"), *S = tu_field(r->s, "sheet"),
+               *T = tu_field(r->s, "transmural");
+  const double *C = tu_field(r->s, "e_circ"), *L = tu_field(r->s, "e_long");
+  const double *X = tu_field(r->s, "X");
   for (csph_index i = 0; i < r->s->reg.n_owned; i++) {
     const double *f = F + 3 * i;
     double alpha = atan2(dot(f, L + 3 * i), dot(f, C + 3 * i));
@@ -100,8 +99,8 @@ START_TEST(land_problem_3) {
   check_frames(&r);
   check_helix(&r, TU_PI / 2, -TU_PI / 2);
   /* Endocardium: along e_long (alpha = +90 deg); the midwall layer t = 1/2: circumferential. */
-  const double *F = field(&r, "fibre"), *T = field(&r, "transmural"), *L = field(&r, "e_long"),
-               *C = field(&r, "e_circ");
+  const double *F = tu_field(r.s, "fibre"), *T = tu_field(r.s, "transmural"),
+               *L = tu_field(r.s, "e_long"), *C = tu_field(r.s, "e_circ");
   int mid = 0;
   for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
     if (T[i] == 0) ck_assert_double_eq_tol(fabs(dot(F + 3 * i, L + 3 * i)), 1, 1e-12);

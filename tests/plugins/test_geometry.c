@@ -9,12 +9,6 @@
 #include "session/session.h"
 #include "testutil.h"
 
-static const double *field(tu_run *r, const char *name) {
-  csk_field *f = csk_reg_find(&r->s->reg, name);
-  ck_assert_msg(f && f->data, "no field %s", name);
-  return f->data;
-}
-
 static const csk_pset *set(tu_run *r, const char *name) {
   const csk_pset *s = csk_reg_set_find(&r->s->reg, name);
   ck_assert_msg(s != NULL, "no set %s", name);
@@ -50,7 +44,7 @@ END_TEST
 START_TEST(beam_faces_exact) {
   tu_run r = ok_scene("beam: {plugin: geometry/land_beam, divisions: 4}\n");
   csph_index n = r.s->reg.n_owned;
-  const double *X = field(&r, "X"), *V = field(&r, "volume");
+  const double *X = tu_field(r.s, "X"), *V = tu_field(r.s, "volume");
   ck_assert_double_eq_tol(sum(V, n), 10e-9, 1e-20);
   for (csph_index i = 0; i < n; i++) {
     ck_assert(X[3 * i] >= 0 && X[3 * i] <= 10e-3 + 1e-15);
@@ -80,12 +74,13 @@ START_TEST(box_vertex_and_centred) {
   tu_run r = ok_scene("g: {plugin: geometry/box, origin: [1 mm, 0, 0], size: [2 mm, 3 mm, 4 mm], "
                       "spacing: 1 mm}\n");
   ck_assert_int_eq(r.s->reg.n_owned, 3 * 4 * 5);
-  ck_assert_double_eq_tol(sum(field(&r, "volume"), r.s->reg.n_owned), 24e-9, 1e-21);
+  ck_assert_double_eq_tol(sum(tu_field(r.s, "volume"), r.s->reg.n_owned), 24e-9, 1e-21);
   ck_assert_double_eq_tol(sum(set(&r, "z1")->area, set(&r, "z1")->n), 6e-6, 1e-18);
   tu_done(&r);
-  r = ok_scene("g: {plugin: geometry/box, size: [2 mm, 3 mm, 4 mm], spacing: 1 mm, fill: centred}\n");
+  r = ok_scene(
+      "g: {plugin: geometry/box, size: [2 mm, 3 mm, 4 mm], spacing: 1 mm, fill: centred}\n");
   ck_assert_int_eq(r.s->reg.n_owned, 24);
-  const double *X = field(&r, "X"), *V = field(&r, "volume");
+  const double *X = tu_field(r.s, "X"), *V = tu_field(r.s, "volume");
   for (csph_index i = 0; i < 24; i++) {
     ck_assert_double_eq_tol(V[i], 1e-9, 1e-21);
     ck_assert_double_eq_tol(fmod(X[3 * i] * 1e3, 1.0), 0.5, 1e-9);
@@ -101,11 +96,11 @@ START_TEST(box_random) {
                       "fill: random, seed: 3}\n");
   csph_index n = r.s->reg.n_owned;
   ck_assert_int_eq(n, 1600);
-  ck_assert_double_eq_tol(sum(field(&r, "volume"), n), 200e-9, 1e-18);
+  ck_assert_double_eq_tol(sum(tu_field(r.s, "volume"), n), 200e-9, 1e-18);
   const csk_pset *s = set(&r, "y1");
   ck_assert_int_gt(s->n, 10);
   ck_assert_double_eq_tol(sum(s->area, s->n), 40e-6, 1e-15);
-  const double *X = field(&r, "X");
+  const double *X = tu_field(r.s, "X");
   for (csph_index k = 0; k < s->n; k++) {
     ck_assert(X[3 * s->index[k] + 1] > 4.75e-3);
     ck_assert_double_eq(s->normal[3 * k + 1], 1);
@@ -114,7 +109,7 @@ START_TEST(box_random) {
   tu_done(&r);
   r = ok_scene("g: {plugin: geometry/box, size: [10 mm, 5 mm, 4 mm], spacing: 0.5 mm, "
                "fill: random, seed: 3}\n");
-  ck_assert_double_eq(field(&r, "X")[0], first); /* the seed reproduces the cloud */
+  ck_assert_double_eq(tu_field(r.s, "X")[0], first); /* the seed reproduces the cloud */
   tu_done(&r);
 }
 END_TEST
@@ -138,7 +133,8 @@ static double spheroid_area(double a, double c, double zb) {
     double lo = -c + (zb + c) * p / panels, hi = -c + (zb + c) * (p + 1) / panels;
     for (int q = 0; q < 4; q++) {
       double z = 0.5 * (lo + hi) + 0.5 * (hi - lo) * x[q];
-      s += 0.5 * (hi - lo) * w[q] * 2 * TU_PI * (a / c) * sqrt(c * c - (1 - a * a / (c * c)) * z * z);
+      s += 0.5 * (hi - lo) * w[q] * 2 * TU_PI * (a / c) *
+           sqrt(c * c - (1 - a * a / (c * c)) * z * z);
     }
   }
   return s;
@@ -148,7 +144,7 @@ static void check_land_ellipsoid(tu_run *r, double scale, int lattice, double re
   double rs0 = 7e-3 * scale, rl0 = 17e-3 * scale, rs1 = 10e-3 * scale, rl1 = 20e-3 * scale,
          zb = 5e-3 * scale;
   csph_index n = r->s->reg.n_owned;
-  const double *X = field(r, "X"), *V = field(r, "volume");
+  const double *X = tu_field(r->s, "X"), *V = tu_field(r->s, "volume");
   double wall = spheroid_volume(rs1, rl1, zb) - spheroid_volume(rs0, rl0, zb);
   ck_assert_msg(fabs(sum(V, n) / wall - 1) < 1e-6, "volume %g, exact %g", sum(V, n), wall);
   double tol = 1e-9;
@@ -160,7 +156,8 @@ static void check_land_ellipsoid(tu_run *r, double scale, int lattice, double re
     ck_assert(rho2 / (rs1 * rs1) + x[2] * x[2] / (rl1 * rl1) <= 1 + tol);
   }
   double endo_area = spheroid_area(rs0, rl0, zb), epi_area = spheroid_area(rs1, rl1, zb);
-  double base_area = TU_PI * (rs1 * rs1 * (1 - zb * zb / (rl1 * rl1)) - rs0 * rs0 * (1 - zb * zb / (rl0 * rl0)));
+  double base_area =
+      TU_PI * (rs1 * rs1 * (1 - zb * zb / (rl1 * rl1)) - rs0 * rs0 * (1 - zb * zb / (rl0 * rl0)));
   const char *names[3] = {"endo", "epi", "base"};
   double want[3] = {endo_area, epi_area, base_area};
   for (int k = 0; k < 3; k++) {
@@ -195,9 +192,11 @@ static void check_land_ellipsoid(tu_run *r, double scale, int lattice, double re
 }
 
 START_TEST(ellipsoid_lattice) {
-  tu_run r = ok_scene("g: {plugin: geometry/land_ellipsoid}\noutput: {fields: [transmural, e_circ, e_long]}\n");
+  tu_run r = ok_scene(
+      "g: {plugin: geometry/land_ellipsoid}\noutput: {fields: [transmural, e_circ, e_long]}\n");
   check_land_ellipsoid(&r, 1, 1, 1e-3);
-  const double *t = field(&r, "transmural"), *ec = field(&r, "e_circ"), *el = field(&r, "e_long");
+  const double *t = tu_field(r.s, "transmural"), *ec = tu_field(r.s, "e_circ"),
+               *el = tu_field(r.s, "e_long");
   const csk_pset *endo = set(&r, "endo"), *epi = set(&r, "epi");
   for (csph_index q = 0; q < endo->n; q++) ck_assert_double_eq(t[endo->index[q]], 0);
   for (csph_index q = 0; q < epi->n; q++) ck_assert_double_eq(t[epi->index[q]], 1);
@@ -257,13 +256,14 @@ START_TEST(ellipsoid_indicator_surfaces) {
     snprintf(a, sizeof a, yaml, "geometry", sets[k]);
     snprintf(b, sizeof b, yaml, "indicator", sets[k]);
     tu_run exact = ok_scene(a), est = ok_scene(b);
-    const double *n0 = field(&exact, "set_normal"), *n1 = field(&est, "set_normal");
-    const double *a0 = field(&exact, "set_area"), *a1 = field(&est, "set_area");
+    const double *n0 = tu_field(exact.s, "set_normal"), *n1 = tu_field(est.s, "set_normal");
+    const double *a0 = tu_field(exact.s, "set_area"), *a1 = tu_field(est.s, "set_area");
     const csk_pset *s = set(&exact, sets[k]);
     double worst = 0, mean = 0, A0 = 0, A1 = 0;
     for (csph_index q = 0; q < s->n; q++) {
       csph_index i = s->index[q];
-      double c = n0[3 * i] * n1[3 * i] + n0[3 * i + 1] * n1[3 * i + 1] + n0[3 * i + 2] * n1[3 * i + 2];
+      double c =
+          n0[3 * i] * n1[3 * i] + n0[3 * i + 1] * n1[3 * i + 1] + n0[3 * i + 2] * n1[3 * i + 2];
       double ang = acos(fmin(1, c)) * 180 / TU_PI;
       worst = fmax(worst, ang);
       mean += ang / s->n;
@@ -273,8 +273,8 @@ START_TEST(ellipsoid_indicator_surfaces) {
     fprintf(stderr, "indicator %s: normals mean %.2f deg, worst %.2f deg; area %.4f of exact\n",
             sets[k], mean, worst, A1 / A0);
     /* Measured at 0.75 mm: mean 0.1-0.8 deg, worst 0.8-3.6 deg, areas within 0.3%. */
-    ck_assert_msg(mean < 1.5 && worst < 6, "%s: normal error mean %g, worst %g deg", sets[k],
-                  mean, worst);
+    ck_assert_msg(mean < 1.5 && worst < 6, "%s: normal error mean %g, worst %g deg", sets[k], mean,
+                  worst);
     ck_assert_msg(fabs(A1 / A0 - 1) < 0.01, "%s: area ratio %g", sets[k], A1 / A0);
     tu_done(&exact);
     tu_done(&est);
@@ -286,9 +286,10 @@ END_TEST
 
 static tu_run cloud_scene(const char *file, const char *extra) {
   char yaml[1024];
-  snprintf(yaml, sizeof yaml,
-           "g: {plugin: geometry/point_cloud, file: %s, length_unit: 1 mm, tag_names: [endo, base]}\n%s",
-           file, extra ? extra : "");
+  snprintf(
+      yaml, sizeof yaml,
+      "g: {plugin: geometry/point_cloud, file: %s, length_unit: 1 mm, tag_names: [endo, base]}\n%s",
+      file, extra ? extra : "");
   return tu_scene(yaml, NULL, 0);
 }
 
@@ -303,7 +304,7 @@ START_TEST(cloud_csv) {
   tu_run r = cloud_scene(f, NULL);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   ck_assert_int_eq(r.s->reg.n_owned, 4);
-  const double *X = field(&r, "X"), *V = field(&r, "volume");
+  const double *X = tu_field(r.s, "X"), *V = tu_field(r.s, "volume");
   ck_assert_double_eq_tol(X[3 * 2 + 1], 2e-3, 1e-18);
   ck_assert_double_eq_tol(V[3], 2e-9, 1e-24);
   ck_assert_int_eq(set(&r, "endo")->n, 2);
@@ -344,10 +345,11 @@ START_TEST(cloud_csv_errors) {
 END_TEST
 
 START_TEST(cloud_fibres_on_demand) {
-  const char *f = tu_write("f.csv", "x,y,z,volume,fibre_x,fibre_y,fibre_z\n0,0,0,1,2,0,0\n1,0,0,1,0,3,4\n");
+  const char *f =
+      tu_write("f.csv", "x,y,z,volume,fibre_x,fibre_y,fibre_z\n0,0,0,1,2,0,0\n1,0,0,1,0,3,4\n");
   tu_run r = cloud_scene(f, "output: {fields: [fibre]}\n");
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
-  const double *fib = field(&r, "fibre");
+  const double *fib = tu_field(r.s, "fibre");
   ck_assert_double_eq(fib[0], 1);
   ck_assert_double_eq_tol(fib[4], 0.6, 1e-15);
   ck_assert_double_eq_tol(fib[5], 0.8, 1e-15);
@@ -362,11 +364,12 @@ START_TEST(cloud_fibres_on_demand) {
 END_TEST
 
 START_TEST(cloud_ply) {
-  const char *f = tu_write("a.ply", "ply\nformat ascii 1.0\ncomment made by hand\n"
-                                    "element vertex 3\nproperty float x\nproperty float y\n"
-                                    "property float z\nproperty double volume\nproperty uchar tags\n"
-                                    "element face 1\nproperty list uchar int vertex_indices\n"
-                                    "end_header\n0 0 0 1 1\n1 0 0 1 0\n0 1 0 1 2\n3 0 1 2\n");
+  const char *f =
+      tu_write("a.ply", "ply\nformat ascii 1.0\ncomment made by hand\n"
+                        "element vertex 3\nproperty float x\nproperty float y\n"
+                        "property float z\nproperty double volume\nproperty uchar tags\n"
+                        "element face 1\nproperty list uchar int vertex_indices\n"
+                        "end_header\n0 0 0 1 1\n1 0 0 1 0\n0 1 0 1 2\n3 0 1 2\n");
   tu_run r = cloud_scene(f, NULL);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   ck_assert_int_eq(r.s->reg.n_owned, 3);
@@ -378,7 +381,8 @@ START_TEST(cloud_ply) {
   FILE *fp = fopen(path, "wb");
   fputs("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
         "property float y\nproperty float z\nproperty double volume\nproperty uchar tags\n"
-        "end_header\n", fp);
+        "end_header\n",
+        fp);
   float xyz[3][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   unsigned char tags[3] = {1, 0, 2};
   for (int k = 0; k < 3; k++) {
@@ -391,7 +395,7 @@ START_TEST(cloud_ply) {
   r = cloud_scene(path, NULL);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   ck_assert_int_eq(r.s->reg.n_owned, 3);
-  ck_assert_double_eq_tol(field(&r, "X")[3], 1e-3, 1e-18);
+  ck_assert_double_eq_tol(tu_field(r.s, "X")[3], 1e-3, 1e-18);
   ck_assert_int_eq(set(&r, "endo")->index[0], 0);
   tu_done(&r);
   f = tu_write("t.ply", "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty "

@@ -69,7 +69,8 @@ START_TEST(lattice_sum_is_one) {
   int n = (int)ceil(R / d) + 1;
   for (int x = -n; x <= n; x++)
     for (int y = -n; y <= n; y++)
-      for (int z = -n; z <= n; z++) sum += W(k, d * sqrt((double)(x * x + y * y + z * z)), h) * d * d * d;
+      for (int z = -n; z <= n; z++)
+        sum += W(k, d * sqrt((double)(x * x + y * y + z * z)), h) * d * d * d;
   ck_assert_msg(fabs(sum - 1) < 1e-3, "%s: lattice sum of W = %.8f", current, sum);
 }
 END_TEST
@@ -134,7 +135,8 @@ START_TEST(lattice_gradient_moments) {
           for (int b = 0; b < 3; b++) M[3 * a + b] += d * d * d * X[a] * s * -X[b];
         }
       }
-  for (int a = 0; a < 3; a++) ck_assert_msg(fabs(g[a]) < 1e-9 / h, "%s: sum grad W = %g", current, g[a]);
+  for (int a = 0; a < 3; a++)
+    ck_assert_msg(fabs(g[a]) < 1e-9 / h, "%s: sum grad W = %g", current, g[a]);
   for (int a = 0; a < 9; a++)
     ck_assert_msg(fabs(M[a] - (a % 4 == 0)) < 1e-2, "%s: moment %d = %g", current, a, M[a]);
 }
@@ -148,7 +150,8 @@ START_TEST(mueller_laplacian) {
     double r = h * s / 20.0;
     double lap = d2W(k, r, h) + 2 * dW(k, r, h) / r;
     double want = 45 / (TU_PI * pow(h, 6)) * (h - r);
-    ck_assert_msg(fabs(lap - want) <= 1e-9 * want, "Laplacian at r/h = %g: %g vs %g", r / h, lap, want);
+    ck_assert_msg(fabs(lap - want) <= 1e-9 * want, "Laplacian at r/h = %g: %g vs %g", r / h, lap,
+                  want);
   }
 }
 END_TEST

@@ -2,6 +2,10 @@
 #define _POSIX_C_SOURCE 200809L
 #include "testutil.h"
 
+#include <math.h>
+
+#include "session/session.h"
+
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -85,6 +89,19 @@ void tu_done(tu_run *r) {
   csph_session_destroy(&r->s);
   free((void *)r->out);
   r->out = NULL;
+}
+
+double tu_metric(csph_session *s, const char *name) {
+  for (int i = 0; i < s->n_metrics; i++)
+    if (strcmp(s->metrics[i].name, name) == 0) return s->metrics[i].value;
+  ck_abort_msg("no metric %s", name);
+  return NAN;
+}
+
+const double *tu_field(csph_session *s, const char *name) {
+  csk_field *f = csk_reg_find(&s->reg, name);
+  ck_assert_msg(f && f->data, "no allocated field %s", name);
+  return f->data;
 }
 
 int tu_main(Suite *first, ...) {

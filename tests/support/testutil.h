@@ -30,9 +30,14 @@ typedef struct tu_run {
 tu_run tu_scene(const char *yaml, const char *const *overrides, int run);
 void tu_done(tu_run *r);
 /* Asserts that the error message contains `needle`, printing it otherwise. */
-#define tu_assert_error_has(session, needle)                                                \
-  ck_assert_msg(strstr(csph_session_error(session), (needle)) != NULL,                     \
+#define tu_assert_error_has(session, needle)                                                       \
+  ck_assert_msg(strstr(csph_session_error(session), (needle)) != NULL,                             \
                 "expected '%s' in the error: %s", (needle), csph_session_error(session))
+
+/* A metric reported by a finished run (aborts the test when absent). */
+double tu_metric(csph_session *s, const char *name);
+/* The data of an allocated field (aborts the test when absent). */
+const double *tu_field(csph_session *s, const char *name);
 
 /* Runs the suites (NULL-terminated) and returns the process exit status. */
 int tu_main(Suite *first, ...);

@@ -19,7 +19,8 @@
 #endif
 
 static const csph_field_spec provides[] = {{MINE, CSPH_SCALAR, CSPH_GLOBAL, NULL, "mine"}, {NULL}};
-static const csph_field_spec requires[] = {{OTHER, CSPH_SCALAR, CSPH_GLOBAL, NULL, "other"}, {NULL}};
+static const csph_field_spec requires[] = {{OTHER, CSPH_SCALAR, CSPH_GLOBAL, NULL, "other"},
+                                           {NULL}};
 
 typedef struct state {
   double *mine;

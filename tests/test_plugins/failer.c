@@ -63,8 +63,8 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
     s->junk[s->c.particle] = NAN;
     return CSPH_OK;
   }
-  return ctx->api->fail_at(ctx, CSPH_ERR_NUMERIC, (csph_index)s->c.particle,
-                           "reduce the load ramp", "J = %g <= 0 (inverted particle)", -0.5);
+  return ctx->api->fail_at(ctx, CSPH_ERR_NUMERIC, (csph_index)s->c.particle, "reduce the load ramp",
+                           "J = %g <= 0 (inverted particle)", -0.5);
 }
 
 static int stable_dt(csph_ctx *ctx, void *st, double *dt) {

@@ -68,8 +68,7 @@ CSPH_PUBLIC const char *csph_session_field_name(const csph_session *s, int i);
 
 /* Lists plug-ins found on the search path (all, or the one named), with parameters,
    defaults and units; markdown != 0 writes docs/PLUGINS.md's format. */
-CSPH_PUBLIC int csph_plugins_describe(csph_session *s, const char *name, int markdown,
-                                      FILE *out);
+CSPH_PUBLIC int csph_plugins_describe(csph_session *s, const char *name, int markdown, FILE *out);
 
 #ifdef __cplusplus
 }

@@ -33,8 +33,8 @@ typedef int32_t csph_index;
 typedef int64_t csph_gid;
 
 /* One byte each: sizeof(double), sizeof(csph_index), sizeof(csph_gid), sizeof(void *). */
-#define CSPH_FINGERPRINT                                                                    \
-  ((uint32_t)sizeof(double) | ((uint32_t)sizeof(csph_index) << 8) |                        \
+#define CSPH_FINGERPRINT                                                                           \
+  ((uint32_t)sizeof(double) | ((uint32_t)sizeof(csph_index) << 8) |                                \
    ((uint32_t)sizeof(csph_gid) << 16) | ((uint32_t)sizeof(void *) << 24))
 
 #define CSPH_ENTRY_SYMBOL "csph_plugin_entry"
@@ -48,8 +48,8 @@ typedef int64_t csph_gid;
 #endif
 
 /* Defines the plug-in's entry point; use once per shared object, at file scope. */
-#define CSPH_PLUGIN(descriptor)                                                             \
-  CSPH_EXPORT const struct csph_plugin *csph_plugin_entry(void);                           \
+#define CSPH_PLUGIN(descriptor)                                                                    \
+  CSPH_EXPORT const struct csph_plugin *csph_plugin_entry(void);                                   \
   CSPH_EXPORT const struct csph_plugin *csph_plugin_entry(void) { return &(descriptor); }
 
 /* ------------------------------------------------------------------------------------ */
@@ -66,10 +66,10 @@ typedef enum csph_status {
 } csph_status;
 
 /* Propagates a non-zero status to the caller. */
-#define CSPH_TRY(expr)                                                                      \
-  do {                                                                                      \
-    int csph_rc_ = (expr);                                                                  \
-    if (csph_rc_ != CSPH_OK) return csph_rc_;                                               \
+#define CSPH_TRY(expr)                                                                             \
+  do {                                                                                             \
+    int csph_rc_ = (expr);                                                                         \
+    if (csph_rc_ != CSPH_OK) return csph_rc_;                                                      \
   } while (0)
 
 /* ------------------------------------------------------------------------------------ */
@@ -174,9 +174,9 @@ typedef struct csph_view {
 } csph_view;
 
 typedef struct csph_particles {
-  csph_index n_owned; /* particles this process advances: indices [0, n_owned) */
-  csph_index n_total; /* owned plus ghost copies: indices [n_owned, n_total) are ghosts */
-  csph_gid n_global;  /* particles over all processes */
+  csph_index n_owned;  /* particles this process advances: indices [0, n_owned) */
+  csph_index n_total;  /* owned plus ghost copies: indices [n_owned, n_total) are ghosts */
+  csph_gid n_global;   /* particles over all processes */
   const csph_gid *gid; /* n_total global ids, indexed by local index */
 } csph_particles;
 
@@ -199,19 +199,19 @@ enum {
 /* SPH services. Neighbour lists are built once, in the reference configuration.         */
 
 typedef struct csph_neighbours {
-  csph_index n;           /* particles with a list: the owned ones */
-  int64_t pairs;          /* total entries */
-  const int64_t *offset;  /* n + 1: the pairs of i are [offset[i], offset[i+1]) */
-  const csph_index *j;    /* neighbour local index; the particle itself is excluded */
-  const double *r;        /* |X_j - X_i| (m) */
-  const double *w;        /* W(r, h_ij) (1/m^3), or NULL where the kernel has no W */
-  const double *dwdr;     /* dW/dr (1/m^4) */
-  const double *d2wdr2;   /* d2W/dr2 (1/m^5), or NULL where the kernel has none */
-  const double *grad_w;   /* 3 per pair: dW/dr (X_i - X_j)/r, the gradient w.r.t. X_i */
-  const double *h;        /* n smoothing lengths (m); pairs use h_ij = (h_i + h_j)/2 */
-  const double *support;  /* n support radii (m) */
-  const double *w_self;   /* n values W(0, h_i), or NULL when W is singular at 0 */
-  const char *kernel;     /* kernel plug-in name */
+  csph_index n;          /* particles with a list: the owned ones */
+  int64_t pairs;         /* total entries */
+  const int64_t *offset; /* n + 1: the pairs of i are [offset[i], offset[i+1]) */
+  const csph_index *j;   /* neighbour local index; the particle itself is excluded */
+  const double *r;       /* |X_j - X_i| (m) */
+  const double *w;       /* W(r, h_ij) (1/m^3), or NULL where the kernel has no W */
+  const double *dwdr;    /* dW/dr (1/m^4) */
+  const double *d2wdr2;  /* d2W/dr2 (1/m^5), or NULL where the kernel has none */
+  const double *grad_w;  /* 3 per pair: dW/dr (X_i - X_j)/r, the gradient w.r.t. X_i */
+  const double *h;       /* n smoothing lengths (m); pairs use h_ij = (h_i + h_j)/2 */
+  const double *support; /* n support radii (m) */
+  const double *w_self;  /* n values W(0, h_i), or NULL when W is singular at 0 */
+  const char *kernel;    /* kernel plug-in name */
   csph_index min_count, max_count;
   double mean_count;
 } csph_neighbours;
@@ -228,9 +228,9 @@ typedef struct csph_corrected {
 
 /* Which neighbourhood a plug-in wants. Zero fields take the scene's `sph` section. */
 typedef struct csph_nbr_request {
-  csph_sub *kernel;       /* a kernel sub-plug-in of the caller, or NULL */
-  double support_radius;  /* > 0: fixed support radius (m) */
-  int target_neighbours;  /* > 0: per-particle support from this neighbour count */
+  csph_sub *kernel;      /* a kernel sub-plug-in of the caller, or NULL */
+  double support_radius; /* > 0: fixed support radius (m) */
+  int target_neighbours; /* > 0: per-particle support from this neighbour count */
 } csph_nbr_request;
 
 /* Typed interface of an SPH kernel plug-in (kind CSPH_KIND_KERNEL), iface "csph_kernel". */
@@ -250,8 +250,7 @@ typedef struct csph_kernel_fn {
   /* Evaluates n radii r[k] >= 0 with smoothing lengths h[k]; any output may be NULL.
      Values for unsupported quantities are left untouched. One call per particle,
      never per pair, so hot loops stay free of indirect calls. */
-  void (*eval)(size_t n, const double *r, const double *h, double *w, double *dwdr,
-               double *d2wdr2);
+  void (*eval)(size_t n, const double *r, const double *h, double *w, double *dwdr, double *d2wdr2);
 } csph_kernel_fn;
 
 /* ------------------------------------------------------------------------------------ */
@@ -282,9 +281,9 @@ typedef struct csph_plugin {
   uint32_t fingerprint; /* CSPH_FINGERPRINT: must stay the second member */
   const char *name;     /* "<folder>/<plug-in>", e.g. "geometry/land_ellipsoid" */
   csph_kind kind;
-  const char *summary;  /* one line */
-  const char *version;  /* the plug-in's own version */
-  unsigned flags;       /* CSPH_PLUGIN_* */
+  const char *summary; /* one line */
+  const char *version; /* the plug-in's own version */
+  unsigned flags;      /* CSPH_PLUGIN_* */
 
   size_t config_size;              /* bytes of the config struct the params fill */
   const csph_param *params;        /* ends with {NULL}; may be NULL for none */
@@ -333,8 +332,8 @@ typedef struct csph_api {
   int (*error)(csph_ctx *ctx, int code, const char *fmt, ...) CSPH_PRINTF(3, 4);
   /* As error, for a failure at particle i: the kernel adds the time, step, plug-in,
      global id and position; `hint` says what the user might change (may be NULL). */
-  int (*fail_at)(csph_ctx *ctx, int code, csph_index i, const char *hint, const char *fmt,
-                 ...) CSPH_PRINTF(5, 6);
+  int (*fail_at)(csph_ctx *ctx, int code, csph_index i, const char *hint, const char *fmt, ...)
+      CSPH_PRINTF(5, 6);
   void (*log)(csph_ctx *ctx, int level, const char *fmt, ...) CSPH_PRINTF(3, 4);
 
   /* Particles. particles_add is for geometry plug-ins, in create only. */

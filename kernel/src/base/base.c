@@ -186,11 +186,21 @@ void csk_json_string(csk_buf *b, const char *s) {
   csk_buf_put(b, "\"", 1);
   for (const unsigned char *p = (const unsigned char *)(s ? s : ""); *p; p++) {
     switch (*p) {
-    case '"': csk_buf_puts(b, "\\\""); break;
-    case '\\': csk_buf_puts(b, "\\\\"); break;
-    case '\n': csk_buf_puts(b, "\\n"); break;
-    case '\r': csk_buf_puts(b, "\\r"); break;
-    case '\t': csk_buf_puts(b, "\\t"); break;
+    case '"':
+      csk_buf_puts(b, "\\\"");
+      break;
+    case '\\':
+      csk_buf_puts(b, "\\\\");
+      break;
+    case '\n':
+      csk_buf_puts(b, "\\n");
+      break;
+    case '\r':
+      csk_buf_puts(b, "\\r");
+      break;
+    case '\t':
+      csk_buf_puts(b, "\\t");
+      break;
     default:
       if (*p < 0x20)
         csk_buf_printf(b, "\\u%04x", *p);
@@ -338,8 +348,7 @@ int csk_mkdir_p(const char *path, csk_err *e) {
       char c = buf[i];
       buf[i] = '\0';
       if (mkdir(buf, 0777) != 0 && errno != EEXIST)
-        return csk_err_set(e, CSPH_ERR_IO, "cannot create directory %s: %s", buf,
-                           strerror(errno));
+        return csk_err_set(e, CSPH_ERR_IO, "cannot create directory %s: %s", buf, strerror(errno));
       buf[i] = c;
     }
   }

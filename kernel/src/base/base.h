@@ -21,8 +21,8 @@
 /* An error record collects one or more messages (scene validation reports every problem
    it finds, one per line) and the status of the first one. */
 typedef struct csk_err {
-  int code;     /* csph_status of the first error, CSPH_OK if none */
-  int count;    /* messages recorded */
+  int code;  /* csph_status of the first error, CSPH_OK if none */
+  int count; /* messages recorded */
   size_t len;
   char msg[8192];
 } csk_err;
@@ -35,14 +35,14 @@ int csk_err_vset(csk_err *e, int code, const char *fmt, va_list ap);
 void csk_err_context(csk_err *e, const char *fmt, ...) CSPH_PRINTF(2, 3);
 
 /* Propagates a failing status; an internal error also records where it passed. */
-#define CSK_TRY(err, expr)                                                                  \
-  do {                                                                                      \
-    int csk_rc_ = (expr);                                                                   \
-    if (csk_rc_ != CSPH_OK) {                                                               \
-      if (csk_rc_ == CSPH_ERR_INTERNAL)                                                     \
-        csk_err_context((err), "  at %s:%d (%s)", __FILE__, __LINE__, __func__);            \
-      return csk_rc_;                                                                       \
-    }                                                                                       \
+#define CSK_TRY(err, expr)                                                                         \
+  do {                                                                                             \
+    int csk_rc_ = (expr);                                                                          \
+    if (csk_rc_ != CSPH_OK) {                                                                      \
+      if (csk_rc_ == CSPH_ERR_INTERNAL)                                                            \
+        csk_err_context((err), "  at %s:%d (%s)", __FILE__, __LINE__, __func__);                   \
+      return csk_rc_;                                                                              \
+    }                                                                                              \
   } while (0)
 
 /* ---- memory ------------------------------------------------------------------------ */

@@ -28,17 +28,28 @@ void csk_dl_close(void *handle) {
 
 const char *csk_kind_name(csph_kind k) {
   switch (k) {
-  case CSPH_KIND_KERNEL: return "kernel";
-  case CSPH_KIND_GEOMETRY: return "geometry";
-  case CSPH_KIND_FIBRES: return "fibres";
-  case CSPH_KIND_EP: return "ep";
-  case CSPH_KIND_MECH: return "mech";
-  case CSPH_KIND_LAW: return "law";
-  case CSPH_KIND_SARCOMERE: return "sarcomere";
-  case CSPH_KIND_CIRCULATION: return "circulation";
-  case CSPH_KIND_BC: return "bc";
-  case CSPH_KIND_OTHER: return "other";
-  default: return NULL;
+  case CSPH_KIND_KERNEL:
+    return "kernel";
+  case CSPH_KIND_GEOMETRY:
+    return "geometry";
+  case CSPH_KIND_FIBRES:
+    return "fibres";
+  case CSPH_KIND_EP:
+    return "ep";
+  case CSPH_KIND_MECH:
+    return "mech";
+  case CSPH_KIND_LAW:
+    return "law";
+  case CSPH_KIND_SARCOMERE:
+    return "sarcomere";
+  case CSPH_KIND_CIRCULATION:
+    return "circulation";
+  case CSPH_KIND_BC:
+    return "bc";
+  case CSPH_KIND_OTHER:
+    return "other";
+  default:
+    return NULL;
   }
 }
 
@@ -105,8 +116,7 @@ int csk_loader_is_path(const char *ref) {
          (n > 3 && strcmp(ref + n - 3, ".so") == 0);
 }
 
-static int check_fields(const csph_field_spec *t, const char *what, const char *file,
-                        csk_err *e) {
+static int check_fields(const csph_field_spec *t, const char *what, const char *file, csk_err *e) {
   for (const csph_field_spec *f = t; f && f->name; f++) {
     if (!csk_valid_name(f->name))
       return csk_err_set(e, CSPH_ERR_ABI,
@@ -155,8 +165,7 @@ int csk_loader_check_desc(const csph_plugin *d, const char *file, csk_err *e) {
                        file);
   if ((d->iface == NULL) != (d->iface_name == NULL))
     return csk_err_set(e, CSPH_ERR_ABI,
-                       "plug-in %s (%s): iface and iface_name must be set together", d->name,
-                       file);
+                       "plug-in %s (%s): iface and iface_name must be set together", d->name, file);
   CSK_TRY(e, check_fields(d->provides, "provided", file, e));
   CSK_TRY(e, check_fields(d->requires, "required", file, e));
   for (const csph_param *p = d->params; p && p->name; p++)
@@ -169,8 +178,7 @@ int csk_loader_check_desc(const csph_plugin *d, const char *file, csk_err *e) {
 }
 
 /* Opens `path` as a plug-in file; `want` is the name it must declare, or NULL. */
-static int open_file(csk_loader *L, const char *path, const char *want, csk_lib **out,
-                     csk_err *e) {
+static int open_file(csk_loader *L, const char *path, const char *want, csk_lib **out, csk_err *e) {
   char real[PATH_MAX];
   if (realpath(path, real) == NULL)
     return csk_err_set(e, CSPH_ERR_INPUT, "plug-in file '%s' does not exist", path);

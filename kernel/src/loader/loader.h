@@ -14,7 +14,7 @@
 #include "base/base.h"
 
 typedef struct csk_lib {
-  char *path;  /* the file, as opened */
+  char *path; /* the file, as opened */
   void *handle;
   const csph_plugin *desc;
   int refs;
@@ -33,8 +33,7 @@ void *csk_dl_open(const char *path, char *why, size_t why_size);
 void *csk_dl_sym(void *handle, const char *symbol);
 void csk_dl_close(void *handle);
 
-int csk_loader_init(csk_loader *L, csk_arena *a, const char *const *extra, int n_extra,
-                    csk_err *e);
+int csk_loader_init(csk_loader *L, csk_arena *a, const char *const *extra, int n_extra, csk_err *e);
 /* True when `ref` names a file rather than a plug-in ("./x.so", "/abs/x.so", "x.so"). */
 int csk_loader_is_path(const char *ref);
 /* Opens a plug-in by name, or by path (relative paths against base_dir, may be NULL). */

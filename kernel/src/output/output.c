@@ -30,17 +30,23 @@ static char *join(const char *dir, const char *name) {
 
 static hid_t mem_type(csph_elem e) {
   switch (e) {
-  case CSPH_INT32: return H5T_NATIVE_INT32;
-  case CSPH_FLAG8: return H5T_NATIVE_UINT8;
-  default: return H5T_NATIVE_DOUBLE;
+  case CSPH_INT32:
+    return H5T_NATIVE_INT32;
+  case CSPH_FLAG8:
+    return H5T_NATIVE_UINT8;
+  default:
+    return H5T_NATIVE_DOUBLE;
   }
 }
 
 static hid_t file_type(csph_elem e) {
   switch (e) {
-  case CSPH_INT32: return H5T_STD_I32LE;
-  case CSPH_FLAG8: return H5T_STD_U8LE;
-  default: return H5T_IEEE_F64LE;
+  case CSPH_INT32:
+    return H5T_STD_I32LE;
+  case CSPH_FLAG8:
+    return H5T_STD_U8LE;
+  default:
+    return H5T_IEEE_F64LE;
   }
 }
 
@@ -114,8 +120,8 @@ static int write_text_dataset(hid_t loc, const char *name, const char *text, csk
 }
 
 static int write_field(csk_output *o, hid_t loc, const csk_out_field *f, csk_err *e) {
-  return write_array(loc, f->name, mem_type(f->elem), file_type(f->elem), f->data,
-                     (hsize_t)f->rows, (hsize_t)f->ncomp, o->cfg.compression, e);
+  return write_array(loc, f->name, mem_type(f->elem), file_type(f->elem), f->data, (hsize_t)f->rows,
+                     (hsize_t)f->ncomp, o->cfg.compression, e);
 }
 
 static int write_header(csk_output *o, csk_err *e) {
@@ -185,21 +191,21 @@ static int write_header(csk_output *o, csk_err *e) {
     snprintf(name, sizeof name, "set_%s", set->name);
     rc = write_array(st, name, H5T_NATIVE_UINT8, H5T_STD_U8LE, flag, (hsize_t)c->n_particles, 1,
                      c->compression, e);
-    hid_t g = rc == CSPH_OK ? H5Gcreate2(sets, set->name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT)
-                            : -1;
+    hid_t g =
+        rc == CSPH_OK ? H5Gcreate2(sets, set->name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1;
     if (rc == CSPH_OK && g < 0) rc = h5fail(e, "create set group", set->name);
     if (rc == CSPH_OK)
-      rc = write_array(g, "index", H5T_NATIVE_INT32, H5T_STD_I32LE, set->index, (hsize_t)set->n,
-                       1, c->compression, e);
+      rc = write_array(g, "index", H5T_NATIVE_INT32, H5T_STD_I32LE, set->index, (hsize_t)set->n, 1,
+                       c->compression, e);
     if (rc == CSPH_OK)
       rc = write_array(g, "gid", H5T_NATIVE_INT64, H5T_STD_I64LE, sgid, (hsize_t)set->n, 1,
                        c->compression, e);
     if (rc == CSPH_OK && set->normal)
-      rc = write_array(g, "normal", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, set->normal,
-                       (hsize_t)set->n, 3, c->compression, e);
+      rc = write_array(g, "normal", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, set->normal, (hsize_t)set->n,
+                       3, c->compression, e);
     if (rc == CSPH_OK && set->area)
-      rc = write_array(g, "area", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, set->area, (hsize_t)set->n,
-                       1, c->compression, e);
+      rc = write_array(g, "area", H5T_NATIVE_DOUBLE, H5T_IEEE_F64LE, set->area, (hsize_t)set->n, 1,
+                       c->compression, e);
     if (g >= 0) H5Gclose(g);
   }
   free(flag);
@@ -232,9 +238,15 @@ static int write_header(csk_output *o, csk_err *e) {
 
 static const char *xdmf_number_type(csph_elem e, int *precision) {
   switch (e) {
-  case CSPH_INT32: *precision = 4; return "Int";
-  case CSPH_FLAG8: *precision = 1; return "UChar";
-  default: *precision = 8; return "Float";
+  case CSPH_INT32:
+    *precision = 4;
+    return "Int";
+  case CSPH_FLAG8:
+    *precision = 1;
+    return "UChar";
+  default:
+    *precision = 8;
+    return "Float";
   }
 }
 
@@ -243,12 +255,14 @@ static void xdmf_item(csk_buf *b, const csk_output *o, csph_elem elem, int64_t r
   int prec;
   const char *nt = xdmf_number_type(elem, &prec);
   if (ncomp > 1)
-    csk_buf_printf(b, "<DataItem Dimensions=\"%lld %d\" NumberType=\"%s\" Precision=\"%d\" "
-                      "Format=\"HDF\">%s:%s</DataItem>",
+    csk_buf_printf(b,
+                   "<DataItem Dimensions=\"%lld %d\" NumberType=\"%s\" Precision=\"%d\" "
+                   "Format=\"HDF\">%s:%s</DataItem>",
                    (long long)rows, ncomp, nt, prec, o->h5_name, path);
   else
-    csk_buf_printf(b, "<DataItem Dimensions=\"%lld\" NumberType=\"%s\" Precision=\"%d\" "
-                      "Format=\"HDF\">%s:%s</DataItem>",
+    csk_buf_printf(b,
+                   "<DataItem Dimensions=\"%lld\" NumberType=\"%s\" Precision=\"%d\" "
+                   "Format=\"HDF\">%s:%s</DataItem>",
                    (long long)rows, nt, prec, o->h5_name, path);
 }
 
@@ -265,10 +279,11 @@ static int write_xdmf(csk_output *o, csk_err *e) {
     snprintf(step_path, sizeof step_path, "/steps/%06lld", (long long)o->steps[s]);
     char tnum[40];
     csk_fmt_double(tnum, sizeof tnum, o->times[s]);
-    csk_buf_printf(&b, "      <Grid Name=\"step %lld\" GridType=\"Uniform\">\n"
-                       "        <Time Value=\"%s\"/>\n"
-                       "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"%lld\" "
-                       "NodesPerElement=\"1\">",
+    csk_buf_printf(&b,
+                   "      <Grid Name=\"step %lld\" GridType=\"Uniform\">\n"
+                   "        <Time Value=\"%s\"/>\n"
+                   "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"%lld\" "
+                   "NodesPerElement=\"1\">",
                    (long long)o->steps[s], tnum, (long long)c->n_particles);
     xdmf_item(&b, o, CSPH_INT32, c->n_particles, 1, "/particles/vertex");
     csk_buf_puts(&b, "</Topology>\n");
@@ -290,8 +305,9 @@ static int write_xdmf(csk_output *o, csk_err *e) {
     for (int k = 0; k < c->n_sets; k++) {
       char path[400];
       snprintf(path, sizeof path, "/static/set_%s", c->sets[k].name);
-      csk_buf_printf(&b, "        <Attribute Name=\"set_%s\" AttributeType=\"Scalar\" "
-                         "Center=\"Node\">",
+      csk_buf_printf(&b,
+                     "        <Attribute Name=\"set_%s\" AttributeType=\"Scalar\" "
+                     "Center=\"Node\">",
                      c->sets[k].name);
       xdmf_item(&b, o, CSPH_FLAG8, c->n_particles, 1, path);
       csk_buf_puts(&b, "</Attribute>\n");

@@ -6,12 +6,18 @@
 
 const char *csk_elem_name(csph_elem e) {
   switch (e) {
-  case CSPH_SCALAR: return "scalar";
-  case CSPH_VEC3: return "vec3";
-  case CSPH_MAT3: return "mat3";
-  case CSPH_INT32: return "int32";
-  case CSPH_FLAG8: return "flag8";
-  default: return "?";
+  case CSPH_SCALAR:
+    return "scalar";
+  case CSPH_VEC3:
+    return "vec3";
+  case CSPH_MAT3:
+    return "mat3";
+  case CSPH_INT32:
+    return "int32";
+  case CSPH_FLAG8:
+    return "flag8";
+  default:
+    return "?";
   }
 }
 
@@ -19,12 +25,18 @@ int csk_elem_ncomp(csph_elem e) { return e == CSPH_VEC3 ? 3 : e == CSPH_MAT3 ? 9
 
 size_t csk_elem_size(csph_elem e) {
   switch (e) {
-  case CSPH_SCALAR: return sizeof(double);
-  case CSPH_VEC3: return 3 * sizeof(double);
-  case CSPH_MAT3: return 9 * sizeof(double);
-  case CSPH_INT32: return sizeof(int32_t);
-  case CSPH_FLAG8: return sizeof(uint8_t);
-  default: return 0;
+  case CSPH_SCALAR:
+    return sizeof(double);
+  case CSPH_VEC3:
+    return 3 * sizeof(double);
+  case CSPH_MAT3:
+    return 9 * sizeof(double);
+  case CSPH_INT32:
+    return sizeof(int32_t);
+  case CSPH_FLAG8:
+    return sizeof(uint8_t);
+  default:
+    return 0;
   }
 }
 
@@ -55,12 +67,10 @@ csk_field *csk_reg_find(const csk_reg *r, const char *name) {
   return NULL;
 }
 
-static const char *scope_name(csph_scope s) {
-  return s == CSPH_GLOBAL ? "global" : "per particle";
-}
+static const char *scope_name(csph_scope s) { return s == CSPH_GLOBAL ? "global" : "per particle"; }
 
-int csk_reg_declare(csk_reg *r, void *owner, const char *owner_name,
-                    const csph_field_spec *table, int provides, csk_err *e) {
+int csk_reg_declare(csk_reg *r, void *owner, const char *owner_name, const csph_field_spec *table,
+                    int provides, csk_err *e) {
   for (const csph_field_spec *s = table; s && s->name; s++) {
     csk_field *f = csk_reg_find(r, s->name);
     if (f == NULL) {
@@ -111,8 +121,9 @@ int csk_reg_demand(csk_reg *r, const char *name, const char *who, csk_err *e) {
     csk_buf all;
     csk_buf_init(&all);
     for (int i = 0; i < r->n_fields; i++) csk_buf_printf(&all, "%s%s", i ? ", " : "", names[i]);
-    int rc = s ? csk_err_set(e, CSPH_ERR_INPUT, "%s: no field '%s' in this scene; did you mean "
-                                                "'%s'?",
+    int rc = s ? csk_err_set(e, CSPH_ERR_INPUT,
+                             "%s: no field '%s' in this scene; did you mean "
+                             "'%s'?",
                              who, name, s)
                : csk_err_set(e, CSPH_ERR_INPUT,
                              "%s: no field '%s' in this scene (its plug-ins declare: %s)", who,
@@ -256,8 +267,8 @@ int csk_reg_set_define(csk_reg *r, const char *owner_name, const char *name, csp
                        owner_name, name ? name : "");
   csk_pset *old = csk_reg_set_find(r, name);
   if (old)
-    return csk_err_set(e, CSPH_ERR_INPUT, "particle set '%s' is defined by both %s and %s",
-                       name, old->owner_name, owner_name);
+    return csk_err_set(e, CSPH_ERR_INPUT, "particle set '%s' is defined by both %s and %s", name,
+                       old->owner_name, owner_name);
   if (n < 0 || (n > 0 && index == NULL))
     return csk_err_set(e, CSPH_ERR_INPUT, "%s: set '%s' has no indices", owner_name, name);
   sort_item *items = malloc(sizeof *items * (size_t)(n ? n : 1));

@@ -66,8 +66,8 @@ void csk_reg_init(csk_reg *r, csk_arena *a);
 void csk_reg_free(csk_reg *r);
 
 /* Declares every field in `table` for `owner`; conflicting element types are refused. */
-int csk_reg_declare(csk_reg *r, void *owner, const char *owner_name,
-                    const csph_field_spec *table, int provides, csk_err *e);
+int csk_reg_declare(csk_reg *r, void *owner, const char *owner_name, const csph_field_spec *table,
+                    int provides, csk_err *e);
 csk_field *csk_reg_find(const csk_reg *r, const char *name);
 /* Marks a field as wanted by the output (or a probe); unknown names are refused. */
 int csk_reg_demand(csk_reg *r, const char *name, const char *who, csk_err *e);

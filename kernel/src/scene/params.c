@@ -12,17 +12,28 @@
 
 const char *csk_param_type_name(csph_param_type t) {
   switch (t) {
-  case CSPH_P_REAL: return "real";
-  case CSPH_P_INT: return "integer";
-  case CSPH_P_BOOL: return "bool";
-  case CSPH_P_STRING: return "string";
-  case CSPH_P_CHOICE: return "choice";
-  case CSPH_P_VEC3: return "vec3";
-  case CSPH_P_STRINGS: return "list of names";
-  case CSPH_P_PLUGIN: return "plug-in";
-  case CSPH_P_LIST: return "list";
-  case CSPH_P_PATH: return "path";
-  default: return "?";
+  case CSPH_P_REAL:
+    return "real";
+  case CSPH_P_INT:
+    return "integer";
+  case CSPH_P_BOOL:
+    return "bool";
+  case CSPH_P_STRING:
+    return "string";
+  case CSPH_P_CHOICE:
+    return "choice";
+  case CSPH_P_VEC3:
+    return "vec3";
+  case CSPH_P_STRINGS:
+    return "list of names";
+  case CSPH_P_PLUGIN:
+    return "plug-in";
+  case CSPH_P_LIST:
+    return "list";
+  case CSPH_P_PATH:
+    return "path";
+  default:
+    return "?";
   }
 }
 
@@ -34,17 +45,26 @@ const csph_param *csk_params_find(const csph_param *table, const char *name) {
 
 static size_t value_size(csph_param_type t) {
   switch (t) {
-  case CSPH_P_REAL: return sizeof(double);
-  case CSPH_P_INT: return sizeof(int64_t);
+  case CSPH_P_REAL:
+    return sizeof(double);
+  case CSPH_P_INT:
+    return sizeof(int64_t);
   case CSPH_P_BOOL:
-  case CSPH_P_CHOICE: return sizeof(int);
+  case CSPH_P_CHOICE:
+    return sizeof(int);
   case CSPH_P_STRING:
-  case CSPH_P_PATH: return sizeof(const char *);
-  case CSPH_P_VEC3: return 3 * sizeof(double);
-  case CSPH_P_STRINGS: return sizeof(csph_strings);
-  case CSPH_P_PLUGIN: return sizeof(csph_sub *);
-  case CSPH_P_LIST: return sizeof(csph_list);
-  default: return 0;
+  case CSPH_P_PATH:
+    return sizeof(const char *);
+  case CSPH_P_VEC3:
+    return 3 * sizeof(double);
+  case CSPH_P_STRINGS:
+    return sizeof(csph_strings);
+  case CSPH_P_PLUGIN:
+    return sizeof(csph_sub *);
+  case CSPH_P_LIST:
+    return sizeof(csph_list);
+  default:
+    return 0;
   }
 }
 
@@ -243,7 +263,8 @@ static int fill_one(filler *f, const csph_param *p, const csk_ynode *n, void *co
       }
     if (v < 0) {
       report(f, n, key, "expected true or false, found %s%s%s", n->type == CSK_Y_SCALAR ? "'" : "",
-             n->type == CSK_Y_SCALAR ? n->scalar : node_kind(n), n->type == CSK_Y_SCALAR ? "'" : "");
+             n->type == CSK_Y_SCALAR ? n->scalar : node_kind(n),
+             n->type == CSK_Y_SCALAR ? "'" : "");
       return -1;
     }
     memcpy(dst, &v, sizeof v);
@@ -260,7 +281,8 @@ static int fill_one(filler *f, const csph_param *p, const csk_ynode *n, void *co
   }
   case CSPH_P_PATH: {
     if (n->type != CSK_Y_SCALAR || !*n->scalar) {
-      report(f, n, key, "expected a file path, found %s", n->type == CSK_Y_SCALAR ? "nothing" : node_kind(n));
+      report(f, n, key, "expected a file path, found %s",
+             n->type == CSK_Y_SCALAR ? "nothing" : node_kind(n));
       return -1;
     }
     const char *s = n->scalar;
@@ -300,8 +322,9 @@ static int fill_one(filler *f, const csph_param *p, const csk_ynode *n, void *co
         without_unit++;
     }
     if (with_unit && without_unit) {
-      report(f, n, key, "some components have a unit and others not: give each non-zero "
-                        "component its unit, e.g. [10 mm, 0.5 mm, 1 mm]");
+      report(f, n, key,
+             "some components have a unit and others not: give each non-zero "
+             "component its unit, e.g. [10 mm, 0.5 mm, 1 mm]");
       return -1;
     }
     double v[3];
@@ -349,8 +372,7 @@ static int fill_one(filler *f, const csph_param *p, const csk_ynode *n, void *co
       map = n;
       name_node = csk_ymap_get(n, "plugin");
       if (name_node == NULL) {
-        report(f, n, key, "the mapping needs a 'plugin' key naming a plug-in under %s",
-               p->choices);
+        report(f, n, key, "the mapping needs a 'plugin' key naming a plug-in under %s", p->choices);
         return -1;
       }
     }
@@ -411,11 +433,11 @@ int csk_params_fill(csk_params_env *env, const char *path, const char *owner,
     for (const char *const *r = reserved; r && *r && nn < 256; r++) names[nn++] = *r;
     const char *s = csk_suggest(k, names, nn);
     if (s)
-      report(&f, map->keys[i], NULL, "unknown parameter '%s' for %s; did you mean '%s'?", k,
-             owner, s);
+      report(&f, map->keys[i], NULL, "unknown parameter '%s' for %s; did you mean '%s'?", k, owner,
+             s);
     else
-      report(&f, map->keys[i], NULL, "unknown parameter '%s' for %s (see: cardiosph plugins %s)",
-             k, owner, owner);
+      report(&f, map->keys[i], NULL, "unknown parameter '%s' for %s (see: cardiosph plugins %s)", k,
+             owner, owner);
   }
   for (const csph_param *p = table; p && p->name; p++) {
     const csk_ynode *v = map ? csk_ymap_get(map, p->name) : NULL;
@@ -424,9 +446,8 @@ int csk_params_fill(csk_params_env *env, const char *path, const char *owner,
       continue;
     }
     if (p->flags & CSPH_PF_REQUIRED) {
-      report(&f, map, p->name, "missing required value (%s%s%s): %s",
-             csk_param_type_name(p->type), p->unit ? ", in " : "", p->unit ? p->unit : "",
-             p->doc ? p->doc : "");
+      report(&f, map, p->name, "missing required value (%s%s%s): %s", csk_param_type_name(p->type),
+             p->unit ? ", in " : "", p->unit ? p->unit : "", p->doc ? p->doc : "");
       continue;
     }
     if (p->def == NULL) continue; /* optional, stays zero */
@@ -467,19 +488,21 @@ int csk_params_check_table(const csph_param *table, size_t config_size, const ch
                          p->name);
     if (p->type == CSPH_P_LIST) {
       if (p->items == NULL || p->item_size == 0)
-        return csk_err_set(e, CSPH_ERR_ABI, "plug-in %s: list parameter '%s' needs items",
-                           owner, p->name);
+        return csk_err_set(e, CSPH_ERR_ABI, "plug-in %s: list parameter '%s' needs items", owner,
+                           p->name);
       char sub[256];
       snprintf(sub, sizeof sub, "%s (items of %s)", owner, p->name);
       CSK_TRY(e, csk_params_check_table(p->items, p->item_size, sub, e));
     }
     for (const csph_param *q = table; q != p; q++)
       if (strcmp(q->name, p->name) == 0)
-        return csk_err_set(e, CSPH_ERR_ABI, "plug-in %s: parameter '%s' is declared twice",
-                           owner, p->name);
+        return csk_err_set(e, CSPH_ERR_ABI, "plug-in %s: parameter '%s' is declared twice", owner,
+                           p->name);
     if ((p->flags & CSPH_PF_REQUIRED) && p->def)
-      return csk_err_set(e, CSPH_ERR_ABI, "plug-in %s: parameter '%s' is required but has a "
-                                          "default", owner, p->name);
+      return csk_err_set(e, CSPH_ERR_ABI,
+                         "plug-in %s: parameter '%s' is required but has a "
+                         "default",
+                         owner, p->name);
   }
   /* Defaults are checked by filling a scratch config from them. */
   csk_arena a = {0};
@@ -493,8 +516,8 @@ int csk_params_check_table(const csph_param *table, size_t config_size, const ch
       if (p->def == NULL || p->type == CSPH_P_PLUGIN) continue;
       csph_param one[2] = {*p, {0}};
       if (csk_params_fill(&env, "", owner, one, NULL, NULL, cfg) != CSPH_OK) {
-        rc = csk_err_set(e, CSPH_ERR_ABI, "plug-in %s: the default of '%s' is invalid: %s",
-                         owner, p->name, scratch.msg);
+        rc = csk_err_set(e, CSPH_ERR_ABI, "plug-in %s: the default of '%s' is invalid: %s", owner,
+                         p->name, scratch.msg);
         break;
       }
     }
@@ -503,8 +526,7 @@ int csk_params_check_table(const csph_param *table, size_t config_size, const ch
   return rc;
 }
 
-void csk_params_json(csk_params_env *env, csk_buf *b, const csph_param *table,
-                     const void *config) {
+void csk_params_json(csk_params_env *env, csk_buf *b, const csph_param *table, const void *config) {
   csk_buf_puts(b, "{");
   int first = 1;
   for (const csph_param *p = table; p && p->name; p++) {
@@ -599,7 +621,8 @@ void csk_params_json(csk_params_env *env, csk_buf *b, const csph_param *table,
       csk_buf_puts(b, "]");
       break;
     }
-    default: csk_buf_puts(b, "null");
+    default:
+      csk_buf_puts(b, "null");
     }
   }
   csk_buf_puts(b, "}");

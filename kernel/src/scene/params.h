@@ -34,8 +34,7 @@ int csk_params_fill(csk_params_env *env, const char *path, const char *owner,
 int csk_params_check_table(const csph_param *table, size_t config_size, const char *owner,
                            csk_err *e);
 
-void csk_params_json(csk_params_env *env, csk_buf *b, const csph_param *table,
-                     const void *config);
+void csk_params_json(csk_params_env *env, csk_buf *b, const csph_param *table, const void *config);
 
 /* The parameter called `name`, or NULL. */
 const csph_param *csk_params_find(const csph_param *table, const char *name);

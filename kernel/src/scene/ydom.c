@@ -78,15 +78,14 @@ static csk_ymark mark_of(conv *c, yaml_mark_t m) {
 static int convert(conv *c, yaml_node_t *y, int depth, csk_ynode **out) {
   csk_ymark mk = mark_of(c, y->start_mark);
   if (depth > 64)
-    return csk_err_set(c->e, CSPH_ERR_INPUT, "%s:%d:%d: YAML nested too deeply", mk.file,
-                       mk.line, mk.col);
+    return csk_err_set(c->e, CSPH_ERR_INPUT, "%s:%d:%d: YAML nested too deeply", mk.file, mk.line,
+                       mk.col);
   csk_ynode *n;
   switch (y->type) {
   case YAML_SCALAR_NODE:
     n = csk_ynode_new(c->a, CSK_Y_SCALAR, mk);
     if (n == NULL) return CSPH_ERR_NOMEM;
-    n->scalar = csk_arena_strndup(c->a, (const char *)y->data.scalar.value,
-                                  y->data.scalar.length);
+    n->scalar = csk_arena_strndup(c->a, (const char *)y->data.scalar.value, y->data.scalar.length);
     if (n->scalar == NULL) return CSPH_ERR_NOMEM;
     n->quoted = y->data.scalar.style == YAML_SINGLE_QUOTED_SCALAR_STYLE ||
                 y->data.scalar.style == YAML_DOUBLE_QUOTED_SCALAR_STYLE;
@@ -104,8 +103,7 @@ static int convert(conv *c, yaml_node_t *y, int depth, csk_ynode **out) {
   case YAML_MAPPING_NODE:
     n = csk_ynode_new(c->a, CSK_Y_MAP, mk);
     if (n == NULL) return CSPH_ERR_NOMEM;
-    for (yaml_node_pair_t *p = y->data.mapping.pairs.start; p < y->data.mapping.pairs.top;
-         p++) {
+    for (yaml_node_pair_t *p = y->data.mapping.pairs.start; p < y->data.mapping.pairs.top; p++) {
       csk_ynode *k, *v;
       CSK_TRY(c->e, convert(c, yaml_document_get_node(c->doc, p->key), depth + 1, &k));
       if (k->type != CSK_Y_SCALAR)
@@ -115,22 +113,21 @@ static int convert(conv *c, yaml_node_t *y, int depth, csk_ynode **out) {
       if (first)
         return csk_err_set(c->e, CSPH_ERR_INPUT,
                            "%s:%d:%d: duplicate key '%s' (first given at line %d, column %d)",
-                           k->mark.file, k->mark.line, k->mark.col, k->scalar,
-                           first->mark.line, first->mark.col);
+                           k->mark.file, k->mark.line, k->mark.col, k->scalar, first->mark.line,
+                           first->mark.col);
       CSK_TRY(c->e, convert(c, yaml_document_get_node(c->doc, p->value), depth + 1, &v));
       CSK_TRY(c->e, csk_ymap_put(c->a, n, k, v));
     }
     break;
   default:
-    return csk_err_set(c->e, CSPH_ERR_INPUT, "%s:%d:%d: empty YAML node", mk.file, mk.line,
-                       mk.col);
+    return csk_err_set(c->e, CSPH_ERR_INPUT, "%s:%d:%d: empty YAML node", mk.file, mk.line, mk.col);
   }
   *out = n;
   return CSPH_OK;
 }
 
-int csk_yaml_parse(csk_arena *a, const char *file, const char *text, size_t len,
-                   csk_ynode **out, csk_err *e) {
+int csk_yaml_parse(csk_arena *a, const char *file, const char *text, size_t len, csk_ynode **out,
+                   csk_err *e) {
   yaml_parser_t parser;
   yaml_document_t doc;
   if (!yaml_parser_initialize(&parser)) return csk_err_set(e, CSPH_ERR_NOMEM, "out of memory");
@@ -139,8 +136,8 @@ int csk_yaml_parse(csk_arena *a, const char *file, const char *text, size_t len,
     const char *ctx = parser.context ? parser.context : NULL;
     int rc = csk_err_set(e, CSPH_ERR_INPUT, "%s:%d:%d: YAML syntax error: %s%s%s", file,
                          (int)parser.problem_mark.line + 1, (int)parser.problem_mark.column + 1,
-                         parser.problem ? parser.problem : "malformed document",
-                         ctx ? " " : "", ctx ? ctx : "");
+                         parser.problem ? parser.problem : "malformed document", ctx ? " " : "",
+                         ctx ? ctx : "");
     yaml_parser_delete(&parser);
     return rc;
   }
@@ -158,8 +155,8 @@ int csk_yaml_parse(csk_arena *a, const char *file, const char *text, size_t len,
     yaml_document_t extra;
     if (yaml_parser_load(&parser, &extra)) {
       if (yaml_document_get_root_node(&extra) != NULL)
-        rc = csk_err_set(e, CSPH_ERR_INPUT, "%s:%d:%d: only one YAML document is allowed",
-                         file, (int)extra.start_mark.line + 1, (int)extra.start_mark.column + 1);
+        rc = csk_err_set(e, CSPH_ERR_INPUT, "%s:%d:%d: only one YAML document is allowed", file,
+                         (int)extra.start_mark.line + 1, (int)extra.start_mark.column + 1);
       yaml_document_delete(&extra);
     }
   }
@@ -189,8 +186,7 @@ int csk_yaml_override(csk_arena *a, csk_ynode *root, const char *assignment, csk
   if (desc == NULL || path == NULL) return CSPH_ERR_NOMEM;
   if (strchr(path, '.') == NULL)
     return csk_err_set(e, CSPH_ERR_INPUT,
-                       "%s: the name must be section.param (e.g. time.end), not '%s'", desc,
-                       path);
+                       "%s: the name must be section.param (e.g. time.end), not '%s'", desc, path);
 
   csk_ynode *value;
   if (*value_text == '\0') {
@@ -226,8 +222,8 @@ int csk_yaml_override(csk_arena *a, csk_ynode *root, const char *assignment, csk
       CSK_TRY(e, csk_ymap_put(a, name, pk, copy));
     }
     if (node->type != CSK_Y_MAP)
-      return csk_err_set(e, CSPH_ERR_INPUT, "%s: '%s' is not a section that takes parameters",
-                         desc, part);
+      return csk_err_set(e, CSPH_ERR_INPUT, "%s: '%s' is not a section that takes parameters", desc,
+                         part);
     int found = -1;
     for (int i = 0; i < node->n; i++)
       if (strcmp(node->keys[i]->scalar, part) == 0) found = i;

@@ -24,13 +24,13 @@ struct csk_ynode {
   int quoted;         /* SCALAR: was quoted in the source */
   int n;              /* SEQ/MAP: entries */
   int cap;
-  csk_ynode **items;  /* SEQ: items; MAP: values */
-  csk_ynode **keys;   /* MAP: keys (scalars) */
+  csk_ynode **items; /* SEQ: items; MAP: values */
+  csk_ynode **keys;  /* MAP: keys (scalars) */
 };
 
 /* Parses YAML text (one document). An empty document gives an empty mapping. */
-int csk_yaml_parse(csk_arena *a, const char *file, const char *text, size_t len,
-                   csk_ynode **out, csk_err *e);
+int csk_yaml_parse(csk_arena *a, const char *file, const char *text, size_t len, csk_ynode **out,
+                   csk_err *e);
 
 /* "file:line:col" or the description alone when line is 0. */
 void csk_ymark_format(csk_ymark m, char *out, size_t size);

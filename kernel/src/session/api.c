@@ -64,8 +64,8 @@ static const double *position_of(csph_session *s, csph_index i, const char **whi
   return NULL;
 }
 
-static int api_fail_at(csph_ctx *ctx, int code, csph_index i, const char *hint,
-                       const char *fmt, ...) {
+static int api_fail_at(csph_ctx *ctx, int code, csph_index i, const char *hint, const char *fmt,
+                       ...) {
   csk_inst *in = csk_inst_of(ctx);
   csph_session *s = in->s;
   char msg[2048], at[96], where[256] = "";
@@ -79,8 +79,8 @@ static int api_fail_at(csph_ctx *ctx, int code, csph_index i, const char *hint,
     const double *p = position_of(s, i, &which);
     csph_gid g = s->reg.gid ? s->reg.gid[i] : i;
     if (p)
-      snprintf(where, sizeof where, " at particle %lld (%s = (%.6g, %.6g, %.6g) m)",
-               (long long)g, which, p[0], p[1], p[2]);
+      snprintf(where, sizeof where, " at particle %lld (%s = (%.6g, %.6g, %.6g) m)", (long long)g,
+               which, p[0], p[1], p[2]);
     else
       snprintf(where, sizeof where, " at particle %lld", (long long)g);
   }
@@ -134,8 +134,7 @@ static int api_field(csph_ctx *ctx, const char *name, int access, csph_view *out
                           "asked to write field '%s', which it only requires", name);
   if (!s->reg.allocated_storage)
     return csk_inst_error(in, CSPH_ERR_INTERNAL,
-                          "asked for field '%s' before fields exist (use init, not create)",
-                          name);
+                          "asked for field '%s' before fields exist (use init, not create)", name);
   out->elem = f->elem;
   out->scope = f->scope;
   out->ncomp = f->ncomp;
@@ -185,8 +184,7 @@ static int api_set_get(csph_ctx *ctx, const char *name, unsigned need, csph_set 
   return CSPH_OK;
 }
 
-static int api_neighbours(csph_ctx *ctx, const csph_nbr_request *req,
-                          const csph_neighbours **out) {
+static int api_neighbours(csph_ctx *ctx, const csph_nbr_request *req, const csph_neighbours **out) {
   csk_inst *in = csk_inst_of(ctx);
   csk_nbr *nb;
   CSPH_TRY(csk_sph_neighbours(in->s, in, req, &nb));
@@ -214,8 +212,8 @@ static int api_corrected(csph_ctx *ctx, const csph_neighbours *pub, const csph_c
     max_cond = c->max_condition;
     fallback = c->ill_conditioned;
   }
-  CSPH_TRY(csk_nbr_correct(nb, X->data, V->data, s->reg.gid, min_count, max_cond, fallback,
-                           &s->err));
+  CSPH_TRY(
+      csk_nbr_correct(nb, X->data, V->data, s->reg.gid, min_count, max_cond, fallback, &s->err));
   if (nb->n_uncorrected > 0)
     api_log(ctx, CSPH_LOG_WARN,
             "%d particle(s) keep the uncorrected kernel gradient (sph.ill_conditioned: "
@@ -233,8 +231,8 @@ static int api_sub_open(csph_ctx *ctx, const csph_sub *sub, const char *iface, u
     return csk_inst_error(in, CSPH_ERR_INTERNAL, "sub_open: not one of its sub-plug-ins");
   const csph_plugin *d = sub->inst->desc;
   if (d->iface_name == NULL || strcmp(d->iface_name, iface) != 0)
-    return csk_inst_error(in, CSPH_ERR_INPUT, "%s is not a %s plug-in (it implements %s)",
-                          d->name, iface, d->iface_name ? d->iface_name : "no interface");
+    return csk_inst_error(in, CSPH_ERR_INPUT, "%s is not a %s plug-in (it implements %s)", d->name,
+                          iface, d->iface_name ? d->iface_name : "no interface");
   if (d->iface_version != version)
     return csk_inst_error(in, CSPH_ERR_ABI,
                           "%s implements %s version %u, but version %u is needed: rebuild it",

@@ -14,8 +14,8 @@ const csph_param csk_time_params[] = {
     {"dt", CSPH_P_REAL, offsetof(csk_time_cfg, dt), "0 s", "s", 0, INFINITY, NULL,
      "Finest time step. 0 takes the smallest step the plug-ins ask for; a value above a "
      "plug-in's stability limit is refused."},
-    {"check_every", CSPH_P_INT, offsetof(csk_time_cfg, check_every), "100", NULL, 1, 1e12,
-     NULL, "Steps between scans of the changing fields for NaN or infinity (they are also "
+    {"check_every", CSPH_P_INT, offsetof(csk_time_cfg, check_every), "100", NULL, 1, 1e12, NULL,
+     "Steps between scans of the changing fields for NaN or infinity (they are also "
      "scanned before every output)."},
     {NULL},
 };
@@ -25,9 +25,8 @@ const csph_param csk_output_params[] = {
      "Output folder (created). Default out/<scene>; --out overrides it."},
     {"every", CSPH_P_REAL, offsetof(csk_output_cfg, every), "0 s", "s", 0, INFINITY, NULL,
      "Interval between field outputs; 0 writes the first and the last state only."},
-    {"series_every", CSPH_P_REAL, offsetof(csk_output_cfg, series_every), "0 s", "s", 0,
-     INFINITY, NULL,
-     "Interval between rows of series.csv (globals and probes); 0 uses `every`."},
+    {"series_every", CSPH_P_REAL, offsetof(csk_output_cfg, series_every), "0 s", "s", 0, INFINITY,
+     NULL, "Interval between rows of series.csv (globals and probes); 0 uses `every`."},
     {"fields", CSPH_P_STRINGS, offsetof(csk_output_cfg, fields), NULL, NULL, 0, 0, NULL,
      "Per-particle fields to write; default all allocated ones. Naming an on-demand field "
      "makes its provider fill it."},
@@ -37,13 +36,13 @@ const csph_param csk_output_params[] = {
 };
 
 static const csph_param sph_params[] = {
-    {"kernel", CSPH_P_PLUGIN, offsetof(csk_sph_cfg, kernel), "wendland_c2", NULL, 0, 0,
-     "kernels/", "Smoothing kernel plug-in (under kernels/)."},
+    {"kernel", CSPH_P_PLUGIN, offsetof(csk_sph_cfg, kernel), "wendland_c2", NULL, 0, 0, "kernels/",
+     "Smoothing kernel plug-in (under kernels/)."},
     {"smoothing_length", CSPH_P_REAL, offsetof(csk_sph_cfg, smoothing_length), NULL, "m", 0,
      INFINITY, NULL, "Fixed smoothing length h; the support radius is the kernel's multiple of h.",
      CSPH_PF_MIN_OPEN},
-    {"support_radius", CSPH_P_REAL, offsetof(csk_sph_cfg, support_radius), NULL, "m", 0,
-     INFINITY, NULL, "Fixed support radius (the thesis' \"kernel size\").", CSPH_PF_MIN_OPEN},
+    {"support_radius", CSPH_P_REAL, offsetof(csk_sph_cfg, support_radius), NULL, "m", 0, INFINITY,
+     NULL, "Fixed support radius (the thesis' \"kernel size\").", CSPH_PF_MIN_OPEN},
     {"neighbours", CSPH_P_INT, offsetof(csk_sph_cfg, neighbours), NULL, NULL, 1, 10000, NULL,
      "Target neighbour count: each particle's support encloses about this many particles."},
     {"volumes", CSPH_P_CHOICE, offsetof(csk_sph_cfg, volumes), "geometry", NULL, 0, 0,
@@ -53,13 +52,13 @@ static const csph_param sph_params[] = {
      "geometry|indicator",
      "Surface normals and areas: exact ones from the geometry where it has them, or always "
      "the SPH indicator-gradient estimate."},
-    {"ill_conditioned", CSPH_P_CHOICE, offsetof(csk_sph_cfg, ill_conditioned), "error", NULL, 0,
-     0, "error|uncorrected",
+    {"ill_conditioned", CSPH_P_CHOICE, offsetof(csk_sph_cfg, ill_conditioned), "error", NULL, 0, 0,
+     "error|uncorrected",
      "What to do where the gradient correction K_i is singular or ill-conditioned: stop, or "
      "keep the plain kernel gradient there (with a warning)."},
     {"min_neighbours", CSPH_P_INT, offsetof(csk_sph_cfg, min_neighbours),
-     CSK_XSTR(CSK_MIN_NEIGHBOURS), NULL, 0, 1000,
-     NULL, "Fewer neighbours than this makes K_i ill-conditioned."},
+     CSK_XSTR(CSK_MIN_NEIGHBOURS), NULL, 0, 1000, NULL,
+     "Fewer neighbours than this makes K_i ill-conditioned."},
     {"max_condition", CSPH_P_REAL, offsetof(csk_sph_cfg, max_condition),
      CSK_XSTR(CSK_MAX_CONDITION), NULL, 1, INFINITY, NULL,
      "A 1-norm condition number of K_i above this makes it ill-conditioned (sound clouds stay "

@@ -96,8 +96,8 @@ static void describe_one(FILE *out, const csph_plugin *d, int markdown) {
   if (markdown) {
     fprintf(out, "### `%s`\n\n%s (kind: %s, version %s)\n\n", d->name, d->summary,
             csk_kind_name(d->kind), d->version);
-    if (d->iface_name) fprintf(out, "Interface: `%s` version %u.\n\n", d->iface_name,
-                               (unsigned)d->iface_version);
+    if (d->iface_name)
+      fprintf(out, "Interface: `%s` version %u.\n\n", d->iface_name, (unsigned)d->iface_version);
   } else {
     fprintf(out, "%s  [%s, version %s]\n  %s\n", d->name, csk_kind_name(d->kind), d->version,
             d->summary);
@@ -110,8 +110,8 @@ static void describe_one(FILE *out, const csph_plugin *d, int markdown) {
   if (!markdown) fputc('\n', out);
 }
 
-static void describe_section(FILE *out, const char *name, const char *what,
-                             const csph_param *table, int markdown) {
+static void describe_section(FILE *out, const char *name, const char *what, const csph_param *table,
+                             int markdown) {
   if (markdown)
     fprintf(out, "### `%s`\n\n%s\n\n", name, what);
   else
@@ -122,18 +122,20 @@ static void describe_section(FILE *out, const char *name, const char *what,
 
 int csph_plugins_describe(csph_session *s, const char *name, int markdown, FILE *out) {
   if (!s->loader_ready) {
-    CSK_TRY(&s->err, csk_loader_init(&s->loader, &s->arena, s->plugin_dirs, s->n_plugin_dirs,
-                                     &s->err));
+    CSK_TRY(&s->err,
+            csk_loader_init(&s->loader, &s->arena, s->plugin_dirs, s->n_plugin_dirs, &s->err));
     s->loader_ready = 1;
   }
   if (name) {
-    if (strcmp(name, "time") == 0 || strcmp(name, "output") == 0 ||
-        strcmp(name, "sph") == 0 || strcmp(name, "kernel/sph") == 0) {
-      if (name[0] == 't') describe_section(out, "time", "Simulated time and steps.",
-                                           csk_time_params, markdown);
-      else if (name[0] == 'o') describe_section(out, "output", "What is written, and how often.",
-                                                csk_output_params, markdown);
-      else describe_one(out, &csk_builtin_sph, markdown);
+    if (strcmp(name, "time") == 0 || strcmp(name, "output") == 0 || strcmp(name, "sph") == 0 ||
+        strcmp(name, "kernel/sph") == 0) {
+      if (name[0] == 't')
+        describe_section(out, "time", "Simulated time and steps.", csk_time_params, markdown);
+      else if (name[0] == 'o')
+        describe_section(out, "output", "What is written, and how often.", csk_output_params,
+                         markdown);
+      else
+        describe_one(out, &csk_builtin_sph, markdown);
       return CSPH_OK;
     }
     csk_lib *lib;
@@ -152,8 +154,7 @@ int csph_plugins_describe(csph_session *s, const char *name, int markdown, FILE 
                  "## Scene sections of the kernel\n\n");
   }
   describe_section(out, "time", "Simulated time and steps.", csk_time_params, markdown);
-  describe_section(out, "output", "What is written, and how often.", csk_output_params,
-                   markdown);
+  describe_section(out, "output", "What is written, and how often.", csk_output_params, markdown);
   describe_one(out, &csk_builtin_sph, markdown);
   if (markdown) fprintf(out, "## Plug-ins\n\n");
   int failed = 0;
@@ -170,8 +171,9 @@ int csph_plugins_describe(csph_session *s, const char *name, int markdown, FILE 
   }
   free(names);
   if (failed)
-    return csk_err_set(&s->err, CSPH_ERR_ABI, "%d plug-in file(s) on the path could not be "
-                                              "loaded (see the warnings)",
+    return csk_err_set(&s->err, CSPH_ERR_ABI,
+                       "%d plug-in file(s) on the path could not be "
+                       "loaded (see the warnings)",
                        failed);
   return CSPH_OK;
 }

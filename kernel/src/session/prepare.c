@@ -4,9 +4,9 @@
  * ask their stable steps and build the multi-rate schedule.
  *
  * Order: an instance runs after every instance that provides a field it requires; among
- * those ready, geometries come first, then the built-in `sph` section, then scene order. Instances in a dependency cycle
- * (mechanics <-> circulation) run in scene order; a field flowing backwards along that
- * order is read as it was after the previous step (explicit, staggered coupling).
+ * those ready, geometries come first, then the built-in `sph` section, then scene order. Instances
+ * in a dependency cycle (mechanics <-> circulation) run in scene order; a field flowing backwards
+ * along that order is read as it was after the previous step (explicit, staggered coupling).
  *
  * Steps: each stepping instance asks for a step (its section's `dt`, else its stable_dt
  * estimate). A fixed step above the instance's stable estimate is refused. The kernel
@@ -122,8 +122,9 @@ static int build_order(csph_session *s) {
           pick = q;
     }
     if (cycle && !s->quiet) {
-      fprintf(stderr, "[kernel] dependency cycle: %s runs first and reads, as they were after "
-                      "the previous step, the fields of",
+      fprintf(stderr,
+              "[kernel] dependency cycle: %s runs first and reads, as they were after "
+              "the previous step, the fields of",
               nodes[pick]->name);
       for (int q = 0; q < n; q++)
         if (q != pick && !done[q] && reaches(edge, done, n, pick, q, seen) &&
@@ -299,8 +300,9 @@ static int setup_series(csph_session *s) {
     if (!fd->allocated || fd->scope != CSPH_GLOBAL) continue;
     for (int c = 0; c < fd->ncomp; c++)
       s->series_names[s->n_series++] =
-          fd->ncomp == 1 ? fd->name
-                         : csk_arena_printf(&s->arena, "%s.%s", fd->name, comp_suffix(fd->ncomp, c));
+          fd->ncomp == 1
+              ? fd->name
+              : csk_arena_printf(&s->arena, "%s.%s", fd->name, comp_suffix(fd->ncomp, c));
   }
   for (int p = 0; p < s->n_probes; p++)
     for (int k = 0; k < s->probes[p].n_cols; k++) {
@@ -308,10 +310,9 @@ static int setup_series(csph_session *s) {
       const char *fname = k == 0 ? "x" : fd->name; /* the position reads as x */
       for (int c = 0; c < fd->ncomp; c++)
         s->series_names[s->n_series++] =
-            fd->ncomp == 1
-                ? csk_arena_printf(&s->arena, "%s.%s", s->probes[p].name, fname)
-                : csk_arena_printf(&s->arena, "%s.%s.%s", s->probes[p].name, fname,
-                                   comp_suffix(fd->ncomp, c));
+            fd->ncomp == 1 ? csk_arena_printf(&s->arena, "%s.%s", s->probes[p].name, fname)
+                           : csk_arena_printf(&s->arena, "%s.%s.%s", s->probes[p].name, fname,
+                                              comp_suffix(fd->ncomp, c));
     }
   return CSPH_OK;
 }
@@ -413,7 +414,8 @@ int csk_sph_set_surface(csph_session *s, csk_inst *caller, csk_pset *set) {
     free(area);
     return csk_err_set(&s->err, CSPH_ERR_NOMEM, "out of memory");
   }
-  int rc = csk_sph_surface(nb, X->data, V->data, s->reg.n_total, set->index, set->n, normal, area, &s->err);
+  int rc = csk_sph_surface(nb, X->data, V->data, s->reg.n_total, set->index, set->n, normal, area,
+                           &s->err);
   if (rc != CSPH_OK) {
     free(normal);
     free(area);

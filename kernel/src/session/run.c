@@ -58,8 +58,8 @@ static int open_output(csph_session *s) {
   for (int f = 0; f < s->reg.n_fields; f++) {
     const csk_field *fd = s->reg.fields[f];
     if (!want_output_field(s, fd)) continue;
-    fields[k++] = (csk_out_field){fd->name, fd->elem, fd->ncomp, fd->data, s->reg.n_total,
-                                  fd->unit, !field_changes(fd)};
+    fields[k++] = (csk_out_field){fd->name,       fd->elem, fd->ncomp,         fd->data,
+                                  s->reg.n_total, fd->unit, !field_changes(fd)};
     if (fd->elem == CSPH_VEC3 && strcmp(fd->name, "x") == 0) position = "x";
     if (fd->elem == CSPH_VEC3 && strcmp(fd->name, "X") == 0 && position == NULL) position = "X";
   }
@@ -94,9 +94,12 @@ static int open_output(csph_session *s) {
 
 static double value_at(const csk_field *f, csph_index i, int c) {
   switch (f->elem) {
-  case CSPH_INT32: return ((const int32_t *)f->data)[(size_t)i * f->ncomp + c];
-  case CSPH_FLAG8: return ((const uint8_t *)f->data)[(size_t)i * f->ncomp + c];
-  default: return ((const double *)f->data)[(size_t)i * f->ncomp + c];
+  case CSPH_INT32:
+    return ((const int32_t *)f->data)[(size_t)i * f->ncomp + c];
+  case CSPH_FLAG8:
+    return ((const uint8_t *)f->data)[(size_t)i * f->ncomp + c];
+  default:
+    return ((const double *)f->data)[(size_t)i * f->ncomp + c];
   }
 }
 
@@ -190,8 +193,9 @@ static int step_all(csph_session *s) {
       if (s->err.count == 0) {
         char ts[48];
         csk_fmt_seconds(ts, sizeof ts, s->t);
-        csk_err_set(&s->err, rc, "at t = %s (step %lld), plug-in %s: its step hook failed "
-                                 "with status %d and no message",
+        csk_err_set(&s->err, rc,
+                    "at t = %s (step %lld), plug-in %s: its step hook failed "
+                    "with status %d and no message",
                     ts, (long long)s->step, in->label, rc);
       }
       return rc;
@@ -337,14 +341,14 @@ int csk_write_summary(csph_session *s, int status) {
     if (in->desc->step) {
       csk_buf_puts(&b, ", \"dt\": ");
       csk_json_number(&b, in->cadence * s->dt);
-      csk_buf_printf(&b, ", \"cadence\": %lld, \"calls\": %d", (long long)in->cadence,
-                     in->n_calls);
+      csk_buf_printf(&b, ", \"cadence\": %lld, \"calls\": %d", (long long)in->cadence, in->n_calls);
     }
     csk_buf_puts(&b, "}");
   }
   csk_buf_puts(&b, first ? "],\n" : "\n  ],\n");
-  csk_buf_printf(&b, "  \"outputs\": {\"hdf5\": \"run.h5\", \"xdmf\": \"run.xdmf\", "
-                     "\"series\": \"series.csv\", \"output_steps\": %lld}\n}\n",
+  csk_buf_printf(&b,
+                 "  \"outputs\": {\"hdf5\": \"run.h5\", \"xdmf\": \"run.xdmf\", "
+                 "\"series\": \"series.csv\", \"output_steps\": %lld}\n}\n",
                  (long long)s->output_steps);
   char *path = csk_arena_printf(&s->arena, "%s/summary.json", dir);
   int rc = b.failed ? CSPH_ERR_NOMEM : csk_write_file_atomic(path, csk_buf_str(&b), b.len, &e);

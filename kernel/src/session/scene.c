@@ -15,7 +15,7 @@
 #include "session/session.h"
 
 static const char *const kernel_sections[] = {"scene", "description", "time", "output",
-                                              "sph", "probes", NULL};
+                                              "sph",   "probes",      NULL};
 static const char *const instance_reserved[] = {"plugin", "dt", NULL};
 static const char *const sub_reserved[] = {"plugin", NULL};
 
@@ -37,8 +37,8 @@ static int mark_error(csph_session *s, const csk_ynode *at, const char *fmt, ...
   return csk_err_set(&s->err, CSPH_ERR_INPUT, "%s: %s", where, msg);
 }
 
-static csk_inst *new_inst(csph_session *s, const char *name, csk_lib *lib,
-                          const csph_plugin *desc, const csk_ynode *section, csk_inst *parent) {
+static csk_inst *new_inst(csph_session *s, const char *name, csk_lib *lib, const csph_plugin *desc,
+                          const csk_ynode *section, csk_inst *parent) {
   csk_inst *in = csk_arena_alloc(&s->arena, sizeof *in);
   if (in == NULL) return NULL;
   in->ctx.api = &csk_api_table;
@@ -149,15 +149,13 @@ char *csk_plugins_json(csph_session *s) {
   return out;
 }
 
-static int load_instance(csph_session *s, loading *ld, const csk_ynode *key,
-                         const csk_ynode *map) {
+static int load_instance(csph_session *s, loading *ld, const csk_ynode *key, const csk_ynode *map) {
   const char *name = key->scalar;
   if (!csk_valid_name(name))
     return mark_error(s, key, "section name '%s' must use letters, digits, '_', '-' or '.'", name);
   if (map->type != CSK_Y_MAP) {
     const char *sug = csk_suggest(name, (const char *const *)kernel_sections, 6);
-    if (sug)
-      return mark_error(s, key, "unknown section '%s'; did you mean '%s'?", name, sug);
+    if (sug) return mark_error(s, key, "unknown section '%s'; did you mean '%s'?", name, sug);
     return mark_error(s, key,
                       "section '%s' must be a mapping with a 'plugin' key, e.g. "
                       "'%s: {plugin: geometry/land_ellipsoid}'",
@@ -166,8 +164,7 @@ static int load_instance(csph_session *s, loading *ld, const csk_ynode *key,
   const csk_ynode *pn = csk_ymap_get(map, "plugin");
   if (pn == NULL) {
     const char *sug = csk_suggest(name, (const char *const *)kernel_sections, 6);
-    if (sug)
-      return mark_error(s, key, "unknown section '%s'; did you mean '%s'?", name, sug);
+    if (sug) return mark_error(s, key, "unknown section '%s'; did you mean '%s'?", name, sug);
     return mark_error(s, key, "section '%s' needs a 'plugin' key naming its plug-in", name);
   }
   if (pn->type != CSK_Y_SCALAR)
@@ -178,8 +175,9 @@ static int load_instance(csph_session *s, loading *ld, const csk_ynode *key,
   if (csk_loader_open(&s->loader, pn->scalar, s->scene_dir, &lib, &tmp) != CSPH_OK)
     return mark_error(s, pn, "%s: %s", name, tmp.msg);
   if (lib->desc->kind == CSPH_KIND_KERNEL || lib->desc->kind == CSPH_KIND_LAW)
-    return mark_error(s, pn, "%s: %s is a %s plug-in, used through a parameter of another "
-                             "(e.g. sph.kernel or a mechanics law), not as a section",
+    return mark_error(s, pn,
+                      "%s: %s is a %s plug-in, used through a parameter of another "
+                      "(e.g. sph.kernel or a mechanics law), not as a section",
                       name, lib->desc->name, csk_kind_name(lib->desc->kind));
   for (int i = 0; i < s->n_inst; i++)
     if (strcmp(s->inst[i]->name, name) == 0)
@@ -198,13 +196,12 @@ static int load_instance(csph_session *s, loading *ld, const csk_ynode *key,
     csk_params_env env = params_env(ld);
     rc = csk_params_fill(&env, name, lib->desc->name, dt_param, one, NULL, &in->dt_fixed);
     if (rc == CSPH_OK && lib->desc->step == NULL)
-      rc = mark_error(s, dtn, "%s.dt: %s does not step, so it takes no dt", name,
-                      lib->desc->name);
+      rc = mark_error(s, dtn, "%s.dt: %s does not step, so it takes no dt", name, lib->desc->name);
   }
   ld->current = in;
   csk_params_env env = params_env(ld);
-  int prc = csk_params_fill(&env, name, lib->desc->name, lib->desc->params, map,
-                            instance_reserved, in->config);
+  int prc = csk_params_fill(&env, name, lib->desc->name, lib->desc->params, map, instance_reserved,
+                            in->config);
   ld->current = NULL;
   if (rc == CSPH_OK) rc = prc;
   if (rc != CSPH_OK) return rc;
@@ -216,8 +213,9 @@ static int load_instance(csph_session *s, loading *ld, const csk_ynode *key,
 
 static int load_probes(csph_session *s, loading *ld, const csk_ynode *node) {
   if (node->type != CSK_Y_MAP)
-    return mark_error(s, node, "probes: expected a mapping of names to points, e.g. "
-                               "'tip: [10 mm, 0.5 mm, 1 mm]'");
+    return mark_error(s, node,
+                      "probes: expected a mapping of names to points, e.g. "
+                      "'tip: [10 mm, 0.5 mm, 1 mm]'");
   static const csph_param probe_params[] = {
       {"at", CSPH_P_VEC3, offsetof(csk_probe, ref), NULL, "m", 0, 0, NULL,
        "Reference point; the nearest particle in the reference configuration is probed.",
@@ -306,8 +304,7 @@ int csk_scene_load(csph_session *s, const char *path) {
   size_t len;
   s->scene_text = csk_read_file(path, &len, &s->err);
   if (s->scene_text == NULL) return s->err.code;
-  CSK_TRY(&s->err, csk_yaml_parse(&s->arena, s->scene_path, s->scene_text, len, &s->root,
-                                  &s->err));
+  CSK_TRY(&s->err, csk_yaml_parse(&s->arena, s->scene_path, s->scene_text, len, &s->root, &s->err));
   if (s->root->type != CSK_Y_MAP)
     return mark_error(s, s->root, "a scene is a mapping of sections (time, geometry, ...)");
   for (int i = 0; i < s->n_overrides; i++)
@@ -317,8 +314,9 @@ int csk_scene_load(csph_session *s, const char *path) {
   if (name && name->type != CSK_Y_SCALAR) mark_error(s, name, "scene: expected a name");
   s->scene_name = name && name->type == CSK_Y_SCALAR ? name->scalar : stem_of(&s->arena, path);
   if (!csk_valid_name(s->scene_name))
-    mark_error(s, name, "the scene name '%s' must use letters, digits, '_', '-' or '.' (it names "
-                        "the output folder); set `scene:`",
+    mark_error(s, name,
+               "the scene name '%s' must use letters, digits, '_', '-' or '.' (it names "
+               "the output folder); set `scene:`",
                s->scene_name);
   const csk_ynode *desc = csk_ymap_get(s->root, "description");
   if (desc && desc->type != CSK_Y_SCALAR) mark_error(s, desc, "description: expected text");
@@ -328,11 +326,11 @@ int csk_scene_load(csph_session *s, const char *path) {
   csk_params_env env = params_env(&ld);
   csk_params_fill(&env, "time", "time", csk_time_params, csk_ymap_get(s->root, "time"), NULL,
                   &s->time);
-  csk_params_fill(&env, "output", "output", csk_output_params,
-                  csk_ymap_get(s->root, "output"), NULL, &s->out);
+  csk_params_fill(&env, "output", "output", csk_output_params, csk_ymap_get(s->root, "output"),
+                  NULL, &s->out);
 
-  CSK_TRY(&s->err, csk_loader_init(&s->loader, &s->arena, s->plugin_dirs, s->n_plugin_dirs,
-                                   &s->err));
+  CSK_TRY(&s->err,
+          csk_loader_init(&s->loader, &s->arena, s->plugin_dirs, s->n_plugin_dirs, &s->err));
   s->loader_ready = 1;
 
   const csk_ynode *sph = csk_ymap_get(s->root, "sph");
@@ -341,8 +339,8 @@ int csk_scene_load(csph_session *s, const char *path) {
     if (in == NULL) return CSPH_ERR_NOMEM;
     ld.current = in;
     env = params_env(&ld);
-    int rc = csk_params_fill(&env, "sph", csk_builtin_sph.name, csk_builtin_sph.params, sph,
-                             NULL, in->config);
+    int rc = csk_params_fill(&env, "sph", csk_builtin_sph.name, csk_builtin_sph.params, sph, NULL,
+                             in->config);
     ld.current = NULL;
     if (rc == CSPH_OK) {
       CSK_TRY(&s->err, push_inst(s, in));

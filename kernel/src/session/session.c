@@ -14,12 +14,16 @@ unsigned csph_abi_version(void) { return CSPH_ABI_VERSION; }
 
 int csph_exit_code(int status) {
   switch (status) {
-  case CSPH_OK: return 0;
+  case CSPH_OK:
+    return 0;
   case CSPH_ERR_INPUT:
   case CSPH_ERR_IO:
-  case CSPH_ERR_ABI: return 1;
-  case CSPH_ERR_NUMERIC: return 2;
-  default: return 3;
+  case CSPH_ERR_ABI:
+    return 1;
+  case CSPH_ERR_NUMERIC:
+    return 2;
+  default:
+    return 3;
   }
 }
 
@@ -131,8 +135,7 @@ int csph_session_prepare(csph_session *s) {
 
 int csph_session_run(csph_session *s) {
   if (s->state == 1) CSK_TRY(&s->err, csph_session_prepare(s));
-  if (s->state != 2)
-    return csk_err_set(&s->err, CSPH_ERR_INTERNAL, "run needs a prepared scene");
+  if (s->state != 2) return csk_err_set(&s->err, CSPH_ERR_INTERNAL, "run needs a prepared scene");
   s->state = 3;
   return csk_run(s);
 }
@@ -164,8 +167,7 @@ const char *csph_session_field_name(const csph_session *s, int i) {
 }
 
 int csph_session_report(csph_session *s, FILE *out) {
-  if (s->state < 2)
-    return csk_err_set(&s->err, CSPH_ERR_INTERNAL, "report needs a prepared scene");
+  if (s->state < 2) return csk_err_set(&s->err, CSPH_ERR_INTERNAL, "report needs a prepared scene");
   int threads = 1;
 #ifdef _OPENMP
   threads = omp_get_max_threads();
@@ -193,10 +195,11 @@ int csph_session_report(csph_session *s, FILE *out) {
       if (nb->support[i] < hmin) hmin = nb->support[i];
       if (nb->support[i] > hmax) hmax = nb->support[i];
     }
-    fprintf(out, "neighbours   kernel %s, support %.4g..%.4g m: min %d, mean %.1f, max %d per "
-                 "particle, %lld pairs\n",
-            nb->pub.kernel, nb->pub.n ? hmin : 0, hmax, (int)nb->pub.min_count,
-            nb->pub.mean_count, (int)nb->pub.max_count, (long long)nb->pub.pairs);
+    fprintf(out,
+            "neighbours   kernel %s, support %.4g..%.4g m: min %d, mean %.1f, max %d per "
+            "particle, %lld pairs\n",
+            nb->pub.kernel, nb->pub.n ? hmin : 0, hmax, (int)nb->pub.min_count, nb->pub.mean_count,
+            (int)nb->pub.max_count, (long long)nb->pub.pairs);
   }
   char a[48], b[48];
   csk_fmt_seconds(a, sizeof a, s->dt);
@@ -216,14 +219,13 @@ int csph_session_report(csph_session *s, FILE *out) {
   fprintf(out, "order       ");
   for (int k = 0; k < s->n_order; k++) fprintf(out, " %s", s->order[k]->name);
   fprintf(out, "\nmemory       %.3g MB fields, %.3g MB neighbour data, %.3g MB other\n",
-          (double)s->reg.field_bytes / 1e6, (double)nbr_bytes / 1e6,
-          (double)s->arena.bytes / 1e6);
+          (double)s->reg.field_bytes / 1e6, (double)nbr_bytes / 1e6, (double)s->arena.bytes / 1e6);
   fprintf(out, "threads      %d\n", threads);
   for (int p = 0; p < s->n_probes; p++) {
     const csk_probe *pr = &s->probes[p];
     const double *X = csk_reg_find(&s->reg, "X")->data;
-    fprintf(out, "probe        %s at (%g, %g, %g) m -> particle %lld at (%g, %g, %g) m\n",
-            pr->name, pr->ref[0], pr->ref[1], pr->ref[2], (long long)s->reg.gid[pr->particle],
+    fprintf(out, "probe        %s at (%g, %g, %g) m -> particle %lld at (%g, %g, %g) m\n", pr->name,
+            pr->ref[0], pr->ref[1], pr->ref[2], (long long)s->reg.gid[pr->particle],
             X[3 * pr->particle], X[3 * pr->particle + 1], X[3 * pr->particle + 2]);
   }
   return CSPH_OK;

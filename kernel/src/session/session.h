@@ -52,10 +52,10 @@ struct csk_inst {
   double dt_stable;         /* from the stable_dt hook; INFINITY when none */
   double dt_chosen;         /* the step the instance asked for */
   int64_t cadence;          /* steps of the finest step between calls; 0: never stepped */
-  int created; /* create was called: destroy must be too */
+  int created;              /* create was called: destroy must be too */
   csk_phase phase;
   struct csph_sub handle;
-  int n_calls;              /* step calls made */
+  int n_calls; /* step calls made */
 };
 
 typedef struct csk_time_cfg {
@@ -164,8 +164,8 @@ typedef struct csk_sph_cfg {
   csph_sub *kernel;
   double smoothing_length, support_radius;
   int64_t neighbours;
-  int volumes;        /* 0 geometry, 1 shepard */
-  int surfaces;       /* 0 geometry, 1 indicator */
+  int volumes;         /* 0 geometry, 1 shepard */
+  int surfaces;        /* 0 geometry, 1 indicator */
   int ill_conditioned; /* 0 error, 1 uncorrected */
   int64_t min_neighbours;
   double max_condition;

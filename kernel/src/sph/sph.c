@@ -13,10 +13,9 @@ double csk_mat3_det(const double a[9]) {
 }
 
 double csk_mat3_inv(const double a[9], double inv[9]) {
-  double c[9] = {
-      a[4] * a[8] - a[5] * a[7], a[2] * a[7] - a[1] * a[8], a[1] * a[5] - a[2] * a[4],
-      a[5] * a[6] - a[3] * a[8], a[0] * a[8] - a[2] * a[6], a[2] * a[3] - a[0] * a[5],
-      a[3] * a[7] - a[4] * a[6], a[1] * a[6] - a[0] * a[7], a[0] * a[4] - a[1] * a[3]};
+  double c[9] = {a[4] * a[8] - a[5] * a[7], a[2] * a[7] - a[1] * a[8], a[1] * a[5] - a[2] * a[4],
+                 a[5] * a[6] - a[3] * a[8], a[0] * a[8] - a[2] * a[6], a[2] * a[3] - a[0] * a[5],
+                 a[3] * a[7] - a[4] * a[6], a[1] * a[6] - a[0] * a[7], a[0] * a[4] - a[1] * a[3]};
   double det = a[0] * c[0] + a[1] * c[3] + a[2] * c[6];
   if (det != 0.0)
     for (int k = 0; k < 9; k++) inv[k] = c[k] / det;
@@ -234,17 +233,15 @@ void csk_nbr_free(csk_nbr *nb) {
   free(nb);
 }
 
-static int pair_in(const double *R, int fixed, double Rfix, csph_index i, csph_index j,
-                   double d2) {
+static int pair_in(const double *R, int fixed, double Rfix, csph_index i, csph_index j, double d2) {
   double Rij = fixed ? Rfix : 0.5 * (R[i] + R[j]);
   return d2 < Rij * Rij;
 }
 
 /* Visits the 27 cells around particle i and counts its neighbours; with j_out and r_out,
    also writes them (unsorted). Sets *coincide when a neighbour sits on i. */
-static int64_t scan_block(const grid *g, const double *X, const double *R, int fixed,
-                          double Rfix, csph_index i, csph_index *j_out, double *r_out,
-                          int *coincide) {
+static int64_t scan_block(const grid *g, const double *X, const double *R, int fixed, double Rfix,
+                          csph_index i, csph_index *j_out, double *r_out, int *coincide) {
   int c[3];
   cell_coords(g, X + 3 * i, c);
   int64_t q = 0;
@@ -296,8 +293,9 @@ int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const 
                   double fixed_support, int target, const csph_gid *gid, csk_nbr **out,
                   csk_err *e) {
   if (!(k->caps & CSPH_KCAP_DW) || k->eval == NULL || !(k->support > 0))
-    return csk_err_set(e, CSPH_ERR_INPUT, "kernel %s provides no dW/dr; it cannot build "
-                                          "neighbour lists",
+    return csk_err_set(e, CSPH_ERR_INPUT,
+                       "kernel %s provides no dW/dr; it cannot build "
+                       "neighbour lists",
                        kname);
   int fixed = fixed_support > 0;
   if (!fixed && target <= 0)
@@ -337,7 +335,8 @@ int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const 
     {
       dbuf buf = {0};
 #pragma omp for schedule(dynamic, 64)
-      for (csph_index i = 0; i < n; i++) nb->support[i] = target_radius(&g, X, i, target, &buf, &oom);
+      for (csph_index i = 0; i < n; i++)
+        nb->support[i] = target_radius(&g, X, i, target, &buf, &oom);
       free(buf.v);
     }
     grid_free(&g);
@@ -368,10 +367,8 @@ int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const 
   if (k->caps & CSPH_KCAP_D2W) nb->d2wdr2 = malloc(sizeof *nb->d2wdr2 * np);
   if (k->caps & CSPH_KCAP_W_ZERO) nb->w_self = malloc(sizeof *nb->w_self * (size_t)(n ? n : 1));
   if (!nb->j || !nb->r || !nb->dwdr || !nb->grad_w || ((k->caps & CSPH_KCAP_W) && !nb->w) ||
-      ((k->caps & CSPH_KCAP_D2W) && !nb->d2wdr2) ||
-      ((k->caps & CSPH_KCAP_W_ZERO) && !nb->w_self)) {
-    rc = csk_err_set(e, CSPH_ERR_NOMEM, "out of memory for %lld neighbour pairs",
-                     (long long)pairs);
+      ((k->caps & CSPH_KCAP_D2W) && !nb->d2wdr2) || ((k->caps & CSPH_KCAP_W_ZERO) && !nb->w_self)) {
+    rc = csk_err_set(e, CSPH_ERR_NOMEM, "out of memory for %lld neighbour pairs", (long long)pairs);
     goto fail;
   }
   csph_index coincide_i = -1;
@@ -458,10 +455,10 @@ int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const 
   nb->pub.min_count = (csph_index)minc;
   nb->pub.max_count = (csph_index)maxc;
   nb->pub.mean_count = n ? (double)pairs / n : 0;
-  nb->bytes = (size_t)pairs * (sizeof(csph_index) + sizeof(double) * (5 + (nb->w != NULL) +
-                                                                    (nb->d2wdr2 != NULL))) +
-              (size_t)n * sizeof(double) * (3 + (nb->w_self != NULL)) +
-              ((size_t)n + 1) * sizeof(int64_t);
+  nb->bytes =
+      (size_t)pairs *
+          (sizeof(csph_index) + sizeof(double) * (5 + (nb->w != NULL) + (nb->d2wdr2 != NULL))) +
+      (size_t)n * sizeof(double) * (3 + (nb->w_self != NULL)) + ((size_t)n + 1) * sizeof(int64_t);
   *out = nb;
   return CSPH_OK;
 fail:
@@ -497,7 +494,8 @@ int csk_nbr_correct(csk_nbr *nb, const double *X, const double *V, const csph_gi
     for (int64_t p = o; p < o + c; p++) {
       csph_index j = nb->j[p];
       const double *gw = nb->grad_w + 3 * p;
-      double dX[3] = {X[3 * j] - X[3 * i], X[3 * j + 1] - X[3 * i + 1], X[3 * j + 2] - X[3 * i + 2]};
+      double dX[3] = {X[3 * j] - X[3 * i], X[3 * j + 1] - X[3 * i + 1],
+                      X[3 * j + 2] - X[3 * i + 2]};
       for (int a = 0; a < 3; a++)
         for (int b = 0; b < 3; b++) K[3 * a + b] += V[j] * gw[a] * dX[b];
     }
@@ -528,17 +526,17 @@ int csk_nbr_correct(csk_nbr *nb, const double *X, const double *V, const csph_gi
     csk_buf_init(&b);
     for (int k = 0; k < shown; k++) {
       csph_index i = bad[k];
-      csk_buf_printf(&b, "%s particle %lld at (%g, %g, %g) m with %lld neighbours",
-                     k ? ";" : "", (long long)(gid ? gid[i] : i), X[3 * i], X[3 * i + 1],
-                     X[3 * i + 2], (long long)(nb->offset[i + 1] - nb->offset[i]));
+      csk_buf_printf(&b, "%s particle %lld at (%g, %g, %g) m with %lld neighbours", k ? ";" : "",
+                     (long long)(gid ? gid[i] : i), X[3 * i], X[3 * i + 1], X[3 * i + 2],
+                     (long long)(nb->offset[i + 1] - nb->offset[i]));
     }
-    int rc = csk_err_set(e, CSPH_ERR_INPUT,
-                         "corrected gradients: K_i is singular or ill-conditioned at %d "
-                         "particle%s (too few or coplanar neighbours):%s%s. Hint: enlarge "
-                         "sph.support_radius or sph.neighbours, remove isolated particles, or "
-                         "set sph.ill_conditioned: uncorrected",
-                         n_bad, n_bad == 1 ? "" : "s", csk_buf_str(&b),
-                         n_bad > shown ? "; ..." : "");
+    int rc =
+        csk_err_set(e, CSPH_ERR_INPUT,
+                    "corrected gradients: K_i is singular or ill-conditioned at %d "
+                    "particle%s (too few or coplanar neighbours):%s%s. Hint: enlarge "
+                    "sph.support_radius or sph.neighbours, remove isolated particles, or "
+                    "set sph.ill_conditioned: uncorrected",
+                    n_bad, n_bad == 1 ? "" : "s", csk_buf_str(&b), n_bad > shown ? "; ..." : "");
     csk_buf_free(&b);
     free(nb->L);
     free(nb->g);
@@ -748,7 +746,8 @@ int csk_sph_surface(const csk_nbr *nb, const double *X, const double *V, csph_in
       for (int64_t p = nb->offset[i]; p < nb->offset[i + 1] && np < POLY_MAX - 8; p++) {
         csph_index j = nb->j[p];
         if (!in[j]) continue;
-        double d[3] = {X[3 * j] - X[3 * i], X[3 * j + 1] - X[3 * i + 1], X[3 * j + 2] - X[3 * i + 2]};
+        double d[3] = {X[3 * j] - X[3 * i], X[3 * j + 1] - X[3 * i + 1],
+                       X[3 * j + 2] - X[3 * i + 2]};
         pts[np++] = (pt2){d[0] * t1[0] + d[1] * t1[1] + d[2] * t1[2],
                           d[0] * t2[0] + d[1] * t2[1] + d[2] * t2[2]};
       }

@@ -29,8 +29,7 @@ typedef struct csk_nbr {
    (one support radius), or target > 0 (per-particle support enclosing about `target`
    neighbours; a pair interacts when r < (R_i + R_j)/2, which keeps lists symmetric). */
 int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const char *kname,
-                  double fixed_support, int target, const csph_gid *gid, csk_nbr **out,
-                  csk_err *e);
+                  double fixed_support, int target, const csph_gid *gid, csk_nbr **out, csk_err *e);
 void csk_nbr_free(csk_nbr *nb);
 
 /* Corrected gradients. A particle whose K_i has fewer than min_count neighbours, a
@@ -48,8 +47,7 @@ int csk_sph_shepard(const csk_nbr *nb, double *V, csk_err *e);
    areas as each member's Voronoi cell in its tangent plane among the set's neighbouring
    members, clipped to their convex hull, so that the cells tile the surface. */
 int csk_sph_surface(const csk_nbr *nb, const double *X, const double *V, csph_index n_total,
-                    const csph_index *idx, csph_index ns, double *normal, double *area,
-                    csk_err *e);
+                    const csph_index *idx, csph_index ns, double *normal, double *area, csk_err *e);
 
 /* 3x3 helpers (row-major). */
 double csk_mat3_det(const double a[9]);

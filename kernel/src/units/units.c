@@ -53,9 +53,9 @@ typedef struct prefix_def {
 } prefix_def;
 
 static const prefix_def prefixes[] = {
-    {"T", 1e12}, {"G", 1e9}, {"M", 1e6}, {"k", 1e3}, {"h", 1e2}, {"d", 1e-1},
-    {"c", 1e-2}, {"m", 1e-3}, {"u", 1e-6}, {"\xc2\xb5", 1e-6}, {"\xce\xbc", 1e-6},
-    {"n", 1e-9}, {"p", 1e-12},
+    {"T", 1e12},        {"G", 1e9},  {"M", 1e6},   {"k", 1e3},  {"h", 1e2},
+    {"d", 1e-1},        {"c", 1e-2}, {"m", 1e-3},  {"u", 1e-6}, {"\xc2\xb5", 1e-6},
+    {"\xce\xbc", 1e-6}, {"n", 1e-9}, {"p", 1e-12},
 };
 
 typedef struct parser {
@@ -235,9 +235,9 @@ void csk_dim_format(csk_dim d, char *out, size_t size) {
   for (int k = 0; k < CSK_NDIM; k++) {
     int i = order[k];
     if (d.e[i] == 0 || len + 1 >= size) continue;
-    int n = d.e[i] == 1 ? snprintf(out + len, size - len, "%s%s", len ? " " : "", base[i])
-                        : snprintf(out + len, size - len, "%s%s^%d", len ? " " : "",
-                                   base[i], d.e[i]);
+    int n = d.e[i] == 1
+                ? snprintf(out + len, size - len, "%s%s", len ? " " : "", base[i])
+                : snprintf(out + len, size - len, "%s%s^%d", len ? " " : "", base[i], d.e[i]);
     if (n > 0) len += (size_t)n;
     if (len >= size) len = size - 1;
   }

@@ -25,8 +25,7 @@ int csk_unit_parse(const char *expr, csk_quantity *out, char *why, size_t why_si
 
 /* Parses "number [unit]" and converts it to si_unit (NULL or "" for dimensionless).
    A bare number is taken as already in si_unit. Returns 0, or -1 with a reason. */
-int csk_value_parse(const char *text, const char *si_unit, double *out, char *why,
-                    size_t why_size);
+int csk_value_parse(const char *text, const char *si_unit, double *out, char *why, size_t why_size);
 
 int csk_dim_equal(csk_dim a, csk_dim b);
 /* "pressure", "length", ... or NULL when the dimension has no common name. */

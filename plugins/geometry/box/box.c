@@ -18,8 +18,7 @@ typedef struct cfg {
 } cfg;
 
 static const csph_param params[] = {
-    {"origin", CSPH_P_VEC3, offsetof(cfg, origin), "[0, 0, 0]", "m", 0, 0, NULL,
-     "Lower corner."},
+    {"origin", CSPH_P_VEC3, offsetof(cfg, origin), "[0, 0, 0]", "m", 0, 0, NULL, "Lower corner."},
     {"size", CSPH_P_VEC3, offsetof(cfg, size), "[10 mm, 10 mm, 10 mm]", "m", 0, INFINITY, NULL,
      "Edge lengths along x, y and z.", CSPH_PF_MIN_OPEN},
     {"spacing", CSPH_P_REAL, offsetof(cfg, spacing), "0.5 mm", "m", 0, INFINITY, NULL,
@@ -35,7 +34,8 @@ static const csph_param params[] = {
 
 static const csph_field_spec provides[] = {
     {"X", CSPH_VEC3, CSPH_PER_PARTICLE, "m", "Reference position."},
-    {"volume", CSPH_SCALAR, CSPH_PER_PARTICLE, "m^3", "Reference volume (exact dual cells on lattices)."},
+    {"volume", CSPH_SCALAR, CSPH_PER_PARTICLE, "m^3",
+     "Reference volume (exact dual cells on lattices)."},
     {NULL},
 };
 
@@ -57,18 +57,10 @@ static int create(csph_ctx *ctx, const void *config, void **state) {
                     "xyz"[a], actual, cells[a]);
   }
   if (geo_box(g, c->origin, c->size, cells, c->fill, c->spacing, (uint64_t)c->seed) != 0)
-    return ctx->api->error(ctx, CSPH_ERR_INPUT, "cannot fill the box (out of memory or "
-                                                "spacing far too small)");
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "cannot fill the box (out of memory or "
+                           "spacing far too small)");
   return ctx->api->particles_add(ctx, g->n);
-}
-
-static int init(csph_ctx *ctx, void *state) { return geo_write(ctx, state); }
-
-static int finalize(csph_ctx *ctx, void *state) { return geo_metrics(ctx, state, NULL, 0, NULL); }
-
-static void destroy(void *state) {
-  geo_free(state);
-  free(state);
 }
 
 static const csph_plugin desc = {
@@ -82,9 +74,9 @@ static const csph_plugin desc = {
     .params = params,
     .provides = provides,
     .create = create,
-    .init = init,
-    .finalize = finalize,
-    .destroy = destroy,
+    .init = geo_hook_init,
+    .finalize = geo_hook_finalize,
+    .destroy = geo_hook_destroy,
 };
 
 CSPH_PLUGIN(desc)

@@ -88,8 +88,7 @@ void geo_free(geo_cloud *c) {
   memset(c, 0, sizeof *c);
 }
 
-static int copy_field(csph_ctx *ctx, const char *name, const double *src, int ncomp,
-                      csph_index n) {
+static int copy_field(csph_ctx *ctx, const char *name, const double *src, int ncomp, csph_index n) {
   csph_view v;
   CSPH_TRY(ctx->api->field(ctx, name, CSPH_READ | CSPH_WRITE, &v));
   if (v.data == NULL) return CSPH_OK; /* on demand, and nobody asked */
@@ -104,8 +103,8 @@ int geo_write(csph_ctx *ctx, geo_cloud *c) {
   csph_particles p;
   CSPH_TRY(ctx->api->particles(ctx, &p));
   if (p.n_total != c->n)
-    return ctx->api->error(ctx, CSPH_ERR_INTERNAL, "cloud has %d particles, kernel %d",
-                           (int)c->n, (int)p.n_total);
+    return ctx->api->error(ctx, CSPH_ERR_INTERNAL, "cloud has %d particles, kernel %d", (int)c->n,
+                           (int)p.n_total);
   CSPH_TRY(copy_field(ctx, "X", c->X, 3, c->n));
   CSPH_TRY(copy_field(ctx, "volume", c->V, 1, c->n));
   if (c->has & GEO_TRANSMURAL) CSPH_TRY(copy_field(ctx, "transmural", c->transmural, 1, c->n));
@@ -143,6 +142,15 @@ int geo_metrics(csph_ctx *ctx, const geo_cloud *c, const char *const *set_names,
   return CSPH_OK;
 }
 
+int geo_hook_init(csph_ctx *ctx, void *cloud) { return geo_write(ctx, cloud); }
+
+int geo_hook_finalize(csph_ctx *ctx, void *cloud) { return geo_metrics(ctx, cloud, NULL, 0, NULL); }
+
+void geo_hook_destroy(void *cloud) {
+  geo_free(cloud);
+  free(cloud);
+}
+
 /* ---- boxes ------------------------------------------------------------------------- */
 
 static const char *face_name[3][2] = {{"x0", "x1"}, {"y0", "y1"}, {"z0", "z1"}};
@@ -167,7 +175,8 @@ int geo_box(geo_cloud *c, const double origin[3], const double size[3], const in
       for (int side = 0; side < 2; side++) {
         double plane = origin[a] + side * size[a];
         csph_index count_face = 0;
-        for (csph_index i = 0; i < n; i++) count_face += fabs(c->X[3 * i + a] - plane) < 0.5 * spacing;
+        for (csph_index i = 0; i < n; i++)
+          count_face += fabs(c->X[3 * i + a] - plane) < 0.5 * spacing;
         double nrm[3] = {0, 0, 0};
         nrm[a] = side ? 1 : -1;
         for (csph_index i = 0; i < n; i++)

@@ -46,11 +46,18 @@ geo_set *geo_find_set(geo_cloud *c, const char *name);
 void geo_free(geo_cloud *c);
 
 /* Writes X and volume, then transmural/e_circ/e_long when the cloud has them (the
-   plug-in must declare them then) and the kernel allocated them, and defines every set. Frees the arrays afterwards (totals stay). */
+   plug-in must declare them then) and the kernel allocated them, and defines every set. Frees the
+   arrays afterwards (totals stay). */
 int geo_write(csph_ctx *ctx, geo_cloud *c);
 /* Reports particles, volume and the area of each set as metrics. */
 int geo_metrics(csph_ctx *ctx, const geo_cloud *c, const char *const *set_names, int n_sets,
                 double *areas);
+
+/* Hooks for a plug-in whose state is a malloc'ed geo_cloud: write it, report its metrics,
+   free it. */
+int geo_hook_init(csph_ctx *ctx, void *cloud);
+int geo_hook_finalize(csph_ctx *ctx, void *cloud);
+void geo_hook_destroy(void *cloud);
 
 /* Box [origin, origin + size] with faces tagged x0, x1, y0, y1, z0, z1 (exact normals and
    areas). fill: GEO_VERTEX puts particles on the nodes of cells[] cells per axis (faces

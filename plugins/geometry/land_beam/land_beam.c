@@ -30,7 +30,8 @@ static const csph_param params[] = {
 
 static const csph_field_spec provides[] = {
     {"X", CSPH_VEC3, CSPH_PER_PARTICLE, "m", "Reference position."},
-    {"volume", CSPH_SCALAR, CSPH_PER_PARTICLE, "m^3", "Reference volume (exact dual cells on lattices)."},
+    {"volume", CSPH_SCALAR, CSPH_PER_PARTICLE, "m^3",
+     "Reference volume (exact dual cells on lattices)."},
     {NULL},
 };
 
@@ -47,15 +48,6 @@ static int create(csph_ctx *ctx, const void *config, void **state) {
   return ctx->api->particles_add(ctx, g->n);
 }
 
-static int init(csph_ctx *ctx, void *state) { return geo_write(ctx, state); }
-
-static int finalize(csph_ctx *ctx, void *state) { return geo_metrics(ctx, state, NULL, 0, NULL); }
-
-static void destroy(void *state) {
-  geo_free(state);
-  free(state);
-}
-
 static const csph_plugin desc = {
     .abi_version = CSPH_ABI_VERSION,
     .fingerprint = CSPH_FINGERPRINT,
@@ -67,9 +59,9 @@ static const csph_plugin desc = {
     .params = params,
     .provides = provides,
     .create = create,
-    .init = init,
-    .finalize = finalize,
-    .destroy = destroy,
+    .init = geo_hook_init,
+    .finalize = geo_hook_finalize,
+    .destroy = geo_hook_destroy,
 };
 
 CSPH_PLUGIN(desc)

@@ -101,12 +101,12 @@ static double cap_area(double a, double c, double zb) {
   if (fabs(e2) < 1e-12) return 2 * PI * a * (zb + c);
   if (e2 > 0) {
     double e = sqrt(e2);
-#define PRIM(z) (0.5 * ((z) * sqrt(c * c - e2 * (z) * (z)) + c * c / e * asin(e * (z) / c)))
+#define PRIM(z) (0.5 * ((z)*sqrt(c * c - e2 * (z) * (z)) + c * c / e * asin(e * (z) / c)))
     F = PRIM(hi) - PRIM(lo);
 #undef PRIM
   } else {
     double k = sqrt(-e2);
-#define PRIM(z) (0.5 * ((z) * sqrt(c * c + k * k * (z) * (z)) + c * c / k * asinh(k * (z) / c)))
+#define PRIM(z) (0.5 * ((z)*sqrt(c * c + k * k * (z) * (z)) + c * c / k * asinh(k * (z) / c)))
     F = PRIM(hi) - PRIM(lo);
 #undef PRIM
   }
@@ -163,8 +163,8 @@ static double arc_u(const arc *a, double s) {
   return a->u0 + (lo + f) * a->du;
 }
 
-static const double gauss_x[4] = {-0.8611363115940526, -0.3399810435848563,
-                                  0.3399810435848563, 0.8611363115940526};
+static const double gauss_x[4] = {-0.8611363115940526, -0.3399810435848563, 0.3399810435848563,
+                                  0.8611363115940526};
 static const double gauss_w[4] = {0.3478548451374538, 0.6521451548625461, 0.6521451548625461,
                                   0.3478548451374538};
 
@@ -219,7 +219,8 @@ static int fill_lattice(state *st, double res) {
   for (int l = 0; l <= Nt; l++) {
     double t = l * dt, ta = fmax(0, t - dt / 2), tb = fmin(1, t + dt / 2);
     arc_build(&a[0], s, t);
-    for (int g = 0; g < 4; g++) arc_build(&a[1 + g], s, 0.5 * (ta + tb) + 0.5 * (tb - ta) * gauss_x[g]);
+    for (int g = 0; g < 4; g++)
+      arc_build(&a[1 + g], s, 0.5 * (ta + tb) + 0.5 * (tb - ta) * gauss_x[g]);
     int Ns = (int)fmax(2, round(a[0].length / res));
     double ds = 1.0 / Ns;
     for (int j = 0; j <= Ns; j++) {
@@ -234,8 +235,8 @@ static int fill_lattice(state *st, double res) {
         for (int gs = 0; gs < 4; gs++) {
           double sq = 0.5 * (sa + sb) + 0.5 * (sb - sa) * gauss_x[gs];
           double uq = arc_u(at, sq);
-          ring += gauss_w[gt] * gauss_w[gs] * jac_uvt(s, at->t, uq) * at->length /
-                  speed(s, at->t, uq);
+          ring +=
+              gauss_w[gt] * gauss_w[gs] * jac_uvt(s, at->t, uq) * at->length / speed(s, at->t, uq);
         }
       }
       ring *= 2 * PI * 0.25 * (tb - ta) * (sb - sa);
@@ -388,9 +389,8 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
   double n_est = (cap_volume(s->rs1, s->rl1, s->zb) - cap_volume(s->rs0, s->rl0, s->zb)) /
                  (c->resolution * c->resolution * c->resolution);
   if (n_est > 5e8)
-    return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                           "resolution %g m would make about %.3g particles", c->resolution,
-                           n_est);
+    return ctx->api->error(ctx, CSPH_ERR_INPUT, "resolution %g m would make about %.3g particles",
+                           c->resolution, n_est);
   st->exact_cavity = cap_volume(s->rs0, s->rl0, s->zb);
   st->exact_volume = cap_volume(s->rs1, s->rl1, s->zb) - st->exact_cavity;
   st->exact_area[0] = cap_area(s->rs0, s->rl0, s->zb);
@@ -400,8 +400,9 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
   int rc = c->fill == FILL_RANDOM ? fill_random(st, c->resolution, (uint64_t)c->seed)
                                   : fill_lattice(st, c->resolution);
   if (rc != 0)
-    return ctx->api->error(ctx, CSPH_ERR_NOMEM, "cannot fill the ellipsoid (out of memory, or "
-                                                "no particle inside the wall)");
+    return ctx->api->error(ctx, CSPH_ERR_NOMEM,
+                           "cannot fill the ellipsoid (out of memory, or "
+                           "no particle inside the wall)");
   return ctx->api->particles_add(ctx, st->cloud.n);
 }
 

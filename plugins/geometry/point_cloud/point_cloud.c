@@ -53,8 +53,7 @@ static const csph_field_spec provides[] = {
      CSPH_FF_OPTIONAL},
     {"e_circ", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Circumferential unit vector.",
      CSPH_FF_OPTIONAL},
-    {"e_long", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Longitudinal unit vector.",
-     CSPH_FF_OPTIONAL},
+    {"e_long", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Longitudinal unit vector.", CSPH_FF_OPTIONAL},
     {"fibre", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Fibre direction.", CSPH_FF_OPTIONAL},
     {"sheet", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Sheet direction.", CSPH_FF_OPTIONAL},
     {"sheet_normal", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Sheet normal.", CSPH_FF_OPTIONAL},
@@ -62,17 +61,51 @@ static const csph_field_spec provides[] = {
 };
 
 enum {
-  C_X, C_Y, C_Z, C_VOLUME, C_T,
-  C_ECX, C_ECY, C_ECZ, C_ELX, C_ELY, C_ELZ,
-  C_FX, C_FY, C_FZ, C_SX, C_SY, C_SZ, C_NX, C_NY, C_NZ,
-  C_TAGS, NCOL
+  C_X,
+  C_Y,
+  C_Z,
+  C_VOLUME,
+  C_T,
+  C_ECX,
+  C_ECY,
+  C_ECZ,
+  C_ELX,
+  C_ELY,
+  C_ELZ,
+  C_FX,
+  C_FY,
+  C_FZ,
+  C_SX,
+  C_SY,
+  C_SZ,
+  C_NX,
+  C_NY,
+  C_NZ,
+  C_TAGS,
+  NCOL
 };
 
-static const char *col_name[NCOL] = {
-    "x", "y", "z", "volume", "transmural",
-    "e_circ_x", "e_circ_y", "e_circ_z", "e_long_x", "e_long_y", "e_long_z",
-    "fibre_x", "fibre_y", "fibre_z", "sheet_x", "sheet_y", "sheet_z",
-    "sheet_normal_x", "sheet_normal_y", "sheet_normal_z", "tags"};
+static const char *col_name[NCOL] = {"x",
+                                     "y",
+                                     "z",
+                                     "volume",
+                                     "transmural",
+                                     "e_circ_x",
+                                     "e_circ_y",
+                                     "e_circ_z",
+                                     "e_long_x",
+                                     "e_long_y",
+                                     "e_long_z",
+                                     "fibre_x",
+                                     "fibre_y",
+                                     "fibre_z",
+                                     "sheet_x",
+                                     "sheet_y",
+                                     "sheet_z",
+                                     "sheet_normal_x",
+                                     "sheet_normal_y",
+                                     "sheet_normal_z",
+                                     "tags"};
 
 typedef struct state {
   geo_cloud cloud;
@@ -179,8 +212,8 @@ static int read_csv(csph_ctx *ctx, state *st, const char *path, const char *text
           double v = strtod(buf, &end);
           if (*end != '\0' || errno == ERANGE || !isfinite(v))
             return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                                   "%s:%d:%d: expected a number in column '%s', found '%s'",
-                                   path, line_no, tok[k].col, col_name[map[k]], buf);
+                                   "%s:%d:%d: expected a number in column '%s', found '%s'", path,
+                                   line_no, tok[k].col, col_name[map[k]], buf);
           row[map[k]] = v;
         }
         if (push_row(st, row) != 0) return CSPH_ERR_NOMEM;
@@ -189,8 +222,9 @@ static int read_csv(csph_ctx *ctx, state *st, const char *path, const char *text
     p = eol ? eol + 1 : p + len;
   }
   if (!header_done)
-    return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: empty file (expected a header line such as "
-                                                "'x,y,z')",
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "%s: empty file (expected a header line such as "
+                           "'x,y,z')",
                            path);
   return CSPH_OK;
 }
@@ -203,8 +237,8 @@ typedef struct ply_prop {
 } ply_prop;
 
 static int ply_type(const char *s) {
-  static const char *names[][2] = {{"char", "int8"},    {"uchar", "uint8"}, {"short", "int16"},
-                                   {"ushort", "uint16"}, {"int", "int32"},   {"uint", "uint32"},
+  static const char *names[][2] = {{"char", "int8"},     {"uchar", "uint8"},   {"short", "int16"},
+                                   {"ushort", "uint16"}, {"int", "int32"},     {"uint", "uint32"},
                                    {"float", "float32"}, {"double", "float64"}};
   for (int k = 0; k < 8; k++)
     if (strcmp(s, names[k][0]) == 0 || strcmp(s, names[k][1]) == 0) return k;
@@ -226,14 +260,22 @@ static double ply_value(const unsigned char *p, int type) {
   } v;
   memcpy(&v, p, (size_t)ply_size[type]);
   switch (type) {
-  case 0: return v.i8;
-  case 1: return v.u8;
-  case 2: return v.i16;
-  case 3: return v.u16;
-  case 4: return v.i32;
-  case 5: return v.u32;
-  case 6: return v.f;
-  default: return v.d;
+  case 0:
+    return v.i8;
+  case 1:
+    return v.u8;
+  case 2:
+    return v.i16;
+  case 3:
+    return v.u16;
+  case 4:
+    return v.i32;
+  case 5:
+    return v.u32;
+  case 6:
+    return v.f;
+  default:
+    return v.d;
   }
 }
 
@@ -280,8 +322,8 @@ static int read_ply(csph_ctx *ctx, state *st, const char *path, const char *text
         seen_vertex = 1;
       } else if (!seen_vertex) {
         return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                               "%s:%d:1: the vertex element must come first in the PLY file",
-                               path, line_no);
+                               "%s:%d:1: the vertex element must come first in the PLY file", path,
+                               line_no);
       }
     } else if (strcmp(w0, "property") == 0 && in_vertex) {
       if (strcmp(w1, "list") == 0)
@@ -311,7 +353,8 @@ static int read_ply(csph_ctx *ctx, state *st, const char *path, const char *text
   if (format == 1) {
     const uint16_t probe = 1;
     if (*(const unsigned char *)&probe != 1)
-      return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: binary PLY needs a little-endian host", path);
+      return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: binary PLY needs a little-endian host",
+                             path);
     size_t rec = 0;
     for (int k = 0; k < nprop; k++) rec += (size_t)ply_size[props[k].type];
     if ((size_t)(text + size - body) < rec * (size_t)nvert)
@@ -405,7 +448,8 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
     size_t n = strlen(c->file);
     fmt = n > 4 && strcmp(c->file + n - 4, ".ply") == 0 ? FMT_PLY : FMT_CSV;
   }
-  int rc = fmt == FMT_PLY ? read_ply(ctx, st, c->file, text, size) : read_csv(ctx, st, c->file, text);
+  int rc =
+      fmt == FMT_PLY ? read_ply(ctx, st, c->file, text, size) : read_csv(ctx, st, c->file, text);
   free(text);
   if (rc != CSPH_OK) return rc;
   if (!st->have[C_X] || !st->have[C_Y] || !st->have[C_Z])
@@ -430,8 +474,8 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
     const double *r = st->rows + (size_t)NCOL * i;
     double x[3] = {r[C_X] * L, r[C_Y] * L, r[C_Z] * L};
     if (!isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[2]))
-      return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: particle %d has no valid position",
-                             c->file, (int)i);
+      return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: particle %d has no valid position", c->file,
+                             (int)i);
     if (geo_push(g, x, st->have[C_VOLUME] ? r[C_VOLUME] * L3 : NAN) < 0) return CSPH_ERR_NOMEM;
     if (g->has & GEO_TRANSMURAL) g->transmural[i] = st->have[C_T] ? r[C_T] : NAN;
     if (g->has & GEO_FRAME)
@@ -444,8 +488,11 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
       const double *v = r + C_FX + 3 * k;
       double m = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
       if (!(m > 0))
-        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: particle %d has a zero %s vector",
-                               c->file, (int)i, k == 0 ? "fibre" : k == 1 ? "sheet" : "sheet_normal");
+        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: particle %d has a zero %s vector", c->file,
+                               (int)i,
+                               k == 0   ? "fibre"
+                               : k == 1 ? "sheet"
+                                        : "sheet_normal");
       for (int a = 0; a < 3; a++) st->frames[k][3 * i + a] = v[a] / m;
     }
     if (st->have[C_TAGS]) {
@@ -469,8 +516,7 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
   free(st->rows);
   st->rows = NULL;
   if (!st->have[C_VOLUME])
-    ctx->api->log(ctx, CSPH_LOG_INFO, "%s has no volume column: use sph.volumes: shepard",
-                  c->file);
+    ctx->api->log(ctx, CSPH_LOG_INFO, "%s has no volume column: use sph.volumes: shepard", c->file);
   return ctx->api->particles_add(ctx, st->n);
 }
 

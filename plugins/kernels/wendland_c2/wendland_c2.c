@@ -13,7 +13,7 @@ static void eval(size_t n, const double *r, const double *h, double *w, double *
     double hk = h[k], q = r[k] / hk, s = 21.0 / (2.0 * PI * hk * hk * hk);
     double u = q < 1 ? 1 - q : 0;
     if (w) w[k] = s * u * u * u * u * (1 + 4 * q);
-    if (dwdr) dwdr[k] = -20.0 * s / hk * q * u * u * u;          /* -105/(pi h^4) q (1-q)^3 */
+    if (dwdr) dwdr[k] = -20.0 * s / hk * q * u * u * u; /* -105/(pi h^4) q (1-q)^3 */
     if (d2wdr2) d2wdr2[k] = -20.0 * s / (hk * hk) * u * u * (1 - 4 * q);
   }
 }
