@@ -2,3 +2,4 @@
 add_custom_target(csph_all_plugins)
 add_subdirectory(kernels)
 add_subdirectory(geometry)
+add_subdirectory(mech)

@@ -70,6 +70,7 @@ csph_unit_test(test_session kernel/test_session.c)
 csph_unit_test(test_kernels plugins/test_kernels.c)
 csph_unit_test(test_geometry plugins/test_geometry.c)
 csph_unit_test(test_fibres plugins/test_fibres.c)
+csph_unit_test(test_laws plugins/test_laws.c)
 csph_unit_test(test_cli cli/test_cli.c)
 
 add_test(NAME plugin_symbols COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/plugin_symbols.sh ${CSPH_PLUGIN_BUILD_DIR})

@@ -253,6 +253,46 @@ typedef struct csph_kernel_fn {
   void (*eval)(size_t n, const double *r, const double *h, double *w, double *dwdr, double *d2wdr2);
 } csph_kernel_fn;
 
+/* Typed interface of a constitutive law (kind CSPH_KIND_LAW), iface "csph_law". A
+   mechanics plug-in picks one by name (`law: guccione` loads mech/law_guccione) and calls
+   it once per batch of material points, never per pair. */
+#define CSPH_LAW_IFACE "csph_law"
+#define CSPH_LAW_IFACE_VERSION 1u
+
+enum {
+  CSPH_LAW_FIBRES = 1u << 0,       /* needs the fibre frame */
+  CSPH_LAW_NOT_OBJECTIVE = 1u << 1 /* a small-strain law: not frame-indifferent */
+};
+
+typedef struct csph_law_fn {
+  unsigned flags; /* CSPH_LAW_* */
+  /* First Piola-Kirchhoff stress of n material points. F and P: 9 per point, row-major;
+     frame: 9 per point, rows f0, s0, n0 (NULL for a law without CSPH_LAW_FIBRES); psi: the
+     strain energy per reference volume (may be NULL). Returns CSPH_OK, or CSPH_ERR_NUMERIC
+     with *bad the first point where the law is undefined (e.g. J <= 0). */
+  int (*stress)(const void *config, size_t n, const double *F, const double *frame, double *P,
+                double *psi, size_t *bad);
+  /* Tangent bulk and shear moduli (Pa) at F (NULL: the reference state), for the wave
+     speed sqrt((kappa + 4 mu / 3) / rho0), hourglass control and damping. */
+  void (*moduli)(const void *config, const double *F, const double *frame, double *kappa,
+                 double *mu);
+} csph_law_fn;
+
+/* Typed interface of a boundary condition (kind CSPH_KIND_BC), iface "csph_bc". A BC is a
+   scene instance; the mechanics plug-in finds it with api->instances and calls it at every
+   integrator stage. A BC keeps its own ctx (from create) to report errors. */
+#define CSPH_BC_IFACE "csph_bc"
+#define CSPH_BC_IFACE_VERSION 1u
+
+typedef struct csph_bc_fn {
+  /* Adds external forces (N, 3 per particle) at time t, for the stage's positions x and
+     velocities v. May be NULL. */
+  int (*forces)(void *state, double t, const double *x, const double *v, double *f);
+  /* Imposes the constraints on the stage's state at time t: sets x and v of the particles it
+     holds, and zeroes their accelerations a (a may be NULL). May be NULL. */
+  int (*constrain)(void *state, double t, double *x, double *v, double *a);
+} csph_bc_fn;
+
 /* ------------------------------------------------------------------------------------ */
 /* The descriptor.                                                                       */
 
@@ -323,6 +363,14 @@ typedef struct csph_sub_view {
   void *state;        /* its state after create/init */
 } csph_sub_view;
 
+/* A scene instance implementing an interface (see csph_api.instances). */
+typedef struct csph_instance_view {
+  const char *name;   /* the instance's name in the scene */
+  const char *plugin; /* its plug-in */
+  const void *iface;  /* its typed table, version checked */
+  void *state;        /* its state after create */
+} csph_instance_view;
+
 typedef struct csph_api {
   uint32_t abi_version;
   uint32_t size; /* sizeof(csph_api) in the running kernel */
@@ -365,6 +413,12 @@ typedef struct csph_api {
 
   /* Current simulated time (s) and step number. */
   int (*clock)(csph_ctx *ctx, double *t, int64_t *step);
+
+  /* The scene's top-level instances implementing `iface` at `version`, in scene order: up
+     to max of them into out, and their number into *n. One of another version is an
+     error. Call it from init or later (every instance is created by then). */
+  int (*instances)(csph_ctx *ctx, const char *iface, uint32_t version, csph_instance_view *out,
+                   int max, int *n);
 } csph_api;
 
 /* Handed to every hook. The kernel's private part follows `api`; never copy a ctx. */

@@ -272,6 +272,27 @@ static int api_clock(csph_ctx *ctx, double *t, int64_t *step) {
   return CSPH_OK;
 }
 
+static int api_instances(csph_ctx *ctx, const char *iface, uint32_t version,
+                         csph_instance_view *out, int max, int *n) {
+  csk_inst *in = csk_inst_of(ctx);
+  csph_session *s = in->s;
+  int count = 0;
+  for (int i = 0; i < s->n_inst; i++) {
+    const csk_inst *q = s->inst[i];
+    const csph_plugin *d = q->desc;
+    if (q->parent || d->iface_name == NULL || strcmp(d->iface_name, iface) != 0) continue;
+    if (d->iface_version != version)
+      return csk_inst_error(in, CSPH_ERR_ABI,
+                            "%s implements %s version %u, but version %u is needed: rebuild it",
+                            q->label, iface, (unsigned)d->iface_version, (unsigned)version);
+    if (count < max && out)
+      out[count] = (csph_instance_view){q->name, d->name, d->iface, q->state};
+    count++;
+  }
+  *n = count;
+  return CSPH_OK;
+}
+
 const csph_api csk_api_table = {
     .abi_version = CSPH_ABI_VERSION,
     .size = sizeof(csph_api),
@@ -288,4 +309,5 @@ const csph_api csk_api_table = {
     .sub_open = api_sub_open,
     .metric = api_metric,
     .clock = api_clock,
+    .instances = api_instances,
 };

@@ -1,0 +1,143 @@
+/*
+ * Inline helpers shared by the constitutive-law plug-ins (header only, no state): 3x3
+ * row-major algebra, the volumetric penalty, the isochoric split, and the bulk modulus from
+ * an equivalent Poisson ratio. SI units.
+ */
+#ifndef CSPH_LAW_UTIL_H
+#define CSPH_LAW_UTIL_H
+
+#include <math.h>
+#include <string.h>
+
+typedef struct law_vol {
+  double kappa;  /* bulk modulus (Pa) */
+  int log_form;  /* U = kappa/4 (J^2 - 1 - 2 ln J); else U = kappa/2 (J - 1)^2 */
+  int isochoric; /* the deviatoric energy takes C_bar = J^(-2/3) C */
+} law_vol;
+
+static inline void m3_mul(const double *a, const double *b, double *c) {
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++)
+      c[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
+}
+
+/* c = a^T b */
+static inline void m3_tmul(const double *a, const double *b, double *c) {
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++) c[3 * i + j] = a[i] * b[j] + a[3 + i] * b[3 + j] + a[6 + i] * b[6 + j];
+}
+
+static inline double m3_det(const double *a) {
+  return a[0] * (a[4] * a[8] - a[5] * a[7]) - a[1] * (a[3] * a[8] - a[5] * a[6]) +
+         a[2] * (a[3] * a[7] - a[4] * a[6]);
+}
+
+/* Cofactor matrix cof(a) = det(a) a^-T. */
+static inline void m3_cof(const double *a, double *c) {
+  c[0] = a[4] * a[8] - a[5] * a[7];
+  c[1] = a[5] * a[6] - a[3] * a[8];
+  c[2] = a[3] * a[7] - a[4] * a[6];
+  c[3] = a[2] * a[7] - a[1] * a[8];
+  c[4] = a[0] * a[8] - a[2] * a[6];
+  c[5] = a[1] * a[6] - a[0] * a[7];
+  c[6] = a[1] * a[5] - a[2] * a[4];
+  c[7] = a[2] * a[3] - a[0] * a[5];
+  c[8] = a[0] * a[4] - a[1] * a[3];
+}
+
+/* Volumetric energy U(J) and dU/dJ; J > 0 for the log form. */
+static inline double law_vol_energy(const law_vol *v, double J, double *dU) {
+  if (v->log_form) {
+    *dU = 0.5 * v->kappa * (J - 1 / J);
+    return 0.25 * v->kappa * (J * J - 1 - 2 * log(J));
+  }
+  *dU = v->kappa * (J - 1);
+  return 0.5 * v->kappa * (J - 1) * (J - 1);
+}
+
+/* The strain measure a law works with: C = F^T F, or C_bar = J^(-2/3) C when isochoric. */
+static inline void law_right_cauchy_green(const law_vol *v, const double *F, double J, double *C) {
+  m3_tmul(F, F, C);
+  if (v->isochoric) {
+    double s = pow(J, -2.0 / 3.0);
+    for (int k = 0; k < 9; k++) C[k] *= s;
+  }
+}
+
+/* Second Piola-Kirchhoff stress from dpsi/dC (Sbar = 2 dpsi/dC of the measure above):
+   S = Sbar, or S = J^(-2/3) (Sbar - (Sbar : C) C^-1 / 3) for the isochoric measure. Then P =
+   F S + dU/dJ cof(F). */
+static inline void law_first_piola(const law_vol *v, const double *F, double J, const double *Sbar,
+                                   double *P) {
+  double S[9];
+  memcpy(S, Sbar, sizeof S);
+  if (v->isochoric) {
+    double C[9], cof[9], Ci[9];
+    m3_tmul(F, F, C);
+    m3_cof(F, cof); /* C^-1 = F^-1 F^-T = cof^T cof / J^2 */
+    m3_tmul(cof, cof, Ci);
+    for (int k = 0; k < 9; k++) Ci[k] /= J * J;
+    double sc = 0;
+    for (int k = 0; k < 9; k++) sc += Sbar[k] * C[k];
+    double s = pow(J, -2.0 / 3.0);
+    for (int k = 0; k < 9; k++) S[k] = s * (Sbar[k] - sc * Ci[k] / 3);
+  }
+  double dU, cof[9];
+  law_vol_energy(v, J, &dU);
+  m3_cof(F, cof);
+  m3_mul(F, S, P);
+  for (int k = 0; k < 9; k++) P[k] += dU * cof[k];
+}
+
+/* Bulk modulus: `kappa` when given (> 0), else from an equivalent Poisson ratio and the law's
+   reference shear modulus mu0: kappa = 2 mu0 (1 + nu) / (3 (1 - 2 nu)). */
+static inline double law_bulk_modulus(double kappa, double nu, double mu0) {
+  return kappa > 0 ? kappa : 2 * mu0 * (1 + nu) / (3 * (1 - 2 * nu));
+}
+
+/* Transforms a symmetric tensor to the fibre basis (M has rows f0, s0, n0): A_f = M A M^T,
+   and back: A = M^T A_f M. */
+static inline void law_to_fibres(const double *M, const double *A, double *Af) {
+  double T[9];
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++)
+      T[3 * i + j] = A[3 * i] * M[3 * j] + A[3 * i + 1] * M[3 * j + 1] + A[3 * i + 2] * M[3 * j + 2];
+  m3_mul(M, T, Af);
+}
+
+static inline void law_from_fibres(const double *M, const double *Af, double *A) {
+  double T[9];
+  m3_mul(Af, M, T);
+  m3_tmul(M, T, A);
+}
+
+/* The volumetric parameters every law has, as scene values (see LAW_VOL_PARAMS). */
+typedef struct law_vol_cfg {
+  double kappa, nu;
+  int form, isochoric;
+} law_vol_cfg;
+
+/* Table rows for a config struct `type` with a law_vol_cfg member `m`. */
+#define LAW_VOL_PARAMS(type, m)                                                                    \
+  {"kappa", CSPH_P_REAL, offsetof(type, m.kappa), "0 Pa", "Pa", 0, INFINITY, NULL,                 \
+   "Bulk modulus of the volumetric penalty; 0 takes it from poisson_ratio."},                     \
+      {"poisson_ratio", CSPH_P_REAL, offsetof(type, m.nu), "0.495", NULL, 0, 0.5, NULL,            \
+       "Equivalent Poisson ratio giving kappa from the law's reference shear modulus (the "       \
+       "thesis used 0.495).",                                                                      \
+       CSPH_PF_MAX_OPEN},                                                                          \
+      {"volumetric", CSPH_P_CHOICE, offsetof(type, m.form), "log", NULL, 0, 0, "log|quadratic",    \
+       "Penalty U(J): log = kappa/4 (J^2 - 1 - 2 ln J), quadratic = kappa/2 (J - 1)^2."},          \
+      {"isochoric", CSPH_P_BOOL, offsetof(type, m.isochoric), "false", NULL, 0, 0, NULL,           \
+       "Apply the deviatoric energy to the isochoric C_bar = J^(-2/3) C."}
+
+static inline law_vol law_vol_from(const law_vol_cfg *c, double mu0) {
+  law_vol v = {law_bulk_modulus(c->kappa, c->nu, mu0), c->form == 0, c->isochoric};
+  return v;
+}
+
+/* Tangent bulk modulus of the penalty at J. */
+static inline double law_vol_tangent(const law_vol *v, double J) {
+  return v->log_form ? 0.5 * v->kappa * (1 + 1 / (J * J)) : v->kappa;
+}
+
+#endif

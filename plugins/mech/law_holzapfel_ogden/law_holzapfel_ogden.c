@@ -1,0 +1,130 @@
+/*
+ * Holzapfel & Ogden 2009, orthotropic myocardium:
+ *   psi = a/(2b) (exp(b (I1_bar - 3)) - 1)
+ *       + sum_{i=f,s} a_i/(2 b_i) (exp(b_i (I4i - 1)^2) - 1)   (only in tension, I4i > 1)
+ *       + a_fs/(2 b_fs) (exp(b_fs I8fs^2) - 1) + U(J),
+ * with I1_bar = J^(-2/3) tr C, I4f = f0.C f0, I4s = s0.C s0, I8fs = f0.C s0. The isotropic
+ * term is always isochoric (so the `isochoric` switch has no effect here). Defaults: the
+ * values of Holzapfel & Ogden 2009, Table 1. Reference shear modulus mu0 = a.
+ */
+#include <math.h>
+#include <stddef.h>
+
+#include <cardiosph/plugin.h>
+
+#include "../common/law_util.h"
+
+typedef struct cfg {
+  double a, b, af, bf, as, bs, afs, bfs;
+  law_vol_cfg vol;
+} cfg;
+
+static const csph_param params[] = {
+    {"a", CSPH_P_REAL, offsetof(cfg, a), "0.059 kPa", "Pa", 0, INFINITY, NULL, "Isotropic stiffness.",
+     CSPH_PF_MIN_OPEN},
+    {"b", CSPH_P_REAL, offsetof(cfg, b), "8.023", NULL, 0, 1e3, NULL, "Isotropic exponent.",
+     CSPH_PF_MIN_OPEN},
+    {"af", CSPH_P_REAL, offsetof(cfg, af), "18.472 kPa", "Pa", 0, INFINITY, NULL, "Fibre stiffness."},
+    {"bf", CSPH_P_REAL, offsetof(cfg, bf), "16.026", NULL, 0, 1e3, NULL, "Fibre exponent.",
+     CSPH_PF_MIN_OPEN},
+    {"as", CSPH_P_REAL, offsetof(cfg, as), "2.481 kPa", "Pa", 0, INFINITY, NULL, "Sheet stiffness."},
+    {"bs", CSPH_P_REAL, offsetof(cfg, bs), "11.120", NULL, 0, 1e3, NULL, "Sheet exponent.",
+     CSPH_PF_MIN_OPEN},
+    {"afs", CSPH_P_REAL, offsetof(cfg, afs), "0.216 kPa", "Pa", 0, INFINITY, NULL,
+     "Fibre-sheet shear stiffness."},
+    {"bfs", CSPH_P_REAL, offsetof(cfg, bfs), "11.436", NULL, 0, 1e3, NULL,
+     "Fibre-sheet shear exponent.", CSPH_PF_MIN_OPEN},
+    LAW_VOL_PARAMS(cfg, vol),
+    {NULL},
+};
+
+static const csph_field_spec requires[] = {
+    {"fibre", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Fibre direction f0."},
+    {"sheet", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Sheet direction s0."},
+    {"sheet_normal", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Sheet normal n0."},
+    {NULL},
+};
+
+static double dot_c(const double *C, const double *a, const double *b) {
+  double s = 0;
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++) s += a[i] * C[3 * i + j] * b[j];
+  return s;
+}
+
+static int stress(const void *config, size_t n, const double *F, const double *frame, double *P,
+                  double *psi, size_t *bad) {
+  const cfg *c = config;
+  law_vol iso = law_vol_from(&c->vol, c->a), full = iso;
+  iso.isochoric = 1;
+  full.isochoric = 0;
+  for (size_t i = 0; i < n; i++) {
+    const double *Fi = F + 9 * i, *f = frame + 9 * i, *s = f + 3;
+    double J = m3_det(Fi);
+    if (!(J > 0)) {
+      *bad = i;
+      return CSPH_ERR_NUMERIC;
+    }
+    double Cb[9], C[9], Sbar[9], Sani[9], Pi[9], Pa[9];
+    law_right_cauchy_green(&iso, Fi, J, Cb);
+    m3_tmul(Fi, Fi, C);
+    double I1b = Cb[0] + Cb[4] + Cb[8];
+    double ei = exp(c->b * (I1b - 3));
+    for (int k = 0; k < 9; k++) Sbar[k] = c->a * ei * (k % 4 == 0);
+    law_first_piola(&iso, Fi, J, Sbar, Pi); /* isotropic part and the penalty */
+    double I4f = dot_c(C, f, f), I4s = dot_c(C, s, s), I8 = dot_c(C, f, s);
+    double ef = I4f > 1 ? exp(c->bf * (I4f - 1) * (I4f - 1)) : 1;
+    double es = I4s > 1 ? exp(c->bs * (I4s - 1) * (I4s - 1)) : 1;
+    double efs = exp(c->bfs * I8 * I8);
+    double wf = I4f > 1 ? 2 * c->af * (I4f - 1) * ef : 0; /* 2 dpsi/dI4f */
+    double ws = I4s > 1 ? 2 * c->as * (I4s - 1) * es : 0;
+    double wfs = c->afs * I8 * efs; /* dpsi/dI8 */
+    for (int a = 0; a < 3; a++)
+      for (int b = 0; b < 3; b++)
+        Sani[3 * a + b] = wf * f[a] * f[b] + ws * s[a] * s[b] + wfs * (f[a] * s[b] + s[a] * f[b]);
+    m3_mul(Fi, Sani, Pa);
+    for (int k = 0; k < 9; k++) P[9 * i + k] = Pi[k] + Pa[k];
+    if (psi) {
+      double dU;
+      psi[i] = c->a / (2 * c->b) * (ei - 1) + c->af / (2 * c->bf) * (ef - 1) +
+               c->as / (2 * c->bs) * (es - 1) + c->afs / (2 * c->bfs) * (efs - 1) +
+               law_vol_energy(&full, J, &dU);
+    }
+  }
+  return CSPH_OK;
+}
+
+static void moduli(const void *config, const double *F, const double *frame, double *kappa,
+                   double *mu) {
+  const cfg *c = config;
+  law_vol v = law_vol_from(&c->vol, c->a);
+  double J = 1, grow = 1;
+  if (F) {
+    double C[9];
+    J = m3_det(F);
+    m3_tmul(F, F, C);
+    double I4 = fmax(dot_c(C, frame, frame), dot_c(C, frame + 3, frame + 3)) - 1;
+    grow = I4 > 0 ? exp(fmax(c->bf, c->bs) * I4 * I4) * (1 + 4 * fmax(c->bf, c->bs) * I4 * I4) : 1;
+  }
+  *mu = (c->a + 2 * (c->af + c->as) + c->afs) * grow; /* an upper bound, for the time step */
+  *kappa = law_vol_tangent(&v, J > 0 ? J : 1);
+}
+
+static const csph_law_fn fn = {CSPH_LAW_FIBRES, stress, moduli};
+
+static const csph_plugin desc = {
+    .abi_version = CSPH_ABI_VERSION,
+    .fingerprint = CSPH_FINGERPRINT,
+    .name = "mech/law_holzapfel_ogden",
+    .kind = CSPH_KIND_LAW,
+    .summary = "Holzapfel-Ogden 2009 orthotropic myocardium law with a volumetric penalty",
+    .version = "1.0",
+    .config_size = sizeof(cfg),
+    .params = params,
+    .requires = requires,
+    .iface_name = CSPH_LAW_IFACE,
+    .iface_version = CSPH_LAW_IFACE_VERSION,
+    .iface = &fn,
+};
+
+CSPH_PLUGIN(desc)

@@ -1,0 +1,218 @@
+/* Constitutive-law plug-ins, one suite each: the stress against a finite-difference
+   derivative of the strain energy (relative error below 1e-6), objectivity
+   P(QF) = Q P(F), zero stress at zero strain, inversion reported, a closed form. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "loader/loader.h"
+#include "scene/params.h"
+#include "testutil.h"
+
+static const char *current;
+static csk_arena arena;
+static csk_loader loader;
+
+typedef struct law {
+  const csph_law_fn *fn;
+  void *cfg;
+} law;
+
+/* The law under test with its defaults, then the settings in `yaml` (a mapping, or NULL). */
+static law load(const char *yaml) {
+  csk_err e;
+  csk_err_clear(&e);
+  if (loader.arena == NULL) {
+    const char *dirs[] = {CSPH_BUILD_PLUGIN_DIR};
+    ck_assert_int_eq(csk_loader_init(&loader, &arena, dirs, 1, &e), CSPH_OK);
+  }
+  csk_lib *lib;
+  ck_assert_msg(csk_loader_open(&loader, current, NULL, &lib, &e) == CSPH_OK, "%s", e.msg);
+  ck_assert_str_eq(lib->desc->iface_name, CSPH_LAW_IFACE);
+  law l = {lib->desc->iface, csk_arena_alloc(&arena, lib->desc->config_size)};
+  csk_ynode *map = NULL;
+  if (yaml) ck_assert_int_eq(csk_yaml_parse(&arena, "t", yaml, strlen(yaml), &map, &e), CSPH_OK);
+  csk_params_env env = {&arena, &e, NULL, NULL, NULL, NULL};
+  ck_assert_msg(csk_params_fill(&env, "law", current, lib->desc->params, map, NULL, l.cfg) == CSPH_OK,
+                "%s", e.msg);
+  return l;
+}
+
+static void rotation(double ax, double ay, double az, double angle, double *Q) {
+  double n = sqrt(ax * ax + ay * ay + az * az), x = ax / n, y = ay / n, z = az / n;
+  double c = cos(angle), s = sin(angle), t = 1 - c;
+  double R[9] = {t * x * x + c,     t * x * y - s * z, t * x * z + s * y,
+                 t * x * y + s * z, t * y * y + c,     t * y * z - s * x,
+                 t * x * z - s * y, t * y * z + s * x, t * z * z + c};
+  memcpy(Q, R, sizeof R);
+}
+
+static void mul(const double *a, const double *b, double *c) {
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++)
+      c[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
+}
+
+/* A fibre frame: rows f0, s0, n0 of a rotation. */
+static void frame(double *M) { rotation(0.3, -1.1, 0.7, 0.9, M); }
+
+static double energy(law *l, const double *F, const double *M) {
+  double P[9], psi;
+  size_t bad;
+  ck_assert_int_eq(l->fn->stress(l->cfg, 1, F, M, P, &psi, &bad), CSPH_OK);
+  return psi;
+}
+
+static void check_fd(law *l, const double *F) {
+  double M[9], P[9], psi;
+  size_t bad;
+  frame(M);
+  ck_assert_int_eq(l->fn->stress(l->cfg, 1, F, M, P, &psi, &bad), CSPH_OK);
+  double scale = 0;
+  for (int k = 0; k < 9; k++) scale = fmax(scale, fabs(P[k]));
+  for (int k = 0; k < 9; k++) {
+    double Fp[9], Fm[9], h = 1e-6;
+    memcpy(Fp, F, sizeof Fp);
+    memcpy(Fm, F, sizeof Fm);
+    Fp[k] += h;
+    Fm[k] -= h;
+    double fd = (energy(l, Fp, M) - energy(l, Fm, M)) / (2 * h);
+    ck_assert_msg(fabs(P[k] - fd) <= 1e-6 * scale, "%s: P[%d] = %.12g, d psi/dF = %.12g", current,
+                  k, P[k], fd);
+  }
+}
+
+static const char *variants[] = {NULL, "{isochoric: true}", "{volumetric: quadratic}",
+                                 "{kappa: 1 MPa, isochoric: true, volumetric: quadratic}"};
+
+START_TEST(stress_is_energy_derivative) {
+  const double Fs[3][9] = {{1.05, 0.02, -0.01, 0.03, 0.97, 0.04, -0.02, 0.01, 1.02},
+                           {1.3, 0.2, -0.1, 0.05, 0.85, 0.15, 0.1, -0.2, 1.1},
+                           {0.8, -0.3, 0.2, 0.25, 1.4, -0.1, 0.0, 0.3, 0.9}};
+  int nv = strstr(current, "svk") || strstr(current, "linear") ? 1 : 4;
+  for (int v = 0; v < nv; v++) {
+    law l = load(variants[v]);
+    for (int k = 0; k < 3; k++) check_fd(&l, Fs[k]);
+  }
+}
+END_TEST
+
+START_TEST(objective) {
+  law l = load(NULL);
+  const double F[9] = {1.2, 0.1, -0.05, 0.07, 0.9, 0.12, -0.03, 0.08, 1.1};
+  double M[9], Q[9], QF[9], P[9], PQ[9], QP[9];
+  size_t bad;
+  frame(M);
+  rotation(1, 2, -0.5, 2.3, Q); /* a large rotation */
+  mul(Q, F, QF);
+  ck_assert_int_eq(l.fn->stress(l.cfg, 1, F, M, P, NULL, &bad), CSPH_OK);
+  ck_assert_int_eq(l.fn->stress(l.cfg, 1, QF, M, PQ, NULL, &bad), CSPH_OK);
+  mul(Q, P, QP);
+  double scale = 0, worst = 0;
+  for (int k = 0; k < 9; k++) {
+    scale = fmax(scale, fabs(QP[k]));
+    worst = fmax(worst, fabs(PQ[k] - QP[k]));
+  }
+  if (l.fn->flags & CSPH_LAW_NOT_OBJECTIVE) {
+    /* Documented: small-strain elasticity is frame-dependent under finite rotations. */
+    ck_assert_msg(worst > 0.1 * scale, "%s claims not to be objective, but is", current);
+    return;
+  }
+  ck_assert_msg(worst <= 1e-12 * scale, "%s: |P(QF) - Q P(F)| = %g of %g", current, worst, scale);
+}
+END_TEST
+
+START_TEST(zero_strain_zero_stress) {
+  for (int v = 0; v < 2; v++) {
+    law l = load(strstr(current, "svk") || strstr(current, "linear") ? NULL : variants[v]);
+    const double I[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    double M[9], P[9], psi;
+    size_t bad;
+    frame(M);
+    ck_assert_int_eq(l.fn->stress(l.cfg, 1, I, M, P, &psi, &bad), CSPH_OK);
+    double kappa, mu;
+    l.fn->moduli(l.cfg, NULL, NULL, &kappa, &mu);
+    ck_assert(kappa > 0 && mu > 0);
+    for (int k = 0; k < 9; k++) ck_assert_msg(fabs(P[k]) <= 1e-12 * mu, "%s: P(I)[%d] = %g", current, k, P[k]);
+    ck_assert_double_eq_tol(psi, 0, 1e-15 * mu);
+  }
+}
+END_TEST
+
+START_TEST(inversion_reported) {
+  law l = load(NULL);
+  const double F[18] = {1, 0, 0, 0, 1, 0, 0, 0, 1, /* fine */
+                        1, 0, 0, 0, 1, 0, 0, 0, -0.5}; /* inverted */
+  double M[18], P[18];
+  frame(M);
+  frame(M + 9);
+  size_t bad = 99;
+  int rc = l.fn->stress(l.cfg, 2, F, M, P, NULL, &bad);
+  if (strstr(current, "svk") || strstr(current, "linear")) {
+    ck_assert_int_eq(rc, CSPH_OK); /* no volumetric barrier: defined for J <= 0 */
+  } else {
+    ck_assert_int_eq(rc, CSPH_ERR_NUMERIC);
+    ck_assert_uint_eq(bad, 1);
+  }
+}
+END_TEST
+
+START_TEST(guccione_fibre_stretch) {
+  /* Stretch lambda along the fibre (x): E_ff = (lambda^2 - 1)/2, Q = bf E_ff^2, and
+     P_xx = lambda C exp(Q) bf E_ff + dU/dJ * cof(F)_xx, cof_xx = 1, J = lambda. */
+  law l = load("{C: 2 kPa, bf: 8, bt: 2, bfs: 4, kappa: 50 kPa, volumetric: quadratic}");
+  double lam = 1.15, F[9] = {lam, 0, 0, 0, 1, 0, 0, 0, 1};
+  double M[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, P[9];
+  size_t bad;
+  ck_assert_int_eq(l.fn->stress(l.cfg, 1, F, M, P, NULL, &bad), CSPH_OK);
+  double E = 0.5 * (lam * lam - 1), Q = 8 * E * E;
+  double want = lam * 2e3 * exp(Q) * 8 * E + 50e3 * (lam - 1);
+  ck_assert_msg(fabs(P[0] / want - 1) < 1e-12, "P_xx = %.12g, closed form %.12g", P[0], want);
+  /* A stretch along the fibre stiffens: the tangent shear modulus grows. */
+  double k0, m0, k1, m1;
+  l.fn->moduli(l.cfg, NULL, M, &k0, &m0);
+  l.fn->moduli(l.cfg, F, M, &k1, &m1);
+  ck_assert(m1 > m0);
+}
+END_TEST
+
+START_TEST(neo_hookean_uniaxial) {
+  /* Without the penalty's isochoric split: P = mu (F - F^-T) + dU/dJ cof F. */
+  law l = load("{mu: 3 kPa, kappa: 40 kPa, volumetric: quadratic}");
+  double lam = 1.3, F[9] = {lam, 0, 0, 0, 1, 0, 0, 0, 1}, P[9];
+  size_t bad;
+  ck_assert_int_eq(l.fn->stress(l.cfg, 1, F, NULL, P, NULL, &bad), CSPH_OK);
+  double want = 3e3 * (lam - 1 / lam) + 40e3 * (lam - 1);
+  ck_assert_double_eq_tol(P[0], want, 1e-9 * want);
+  ck_assert_double_eq_tol(P[4], 40e3 * (lam - 1) * lam, 1e-9 * want); /* cof_yy = lambda */
+}
+END_TEST
+
+static void use(const char *name) { current = name; }
+static void use_guccione(void) { use("mech/law_guccione"); }
+static void use_neo(void) { use("mech/law_neo_hookean"); }
+static void use_ho(void) { use("mech/law_holzapfel_ogden"); }
+static void use_svk(void) { use("mech/law_svk"); }
+static void use_linear(void) { use("mech/law_linear"); }
+
+static Suite *law_suite(const char *name, void (*setup)(void), const TTest *extra) {
+  Suite *s = suite_create(name);
+  TCase *tc = tcase_create("law");
+  tcase_add_checked_fixture(tc, setup, NULL);
+  tcase_add_test(tc, stress_is_energy_derivative);
+  tcase_add_test(tc, objective);
+  tcase_add_test(tc, zero_strain_zero_stress);
+  tcase_add_test(tc, inversion_reported);
+  if (extra) tcase_add_test(tc, extra);
+  suite_add_tcase(s, tc);
+  return s;
+}
+
+int main(void) {
+  return tu_main(law_suite("mech/law_guccione", use_guccione, guccione_fibre_stretch),
+                 law_suite("mech/law_neo_hookean", use_neo, neo_hookean_uniaxial),
+                 law_suite("mech/law_holzapfel_ogden", use_ho, NULL),
+                 law_suite("mech/law_svk", use_svk, NULL),
+                 law_suite("mech/law_linear", use_linear, NULL), NULL);
+}
