@@ -2,3 +2,5 @@
 foreach(law guccione neo_hookean holzapfel_ogden svk linear)
   cardiosph_add_plugin(mech/law_${law} SOURCES law_${law}/law_${law}.c)
 endforeach()
+cardiosph_add_plugin(mech/tlsph SOURCES tlsph/tlsph.c tlsph/forces.c tlsph/cavity.c tlsph/integrate.c)
+cardiosph_add_plugin(mech/active_stress SOURCES active_stress/active_stress.c)

@@ -34,7 +34,8 @@ static law load(const char *yaml) {
   csk_ynode *map = NULL;
   if (yaml) ck_assert_int_eq(csk_yaml_parse(&arena, "t", yaml, strlen(yaml), &map, &e), CSPH_OK);
   csk_params_env env = {&arena, &e, NULL, NULL, NULL, NULL};
-  ck_assert_msg(csk_params_fill(&env, "law", current, lib->desc->params, map, NULL, l.cfg) == CSPH_OK,
+  ck_assert_msg(csk_params_fill(&env, "law", current, lib->desc->params, map, NULL, l.cfg) ==
+                    CSPH_OK,
                 "%s", e.msg);
   return l;
 }
@@ -134,7 +135,8 @@ START_TEST(zero_strain_zero_stress) {
     double kappa, mu;
     l.fn->moduli(l.cfg, NULL, NULL, &kappa, &mu);
     ck_assert(kappa > 0 && mu > 0);
-    for (int k = 0; k < 9; k++) ck_assert_msg(fabs(P[k]) <= 1e-12 * mu, "%s: P(I)[%d] = %g", current, k, P[k]);
+    for (int k = 0; k < 9; k++)
+      ck_assert_msg(fabs(P[k]) <= 1e-12 * mu, "%s: P(I)[%d] = %g", current, k, P[k]);
     ck_assert_double_eq_tol(psi, 0, 1e-15 * mu);
   }
 }
@@ -142,7 +144,7 @@ END_TEST
 
 START_TEST(inversion_reported) {
   law l = load(NULL);
-  const double F[18] = {1, 0, 0, 0, 1, 0, 0, 0, 1, /* fine */
+  const double F[18] = {1, 0, 0, 0, 1, 0, 0, 0, 1,     /* fine */
                         1, 0, 0, 0, 1, 0, 0, 0, -0.5}; /* inverted */
   double M[18], P[18];
   frame(M);

@@ -24,7 +24,8 @@ static inline void m3_mul(const double *a, const double *b, double *c) {
 /* c = a^T b */
 static inline void m3_tmul(const double *a, const double *b, double *c) {
   for (int i = 0; i < 3; i++)
-    for (int j = 0; j < 3; j++) c[3 * i + j] = a[i] * b[j] + a[3 + i] * b[3 + j] + a[6 + i] * b[6 + j];
+    for (int j = 0; j < 3; j++)
+      c[3 * i + j] = a[i] * b[j] + a[3 + i] * b[3 + j] + a[6 + i] * b[6 + j];
 }
 
 static inline double m3_det(const double *a) {
@@ -101,7 +102,8 @@ static inline void law_to_fibres(const double *M, const double *A, double *Af) {
   double T[9];
   for (int i = 0; i < 3; i++)
     for (int j = 0; j < 3; j++)
-      T[3 * i + j] = A[3 * i] * M[3 * j] + A[3 * i + 1] * M[3 * j + 1] + A[3 * i + 2] * M[3 * j + 2];
+      T[3 * i + j] =
+          A[3 * i] * M[3 * j] + A[3 * i + 1] * M[3 * j + 1] + A[3 * i + 2] * M[3 * j + 2];
   m3_mul(M, T, Af);
 }
 
@@ -119,16 +121,40 @@ typedef struct law_vol_cfg {
 
 /* Table rows for a config struct `type` with a law_vol_cfg member `m`. */
 #define LAW_VOL_PARAMS(type, m)                                                                    \
-  {"kappa", CSPH_P_REAL, offsetof(type, m.kappa), "0 Pa", "Pa", 0, INFINITY, NULL,                 \
-   "Bulk modulus of the volumetric penalty; 0 takes it from poisson_ratio."},                     \
-      {"poisson_ratio", CSPH_P_REAL, offsetof(type, m.nu), "0.495", NULL, 0, 0.5, NULL,            \
-       "Equivalent Poisson ratio giving kappa from the law's reference shear modulus (the "       \
+  {                                                                                                \
+      "kappa",                                                                                     \
+      CSPH_P_REAL,                                                                                 \
+      offsetof(type, m.kappa),                                                                     \
+      "0 Pa",                                                                                      \
+      "Pa",                                                                                        \
+      0,                                                                                           \
+      INFINITY,                                                                                    \
+      NULL,                                                                                        \
+      "Bulk modulus of the volumetric penalty; 0 takes it from poisson_ratio."},                   \
+      {"poisson_ratio",                                                                            \
+       CSPH_P_REAL,                                                                                \
+       offsetof(type, m.nu),                                                                       \
+       "0.495",                                                                                    \
+       NULL,                                                                                       \
+       0,                                                                                          \
+       0.5,                                                                                        \
+       NULL,                                                                                       \
+       "Equivalent Poisson ratio giving kappa from the law's reference shear modulus (the "        \
        "thesis used 0.495).",                                                                      \
        CSPH_PF_MAX_OPEN},                                                                          \
-      {"volumetric", CSPH_P_CHOICE, offsetof(type, m.form), "log", NULL, 0, 0, "log|quadratic",    \
+      {"volumetric",                                                                               \
+       CSPH_P_CHOICE,                                                                              \
+       offsetof(type, m.form),                                                                     \
+       "log",                                                                                      \
+       NULL,                                                                                       \
+       0,                                                                                          \
+       0,                                                                                          \
+       "log|quadratic",                                                                            \
        "Penalty U(J): log = kappa/4 (J^2 - 1 - 2 ln J), quadratic = kappa/2 (J - 1)^2."},          \
-      {"isochoric", CSPH_P_BOOL, offsetof(type, m.isochoric), "false", NULL, 0, 0, NULL,           \
-       "Apply the deviatoric energy to the isochoric C_bar = J^(-2/3) C."}
+  {                                                                                                \
+    "isochoric", CSPH_P_BOOL, offsetof(type, m.isochoric), "false", NULL, 0, 0, NULL,              \
+        "Apply the deviatoric energy to the isochoric C_bar = J^(-2/3) C."                         \
+  }
 
 static inline law_vol law_vol_from(const law_vol_cfg *c, double mu0) {
   law_vol v = {law_bulk_modulus(c->kappa, c->nu, mu0), c->form == 0, c->isochoric};

@@ -24,7 +24,8 @@ static const csph_param params[] = {
     {"bf", CSPH_P_REAL, offsetof(cfg, bf), "8", NULL, 0, 1e4, NULL, "Fibre exponent."},
     {"bt", CSPH_P_REAL, offsetof(cfg, bt), "2", NULL, 0, 1e4, NULL, "Transverse exponent.",
      CSPH_PF_MIN_OPEN},
-    {"bfs", CSPH_P_REAL, offsetof(cfg, bfs), "4", NULL, 0, 1e4, NULL, "Fibre-sheet shear exponent."},
+    {"bfs", CSPH_P_REAL, offsetof(cfg, bfs), "4", NULL, 0, 1e4, NULL,
+     "Fibre-sheet shear exponent."},
     LAW_VOL_PARAMS(cfg, vol),
     {NULL},
 };

@@ -20,14 +20,16 @@ typedef struct cfg {
 } cfg;
 
 static const csph_param params[] = {
-    {"a", CSPH_P_REAL, offsetof(cfg, a), "0.059 kPa", "Pa", 0, INFINITY, NULL, "Isotropic stiffness.",
-     CSPH_PF_MIN_OPEN},
+    {"a", CSPH_P_REAL, offsetof(cfg, a), "0.059 kPa", "Pa", 0, INFINITY, NULL,
+     "Isotropic stiffness.", CSPH_PF_MIN_OPEN},
     {"b", CSPH_P_REAL, offsetof(cfg, b), "8.023", NULL, 0, 1e3, NULL, "Isotropic exponent.",
      CSPH_PF_MIN_OPEN},
-    {"af", CSPH_P_REAL, offsetof(cfg, af), "18.472 kPa", "Pa", 0, INFINITY, NULL, "Fibre stiffness."},
+    {"af", CSPH_P_REAL, offsetof(cfg, af), "18.472 kPa", "Pa", 0, INFINITY, NULL,
+     "Fibre stiffness."},
     {"bf", CSPH_P_REAL, offsetof(cfg, bf), "16.026", NULL, 0, 1e3, NULL, "Fibre exponent.",
      CSPH_PF_MIN_OPEN},
-    {"as", CSPH_P_REAL, offsetof(cfg, as), "2.481 kPa", "Pa", 0, INFINITY, NULL, "Sheet stiffness."},
+    {"as", CSPH_P_REAL, offsetof(cfg, as), "2.481 kPa", "Pa", 0, INFINITY, NULL,
+     "Sheet stiffness."},
     {"bs", CSPH_P_REAL, offsetof(cfg, bs), "11.120", NULL, 0, 1e3, NULL, "Sheet exponent.",
      CSPH_PF_MIN_OPEN},
     {"afs", CSPH_P_REAL, offsetof(cfg, afs), "0.216 kPa", "Pa", 0, INFINITY, NULL,

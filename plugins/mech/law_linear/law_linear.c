@@ -1,7 +1,8 @@
 /*
  * Linear (small-strain) elasticity, for comparisons with other SPH codes:
- *   eps = sym(F) - I,  P = sigma = lambda tr(eps) I + 2 mu eps,  psi = lambda/2 tr(eps)^2 + mu eps:eps.
- * It is not objective: a finite rigid rotation gives stress. Use it for small deformations.
+ *   eps = sym(F) - I,  P = sigma = lambda tr(eps) I + 2 mu eps,  psi = lambda/2 tr(eps)^2 + mu
+ * eps:eps. It is not objective: a finite rigid rotation gives stress. Use it for small
+ * deformations.
  */
 #include <math.h>
 #include <stddef.h>

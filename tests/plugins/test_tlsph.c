@@ -1,0 +1,268 @@
+/* The TL-SPH mechanics, its boundary conditions and active stress: conservation of linear
+   and angular momentum, zero force under rigid rotation, the affine patch test, the cavity
+   volume, the loads' directions, constraints, and failures reported. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "session/session.h"
+#include "testutil.h"
+
+static tu_run run_ok(const char *yaml) {
+  tu_run r = tu_scene(yaml, NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  return r;
+}
+
+/* Sum V v and sum V x x v of the final state. */
+static void momenta(tu_run *r, double p[3], double l[3]) {
+  const double *x = tu_field(r->s, "x"), *v = tu_field(r->s, "v"), *V = tu_field(r->s, "volume");
+  for (int q = 0; q < 3; q++) p[q] = l[q] = 0;
+  for (csph_index i = 0; i < r->s->reg.n_owned; i++) {
+    const double *xi = x + 3 * i, *vi = v + 3 * i;
+    for (int q = 0; q < 3; q++) p[q] += V[i] * vi[q];
+    l[0] += V[i] * (xi[1] * vi[2] - xi[2] * vi[1]);
+    l[1] += V[i] * (xi[2] * vi[0] - xi[0] * vi[2]);
+    l[2] += V[i] * (xi[0] * vi[1] - xi[1] * vi[0]);
+  }
+}
+
+static const char *cloud =
+    "geometry: {plugin: geometry/box, size: [4 mm, 3 mm, 2 mm], spacing: 0.5 mm, "
+    "fill: random, seed: 4}\n"
+    "sph: {kernel: wendland_c2, neighbours: 35}\n";
+
+START_TEST(momentum_conserved) {
+  const char *integrators[2] = {"verlet", "rk4"};
+  for (int k = 0; k < 2; k++) {
+    char yaml[2048];
+    snprintf(yaml, sizeof yaml,
+             "%stime: {end: 2 ms}\n"
+             "mech:\n  plugin: mech/tlsph\n  integrator: %s\n"
+             "  law: {plugin: neo_hookean, mu: 10 kPa, poisson_ratio: 0.45}\n"
+             "  viscosity_alpha: 0.04\n  viscosity_beta: 0.08\n  hourglass: 5\n"
+             "kick: {plugin: test/kick, noise_x: 20 um, noise_v: 0.05 m/s, spin: 30 1/s}\n",
+             cloud, integrators[k]);
+    tu_run r = run_ok(yaml);
+    ck_assert_int_gt(r.s->n_steps, 20);
+    double p[3], l[3];
+    momenta(&r, p, l);
+    double ps = 0, ls = 0;
+    const char *pn[3] = {"kick.p.x", "kick.p.y", "kick.p.z"},
+               *ln[3] = {"kick.l.x", "kick.l.y", "kick.l.z"};
+    for (int q = 0; q < 3; q++) {
+      ps = fmax(ps, fabs(tu_metric(r.s, pn[q])));
+      ls = fmax(ls, fabs(tu_metric(r.s, ln[q])));
+    }
+    ps = fmax(ps, 1e-12 * 0.05 * 24e-9); /* the noise's scale: V_total * noise_v */
+    for (int q = 0; q < 3; q++) {
+      double dp = fabs(p[q] - tu_metric(r.s, pn[q])), dl = fabs(l[q] - tu_metric(r.s, ln[q]));
+      ck_assert_msg(dp <= 1e-10 * 0.05 * 24e-9, "%s: linear momentum drifted by %g (scale %g)",
+                    integrators[k], dp, 0.05 * 24e-9);
+      /* Verlet keeps angular momentum exactly; RK4 to its truncation error. */
+      double tol = k == 0 ? 1e-9 : 1e-4;
+      ck_assert_msg(dl <= tol * ls, "%s: angular momentum %d drifted by %g of %g", integrators[k],
+                    q, dl, ls);
+    }
+    tu_done(&r);
+  }
+}
+END_TEST
+
+START_TEST(rigid_rotation_no_force) {
+  const char *laws[2] = {"{plugin: neo_hookean, mu: 10 kPa}",
+                         "{plugin: guccione, C: 2 kPa, bf: 8, bt: 2, bfs: 4}"};
+  for (int k = 0; k < 2; k++) {
+    char yaml[2048];
+    snprintf(yaml, sizeof yaml,
+             "%stime: {end: 0.1 us, dt: 0.1 us}\n"
+             "fibres: {plugin: geometry/fibres_constant, direction: [1, 1, 0]}\n"
+             "mech:\n  plugin: mech/tlsph\n  integrator: rk4\n  law: %s\n"
+             "  viscosity_alpha: 1\n  hourglass: 5\n"
+             "kick: {plugin: test/kick, angle: 2.1}\n",
+             cloud, laws[k]);
+    tu_run r = run_ok(yaml);
+    const double *v = tu_field(r.s, "v"), *F = tu_field(r.s, "F");
+    double c = cos(2.1), s = sin(2.1), Q[9] = {c, -s, 0, s, c, 0, 0, 0, 1}, vmax = 0, ferr = 0;
+    for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
+      for (int q = 0; q < 3; q++) vmax = fmax(vmax, fabs(v[3 * i + q]));
+      for (int q = 0; q < 9; q++) ferr = fmax(ferr, fabs(F[9 * i + q] - Q[q]));
+    }
+    /* A 1% strain would give about 2e-5 m/s in this step; a rotation gives round-off. */
+    ck_assert_msg(vmax < 1e-9, "law %d: a rigid rotation of 2.1 rad moved particles at %g m/s", k,
+                  vmax);
+    ck_assert_msg(ferr < 1e-10, "law %d: F differs from the rotation by %g", k, ferr);
+    tu_done(&r);
+  }
+}
+END_TEST
+
+START_TEST(affine_patch_exact) {
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 1 ns, dt: 1 ns}\n"
+           "mech: {plugin: mech/tlsph, law: {plugin: svk, youngs_modulus: 30 kPa}}\n"
+           "kick: {plugin: test/kick, angle: 0.4, stretch: [1.05, 0.98, 1.02], shear: 0.03}\n",
+           cloud);
+  tu_run r = run_ok(yaml);
+  const double *F = tu_field(r.s, "F");
+  double c = cos(0.4), s = sin(0.4);
+  double A[9] = {1.05, 0.03, 0, 0, 0.98, 0, 0, 0, 1.02}, R[9] = {c, -s, 0, s, c, 0, 0, 0, 1}, RA[9];
+  for (int a = 0; a < 3; a++)
+    for (int b = 0; b < 3; b++)
+      RA[3 * a + b] = R[3 * a] * A[b] + R[3 * a + 1] * A[3 + b] + R[3 * a + 2] * A[6 + b];
+  double worst = 0;
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++)
+    for (int q = 0; q < 9; q++) worst = fmax(worst, fabs(F[9 * i + q] - RA[q]));
+  ck_assert_msg(worst < 1e-9, "an affine motion gives F off by %g (boundaries included)", worst);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(cavity_volume_of_the_land_ellipsoid) {
+  tu_run r = run_ok("geometry: {plugin: geometry/land_ellipsoid}\n"
+                    "fibres: {plugin: geometry/fibres_land_p3}\n"
+                    "sph: {neighbours: 40}\n"
+                    "mech: {plugin: mech/tlsph, law: guccione, cavity: endo, cavity_lid: base}\n");
+  double rs = 7e-3, rl = 17e-3, zb = 5e-3;
+  double exact =
+      TU_PI * rs * rs * (zb + rl) - TU_PI * rs * rs / (3 * rl * rl) * (zb * zb * zb + rl * rl * rl);
+  double got = tu_metric(r.s, "mech.cavity_volume_reference");
+  fprintf(stderr, "cavity volume %.6g m^3, analytic %.6g: %+.3f%%\n", got, exact,
+          100 * (got / exact - 1));
+  ck_assert_msg(fabs(got / exact - 1) < 0.01, "cavity volume %g, analytic %g", got, exact);
+  tu_done(&r);
+}
+END_TEST
+
+static const char *beam = "geometry: {plugin: geometry/land_beam, divisions: 2}\n"
+                          "fibres: {plugin: geometry/fibres_constant}\n"
+                          "sph: {kernel: wendland_c2, support_radius: 1.01 mm}\n";
+
+START_TEST(pressure_lifts_a_clamped_beam) {
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 5 ms}\n"
+           "mech: {plugin: mech/tlsph, integrator: verlet, law: guccione, pressure: 4 Pa, "
+           "pressure_set: z0, ramp: 2 ms, damping: 0.2}\n"
+           "clamp: {plugin: bc/fixed, set: x0}\n",
+           beam);
+  tu_run r = run_ok(yaml);
+  const double *x = tu_field(r.s, "x"), *X = tu_field(r.s, "X");
+  const csk_pset *x0 = csk_reg_set_find(&r.s->reg, "x0");
+  for (csph_index k = 0; k < x0->n; k++)
+    for (int q = 0; q < 3; q++)
+      ck_assert_double_eq(x[3 * x0->index[k] + q], X[3 * x0->index[k] + q]);
+  double tip = -1;
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++)
+    if (X[3 * i] > 9.99e-3) tip = fmax(tip, x[3 * i + 2] - X[3 * i + 2]);
+  ck_assert_msg(tip > 1e-5, "the pressure on z0 should lift the free end (uz = %g)", tip);
+  ck_assert_double_eq(tu_metric(r.s, "clamp.held"), 9);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(sliding_and_prescribed) {
+  char yaml[2048];
+  snprintf(
+      yaml, sizeof yaml,
+      "geometry: {plugin: geometry/box, size: [4 mm, 2 mm, 2 mm], spacing: 0.5 mm}\n"
+      "sph: {support_radius: 1.01 mm}\n"
+      "time: {end: 3 ms}\n"
+      "mech: {plugin: mech/tlsph, integrator: verlet, law: {plugin: neo_hookean, mu: 5 kPa}, "
+      "body_force: [3 m/s^2, 0, -9 m/s^2], damping: 0.2}\n"
+      "floor: {plugin: bc/fixed, set: z0, components: z}\n"
+      "pull: {plugin: bc/displacement, set: x1, displacement: [0.1 mm, 0, 0.05 mm], ramp: 1 ms}\n");
+  tu_run r = run_ok(yaml);
+  const double *x = tu_field(r.s, "x"), *X = tu_field(r.s, "X");
+  const csk_pset *z0 = csk_reg_set_find(&r.s->reg, "z0"), *x1 = csk_reg_set_find(&r.s->reg, "x1");
+  double slid = 0;
+  for (csph_index k = 0; k < z0->n; k++) {
+    csph_index i = z0->index[k];
+    if (X[3 * i] > 3.99e-3) continue;                /* also in x1: the later BC (pull) wins */
+    ck_assert_double_eq(x[3 * i + 2], X[3 * i + 2]); /* held along z only */
+    slid = fmax(slid, fabs(x[3 * i] - X[3 * i]));
+  }
+  ck_assert_msg(slid > 1e-7, "z0 particles should slide in x (max %g)", slid);
+  for (csph_index k = 0; k < x1->n; k++) {
+    csph_index i = x1->index[k];
+    ck_assert_double_eq_tol(x[3 * i] - X[3 * i], 1e-4, 1e-15);
+    ck_assert_double_eq_tol(x[3 * i + 2] - X[3 * i + 2], 5e-5, 1e-15);
+  }
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(active_stress_shortens_the_fibre) {
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 5 ms}\n"
+           "mech: {plugin: mech/tlsph, integrator: verlet, law: guccione, damping: 0.2}\n"
+           "active: {plugin: mech/active_stress, tension: 1 kPa, ramp: 2 ms}\n"
+           "clamp: {plugin: bc/fixed, set: x0}\n"
+           "output: {fields: [x, e_fibre]}\n",
+           beam);
+  tu_run r = run_ok(yaml);
+  const double *x = tu_field(r.s, "x"), *X = tu_field(r.s, "X"), *e = tu_field(r.s, "e_fibre");
+  double ux = 0, emean = 0;
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
+    if (X[3 * i] > 9.99e-3) ux = fmin(ux, x[3 * i] - X[3 * i]);
+    emean += e[i] / r.s->reg.n_owned;
+  }
+  ck_assert_msg(ux < -1e-6, "active tension along x should pull the free end back (ux = %g)", ux);
+  ck_assert_msg(emean < 0, "the mean fibre strain should be negative (%g)", emean);
+  ck_assert_double_eq_tol(tu_field(r.s, "sigma_1D")[0], 1e3, 1e-9);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(inversion_stops_the_run) {
+  tu_run r = tu_scene(
+      "geometry: {plugin: geometry/box, size: [4 mm, 2 mm, 2 mm], spacing: 0.5 mm}\n"
+      "sph: {support_radius: 1.01 mm}\n"
+      "time: {end: 2 ms}\n"
+      "mech: {plugin: mech/tlsph, integrator: verlet, law: {plugin: neo_hookean, mu: 5 kPa}}\n"
+      "hold: {plugin: bc/fixed, set: x0}\n"
+      "crush: {plugin: bc/displacement, set: x1, displacement: [-3.9 mm, 0, 0], ramp: 0.2 ms}\n",
+      NULL, 1);
+  ck_assert_int_eq(r.status, CSPH_ERR_NUMERIC);
+  tu_assert_error_has(
+      r.s, "plug-in mech (mech/tlsph): the particle inverted or collapsed: J = det F = ");
+  tu_assert_error_has(r.s, " at particle ");
+  tu_assert_error_has(r.s, "Hint: a smaller time step");
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(step_above_stability_refused) {
+  tu_run r =
+      tu_scene("geometry: {plugin: geometry/box, size: [4 mm, 2 mm, 2 mm], spacing: 0.5 mm}\n"
+               "sph: {support_radius: 1.01 mm}\n"
+               "time: {end: 2 ms}\n"
+               "mech: {plugin: mech/tlsph, law: {plugin: neo_hookean, mu: 5 kPa}, dt: 1 ms}\n",
+               NULL, 0);
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "mech (mech/tlsph): the fixed step 1 ms exceeds its stability limit");
+  tu_done(&r);
+}
+END_TEST
+
+static Suite *one(const char *name, const TTest *const *tests, int n) {
+  Suite *s = suite_create(name);
+  TCase *tc = tcase_create("mech");
+  tcase_set_timeout(tc, 300);
+  for (int k = 0; k < n; k++) tcase_add_test(tc, tests[k]);
+  suite_add_tcase(s, tc);
+  return s;
+}
+
+int main(void) {
+  const TTest *tl[] = {momentum_conserved,      rigid_rotation_no_force,
+                       affine_patch_exact,      cavity_volume_of_the_land_ellipsoid,
+                       inversion_stops_the_run, step_above_stability_refused};
+  const TTest *bcs[] = {pressure_lifts_a_clamped_beam, sliding_and_prescribed};
+  const TTest *act[] = {active_stress_shortens_the_fibre};
+  return tu_main(one("mech/tlsph", tl, 6), one("bc/fixed+bc/displacement", bcs, 2),
+                 one("mech/active_stress", act, 1), NULL);
+}
