@@ -2,6 +2,8 @@
    above a plug-in's stability limit. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "session/session.h"
@@ -148,6 +150,23 @@ START_TEST(cycle_broken_inside_the_cycle) {
 }
 END_TEST
 
+START_TEST(a_plugin_can_stop_the_run) {
+  tu_run r = tu_scene("time: {end: 10 ms, dt: 1 ms}\n"
+                      "a: {plugin: test/counter_a, stop_after: 4}\nb: {plugin: test/counter_b}\n",
+                      NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  ck_assert_int_eq(r.s->step, 4);
+  ck_assert_double_eq(tu_metric(r.s, "b.calls"), 4); /* the step it stopped in was completed */
+  char path[600];
+  snprintf(path, sizeof path, "%s/summary.json", r.out);
+  char *js = tu_read(path);
+  ck_assert_ptr_nonnull(strstr(js, "\"stopped\": \"a: enough\""));
+  ck_assert_ptr_nonnull(strstr(js, "\"status\": \"ok\""));
+  free(js);
+  tu_done(&r);
+}
+END_TEST
+
 START_TEST(steps_cover_end_time) {
   tu_run r = tu_scene("time: {end: 10.5 ms, dt: 1 ms}\na: {plugin: test/counter_a}\n", NULL, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
@@ -171,6 +190,7 @@ static Suite *scheduler_suite(void) {
   tcase_add_test(tc, order_follows_dependencies);
   tcase_add_test(tc, cycle_uses_previous_step);
   tcase_add_test(tc, cycle_broken_inside_the_cycle);
+  tcase_add_test(tc, a_plugin_can_stop_the_run);
   tcase_add_test(tc, steps_cover_end_time);
   suite_add_tcase(s, tc);
   return s;

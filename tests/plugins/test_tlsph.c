@@ -217,6 +217,42 @@ START_TEST(active_stress_shortens_the_fibre) {
 }
 END_TEST
 
+START_TEST(quasi_static_reaches_equilibrium) {
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 10 s}\n"
+           "mech: {plugin: mech/tlsph, integrator: quasi_static, law: guccione, pressure: 4 Pa, "
+           "pressure_set: z0, ramp: 20 ms, tolerance: 1e-6}\n"
+           "clamp: {plugin: bc/fixed, set: x0}\n",
+           beam);
+  tu_run r = run_ok(yaml);
+  ck_assert_ptr_nonnull(r.s->stop_reason);
+  ck_assert_ptr_nonnull(strstr(r.s->stop_reason, "mech: static equilibrium: residual"));
+  ck_assert(r.s->t < 10); /* stopped well before time.end */
+  ck_assert(tu_metric(r.s, "mech.residual") < 1e-6);
+  ck_assert(tu_metric(r.s, "mech.kinetic_resets") > 0);
+  /* The same load, relaxed twice as long with a stricter tolerance, moves the tip by less
+     than the first tolerance suggests: the stop criterion means equilibrium. */
+  const double *x = tu_field(r.s, "x");
+  double tip = 0;
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++) tip = fmax(tip, x[3 * i + 2]);
+  tu_done(&r);
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 10 s}\n"
+           "mech: {plugin: mech/tlsph, integrator: quasi_static, law: guccione, pressure: 4 Pa, "
+           "pressure_set: z0, ramp: 20 ms, tolerance: 1e-8}\n"
+           "clamp: {plugin: bc/fixed, set: x0}\n",
+           beam);
+  r = run_ok(yaml);
+  x = tu_field(r.s, "x");
+  double tip2 = 0;
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++) tip2 = fmax(tip2, x[3 * i + 2]);
+  ck_assert_msg(fabs(tip2 - tip) < 1e-5 * tip2, "tip %g then %g", tip, tip2);
+  ck_assert(tip2 > 3e-3); /* a large deflection of the 1 mm thick beam */
+  tu_done(&r);
+}
+END_TEST
+
 START_TEST(inversion_stops_the_run) {
   tu_run r = tu_scene(
       "geometry: {plugin: geometry/box, size: [4 mm, 2 mm, 2 mm], spacing: 0.5 mm}\n"
@@ -258,11 +294,15 @@ static Suite *one(const char *name, const TTest *const *tests, int n) {
 }
 
 int main(void) {
-  const TTest *tl[] = {momentum_conserved,      rigid_rotation_no_force,
-                       affine_patch_exact,      cavity_volume_of_the_land_ellipsoid,
-                       inversion_stops_the_run, step_above_stability_refused};
+  const TTest *tl[] = {momentum_conserved,
+                       rigid_rotation_no_force,
+                       affine_patch_exact,
+                       cavity_volume_of_the_land_ellipsoid,
+                       quasi_static_reaches_equilibrium,
+                       inversion_stops_the_run,
+                       step_above_stability_refused};
   const TTest *bcs[] = {pressure_lifts_a_clamped_beam, sliding_and_prescribed};
   const TTest *act[] = {active_stress_shortens_the_fibre};
-  return tu_main(one("mech/tlsph", tl, 6), one("bc/fixed+bc/displacement", bcs, 2),
+  return tu_main(one("mech/tlsph", tl, 7), one("bc/fixed+bc/displacement", bcs, 2),
                  one("mech/active_stress", act, 1), NULL);
 }

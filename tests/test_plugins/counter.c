@@ -23,11 +23,14 @@
 
 typedef struct cfg {
   double stable;
+  int64_t stop_after;
 } cfg;
 
 static const csph_param params[] = {
     {"stable", CSPH_P_REAL, offsetof(cfg, stable), "0 s", "s", 0, INFINITY, NULL,
      "Stable step it reports; 0: none."},
+    {"stop_after", CSPH_P_INT, offsetof(cfg, stop_after), "0", NULL, 0, 1e9, NULL,
+     "Asks the kernel to stop after this many calls; 0: never."},
     {NULL},
 };
 
@@ -39,6 +42,7 @@ static const csph_field_spec provides[] = {
 
 typedef struct state {
   double stable;
+  int64_t stop_after;
   double *calls, *reached;
   double last_t, last_dt;
 } state;
@@ -48,6 +52,7 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
   state *s = calloc(1, sizeof *s);
   if (s == NULL) return CSPH_ERR_NOMEM;
   s->stable = ((const cfg *)config)->stable;
+  s->stop_after = ((const cfg *)config)->stop_after;
   *out = s;
   return CSPH_OK;
 }
@@ -71,6 +76,7 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
   *s->reached = t + dt;
   s->last_t = t;
   s->last_dt = dt;
+  if (s->stop_after > 0 && *s->calls == (double)s->stop_after) return ctx->api->stop(ctx, "enough");
   return CSPH_OK;
 }
 

@@ -419,6 +419,11 @@ typedef struct csph_api {
      error. Call it from init or later (every instance is created by then). */
   int (*instances)(csph_ctx *ctx, const char *iface, uint32_t version, csph_instance_view *out,
                    int max, int *n);
+
+  /* Ends the run cleanly after the current step (a quasi-static solve that converged, a
+     steady state): outputs, finalize and summary as at time.end. `reason` goes into
+     summary.json. Call it from step. */
+  int (*stop)(csph_ctx *ctx, const char *reason);
 } csph_api;
 
 /* Handed to every hook. The kernel's private part follows `api`; never copy a ctx. */

@@ -285,11 +285,18 @@ static int api_instances(csph_ctx *ctx, const char *iface, uint32_t version,
       return csk_inst_error(in, CSPH_ERR_ABI,
                             "%s implements %s version %u, but version %u is needed: rebuild it",
                             q->label, iface, (unsigned)d->iface_version, (unsigned)version);
-    if (count < max && out)
-      out[count] = (csph_instance_view){q->name, d->name, d->iface, q->state};
+    if (count < max && out) out[count] = (csph_instance_view){q->name, d->name, d->iface, q->state};
     count++;
   }
   *n = count;
+  return CSPH_OK;
+}
+
+static int api_stop(csph_ctx *ctx, const char *reason) {
+  csk_inst *in = csk_inst_of(ctx);
+  if (in->phase != CSK_PHASE_STEP)
+    return csk_inst_error(in, CSPH_ERR_INTERNAL, "stop() is for the step hook");
+  in->s->stop_reason = csk_arena_printf(&in->s->arena, "%s: %s", in->name, reason ? reason : "");
   return CSPH_OK;
 }
 
@@ -310,4 +317,5 @@ const csph_api csk_api_table = {
     .metric = api_metric,
     .clock = api_clock,
     .instances = api_instances,
+    .stop = api_stop,
 };

@@ -226,12 +226,12 @@ int csk_run(csph_session *s) {
   if (rc == CSPH_OK) rc = write_state(s);
   if (rc == CSPH_OK) rc = write_series(s);
   double last_print = s->wall_run;
-  while (rc == CSPH_OK && s->step < s->n_steps) {
+  while (rc == CSPH_OK && s->step < s->n_steps && s->stop_reason == NULL) {
     rc = step_all(s);
     if (rc != CSPH_OK) break;
     s->step++;
     s->t = (double)s->step * s->dt;
-    int last = s->step == s->n_steps;
+    int last = s->step == s->n_steps || s->stop_reason != NULL;
     int state_due = (s->out_every && s->step % s->out_every == 0) || last;
     int series_due = (s->series_every && s->step % s->series_every == 0) || last;
     /* Scanned before anything is written, so that no output step holds a NaN. */
@@ -290,6 +290,10 @@ int csk_write_summary(csph_session *s, int status) {
     csk_buf_puts(&b, ",\n  \"error\": ");
     csk_json_string(&b, s->err.msg);
     csk_buf_printf(&b, ",\n  \"exit_code\": %d", csph_exit_code(status));
+  }
+  if (s->stop_reason) {
+    csk_buf_puts(&b, ",\n  \"stopped\": ");
+    csk_json_string(&b, s->stop_reason);
   }
   csk_buf_printf(&b, ",\n  \"particles\": %lld", (long long)s->reg.n_global);
   csk_buf_printf(&b, ",\n  \"steps\": %lld", (long long)s->step);

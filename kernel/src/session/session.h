@@ -122,6 +122,7 @@ struct csph_session {
   double dt, t;
   int64_t n_steps, step;
   int64_t out_every, series_every; /* in steps; 0: first and last only */
+  const char *stop_reason;         /* set by api->stop: the run ends after this step */
   const char *dt_from;             /* who set the finest step */
 
   /* results */

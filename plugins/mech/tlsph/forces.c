@@ -110,15 +110,19 @@ int tl_accel(tl_state *s, double t, double *x, double *v, double *a) {
                     c->body_force[2] * factor};
   double cd = c->damping > 0 ? c->damping * sqrt(s->E0 / c->density) : 0; /* over h_i below */
   int viscous = c->av_alpha > 0 || c->av_beta > 0, hourglass = c->hourglass > 0;
-#pragma omp parallel for schedule(static)
+  double scale2 = 0; /* the residual's scale: internal, body and pressure forces */
+#pragma omp parallel for reduction(+ : scale2) schedule(static)
   for (csph_index i = 0; i < s->n; i++) {
-    const double *Ai = A + 9 * i;
-    double f[3] = {0, 0, 0};
+    /* sum_j (A_i + A_j) V_j gradW_ij = A_i sum_j V_j gradW_ij + sum_j A_j V_j gradW_ij */
+    const double *Ai = A + 9 * i, *gs = s->vg_sum + 3 * i;
+    double f[3];
+    for (int r = 0; r < 3; r++)
+      f[r] = Ai[3 * r] * gs[0] + Ai[3 * r + 1] * gs[1] + Ai[3 * r + 2] * gs[2];
     for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
       const double *Aj = A + 9 * nb->j[p], *g = vg + 3 * p;
-      for (int r = 0; r < 3; r++)
-        f[r] += (Ai[3 * r] + Aj[3 * r]) * g[0] + (Ai[3 * r + 1] + Aj[3 * r + 1]) * g[1] +
-                (Ai[3 * r + 2] + Aj[3 * r + 2]) * g[2];
+      f[0] += Aj[0] * g[0] + Aj[1] * g[1] + Aj[2] * g[2];
+      f[1] += Aj[3] * g[0] + Aj[4] * g[1] + Aj[5] * g[2];
+      f[2] += Aj[6] * g[0] + Aj[7] * g[1] + Aj[8] * g[2];
     }
     double Vi = s->V[i];
     for (int r = 0; r < 3; r++) f[r] *= Vi;
@@ -159,7 +163,10 @@ int tl_accel(tl_state *s, double t, double *x, double *v, double *a) {
     }
     double m = s->mass[i];
     double damp = cd > 0 ? cd / nb->h[i] : 0;
-    for (int q = 0; q < 3; q++) a[3 * i + q] = f[q] + m * (body[q] - damp * vi[q]);
+    for (int q = 0; q < 3; q++) {
+      a[3 * i + q] = f[q] + m * (body[q] - damp * vi[q]);
+      scale2 += f[q] * f[q] + m * body[q] * m * body[q];
+    }
   }
   /* Follower pressure (Nanson): f = -p J F^-T N A0 = -p cof(F) N A0. */
   double p = s->cavity_pressure ? *s->cavity_pressure : c->pressure * factor;
@@ -169,9 +176,12 @@ int tl_accel(tl_state *s, double t, double *x, double *v, double *a) {
       double cof[9];
       m3_cof(s->F + 9 * i, cof);
       const double *N = s->press_N + 3 * k;
-      for (int q = 0; q < 3; q++)
-        a[3 * i + q] -=
-            p * s->press_A[k] * (cof[3 * q] * N[0] + cof[3 * q + 1] * N[1] + cof[3 * q + 2] * N[2]);
+      for (int q = 0; q < 3; q++) {
+        double fp = -p * s->press_A[k] *
+                    (cof[3 * q] * N[0] + cof[3 * q + 1] * N[1] + cof[3 * q + 2] * N[2]);
+        a[3 * i + q] += fp;
+        scale2 += fp * fp;
+      }
     }
   }
   for (int b = 0; b < s->n_bc; b++) {
@@ -181,7 +191,16 @@ int tl_accel(tl_state *s, double t, double *x, double *v, double *a) {
 #pragma omp parallel for schedule(static)
   for (csph_index i = 0; i < s->n; i++)
     for (int q = 0; q < 3; q++) a[3 * i + q] /= s->mass[i];
-  return tl_constrain(s, t, x, v, a);
+  CSPH_TRY(tl_constrain(s, t, x, v, a));
+  double net2 = 0; /* held particles have a = 0 now */
+#pragma omp parallel for reduction(+ : net2) schedule(static)
+  for (csph_index i = 0; i < s->n; i++) {
+    double m = s->mass[i];
+    for (int q = 0; q < 3; q++) net2 += m * a[3 * i + q] * m * a[3 * i + q];
+  }
+  s->res_net = sqrt(net2);
+  s->res_scale = sqrt(scale2);
+  return CSPH_OK;
 }
 
 double tl_stable_step(tl_state *s) {

@@ -6,6 +6,7 @@
  */
 #include <math.h>
 #include <stddef.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -22,8 +23,10 @@ static const csph_param params[] = {
      "rk4|verlet|quasi_static",
      "rk4 (the thesis), velocity Verlet, or quasi_static: Verlet with kinetic damping, which "
      "relaxes to the static state of the current load."},
-    {"cfl", CSPH_P_REAL, offsetof(tl_cfg, cfl), "0.5", NULL, 0, 4, NULL,
-     "Stable step = cfl * min_i(spacing_i / c_i), c the tangent wave speed.", CSPH_PF_MIN_OPEN},
+    {"cfl", CSPH_P_REAL, offsetof(tl_cfg, cfl), "0", NULL, 0, 4, NULL,
+     "Stable step = cfl * min_i(spacing_i / c_i), c the tangent wave speed, spacing the nearest "
+     "neighbour's distance. 0: 1.0 for rk4, 0.7 for verlet and quasi_static (on the Land beam "
+     "they blow up from about 1.5-2.0 and 1.0-1.2)."},
     {"viscosity_alpha", CSPH_P_REAL, offsetof(tl_cfg, av_alpha), "0", NULL, 0, 10, NULL,
      "Artificial viscosity, linear term (the thesis: 0.04); 0 with beta 0: off."},
     {"viscosity_beta", CSPH_P_REAL, offsetof(tl_cfg, av_beta), "0", NULL, 0, 10, NULL,
@@ -45,9 +48,12 @@ static const csph_param params[] = {
      "Surface set enclosing a cavity (e.g. endo): its volume and flow become global fields."},
     {"cavity_lid", CSPH_P_STRING, offsetof(tl_cfg, lid_set), NULL, NULL, 0, 0, NULL,
      "Set whose common particles with `cavity` form the rim of the cavity's lid (e.g. base)."},
-    {"recheck_every", CSPH_P_INT, offsetof(tl_cfg, recheck_every), "50", NULL, 1, 1e9, NULL,
-     "Steps between re-estimates of the stable step as the material stiffens; a step above "
-     "it stops the run."},
+    {"tolerance", CSPH_P_REAL, offsetof(tl_cfg, tolerance), "1e-6", NULL, 0, 1, NULL,
+     "quasi_static: the run stops once the load is fully applied and |net force| / (|internal| + "
+     "|external|) over the free particles falls below this; 0: run to time.end."},
+    {"recheck_every", CSPH_P_INT, offsetof(tl_cfg, recheck_every), "20", NULL, 1, 1e9, NULL,
+     "Steps between re-estimates of the stable step as the material stiffens; below the "
+     "kernel's step, each step is then split into sub-steps."},
     {NULL},
 };
 
@@ -95,6 +101,7 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
   *out = s;
   s->ctx = ctx;
   s->cfg = *(const tl_cfg *)config;
+  if (s->cfg.cfl == 0) s->cfg.cfl = s->cfg.integrator == TL_RK4 ? 1.0 : 0.7;
   csph_sub_view law;
   CSPH_TRY(ctx->api->sub_open(ctx, s->cfg.law, CSPH_LAW_IFACE, CSPH_LAW_IFACE_VERSION, &law));
   s->law = law.iface;
@@ -145,6 +152,7 @@ static int init(csph_ctx *ctx, void *state) {
   const csph_neighbours *nb = s->nb;
   s->vg = malloc(sizeof *s->vg * 3 * (size_t)(nb->pairs ? nb->pairs : 1));
   s->spacing = malloc(sizeof *s->spacing * (size_t)(s->n ? s->n : 1));
+  s->vg_sum = alloc3(s->n, 3);
   s->mass = malloc(sizeof *s->mass * (size_t)(s->n ? s->n : 1));
   s->P = alloc3(s->n, 9);
   s->A = alloc3(s->n, 9);
@@ -158,13 +166,17 @@ static int init(csph_ctx *ctx, void *state) {
     s->vs = alloc3(s->n, 3);
     if (!s->x0 || !s->v0 || !s->kx || !s->kv || !s->xs || !s->vs) return CSPH_ERR_NOMEM;
   }
-  if (!s->vg || !s->spacing || !s->mass || !s->P || !s->A || !s->a) return CSPH_ERR_NOMEM;
+  if (!s->vg || !s->vg_sum || !s->spacing || !s->mass || !s->P || !s->A || !s->a)
+    return CSPH_ERR_NOMEM;
 #pragma omp parallel for schedule(static)
   for (csph_index i = 0; i < s->n; i++) {
     double dmin = INFINITY;
     for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
       double Vj = s->V[nb->j[p]];
-      for (int q = 0; q < 3; q++) s->vg[3 * p + q] = Vj * nb->grad_w[3 * p + q];
+      for (int q = 0; q < 3; q++) {
+        s->vg[3 * p + q] = Vj * nb->grad_w[3 * p + q];
+        s->vg_sum[3 * i + q] += s->vg[3 * p + q];
+      }
       if (nb->r[p] < dmin) dmin = nb->r[p];
     }
     s->spacing[i] = dmin;
@@ -234,15 +246,27 @@ static int stable_dt(csph_ctx *ctx, void *state, double *dt) {
 static int step(csph_ctx *ctx, void *state, double t, double dt) {
   tl_state *s = state;
   if (s->steps == 0) CSPH_TRY(tl_constrain(s, t, s->x, s->v, NULL));
-  CSPH_TRY(tl_advance(s, t, dt));
-  if (s->steps % s->cfg.recheck_every == 0) {
-    s->dt_limit = tl_stable_step(s);
-    if (dt > s->dt_limit * 1.05)
-      return ctx->api->fail_at(ctx, CSPH_ERR_NUMERIC, -1,
-                               "the material stiffened: lower time.dt or mech cfl, or let the "
-                               "kernel choose the step (time.dt: 0)",
-                               "the stable step fell to %.3g s, below the step in use %.3g s",
-                               s->dt_limit, dt);
+  /* The material may stiffen (exponential laws): sub-step when the stable step, re-estimated
+     every recheck_every steps, falls below the kernel's. */
+  int64_t sub = dt > s->dt_limit ? (int64_t)ceil(dt / s->dt_limit) : 1;
+  if (sub > 1 && sub > s->substeps) {
+    ctx->api->log(ctx, CSPH_LOG_INFO,
+                  "the material stiffened: the stable step is %.3g s, so each step of %.3g s "
+                  "takes %lld sub-steps",
+                  s->dt_limit, dt, (long long)sub);
+    s->substeps = sub;
+  }
+  for (int64_t k = 0; k < sub; k++) {
+    CSPH_TRY(tl_advance(s, t + k * dt / sub, dt / sub));
+    if (s->steps % s->cfg.recheck_every == 0) s->dt_limit = tl_stable_step(s);
+  }
+  s->residual = s->res_scale > 0 ? s->res_net / s->res_scale : 0;
+  if (s->cfg.integrator == TL_QUASI_STATIC && s->cfg.tolerance > 0 &&
+      tl_load_factor(s, t + dt) >= 1 && s->residual < s->cfg.tolerance) {
+    char why[160];
+    snprintf(why, sizeof why, "static equilibrium: residual %.3g < tolerance %.3g after %lld steps",
+             s->residual, s->cfg.tolerance, (long long)s->steps);
+    CSPH_TRY(ctx->api->stop(ctx, why));
   }
   if (s->u)
     for (csph_index i = 0; i < 3 * s->n; i++) s->u[i] = s->x[i] - s->X[i];
@@ -268,6 +292,8 @@ static int finalize(csph_ctx *ctx, void *state) {
   CSPH_TRY(api->metric(ctx, "max_displacement", sqrt(umax)));
   CSPH_TRY(api->metric(ctx, "kinetic_energy", s->ke_prev));
   CSPH_TRY(api->metric(ctx, "stable_step", s->dt_limit));
+  CSPH_TRY(api->metric(ctx, "substeps", (double)(s->substeps > 1 ? s->substeps : 1)));
+  CSPH_TRY(api->metric(ctx, "residual", s->residual));
   if (s->cfg.integrator == TL_QUASI_STATIC)
     CSPH_TRY(api->metric(ctx, "kinetic_resets", (double)s->ke_resets));
   if (s->n_cav) {
@@ -280,8 +306,8 @@ static int finalize(csph_ctx *ctx, void *state) {
 static void destroy(void *state) {
   tl_state *s = state;
   if (s == NULL) return;
-  double *arrays[] = {s->vg, s->spacing, s->mass, s->frame, s->P,  s->A, s->a,
-                      s->x0, s->v0,      s->kx,   s->kv,    s->xs, s->vs};
+  double *arrays[] = {s->vg, s->vg_sum, s->spacing, s->mass, s->frame, s->P,  s->A,
+                      s->a,  s->x0,     s->v0,      s->kx,   s->kv,    s->xs, s->vs};
   for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; k++) free(arrays[k]);
   free(s->rim);
   free(s->bc);

@@ -29,6 +29,7 @@ typedef struct tl_cfg {
   double body_force[3];
   const char *cavity_set, *lid_set;
   int64_t recheck_every;
+  double tolerance;
 } tl_cfg;
 
 typedef struct tl_state {
@@ -47,6 +48,7 @@ typedef struct tl_state {
   const csph_neighbours *nb;
   const double *L;
   double *vg, *spacing;
+  double *vg_sum; /* sum_j V_j gradW_ij per particle (constant): the force's self term */
   /* work arrays */
   double *P, *A, *a, *x0, *v0, *kx, *kv, *xs, *vs;
   /* follower pressure on a set: outward normals and reference areas */
@@ -64,14 +66,16 @@ typedef struct tl_state {
   int n_bc;
   csph_instance_view *bc;
   /* moduli and stability */
-  double E0;       /* Young's modulus at rest, for damping and hourglass control */
-  double c0;       /* wave speed at rest */
-  double dt_limit; /* the stable step from the last estimate */
-  double dt_run;   /* the step the kernel gives */
-  int64_t steps;
+  double E0;        /* Young's modulus at rest, for damping and hourglass control */
+  double c0;        /* wave speed at rest */
+  double dt_limit;  /* the stable step from the last estimate */
+  int64_t substeps; /* the most sub-steps a kernel step has needed */
+  int64_t steps;    /* integrator steps (sub-steps included) */
   double ke_prev;
   int64_t ke_resets;
+  /* equilibrium: |net force| / (|internal| + |external|), over the free particles */
   double residual;
+  double res_net, res_scale;
 } tl_state;
 
 /* forces.c */

@@ -1,0 +1,24 @@
+# Land et al. 2015, problem 2: the truncated ellipsoid, isotropic Guccione C = 10 kPa,
+# bf = bt = bfs = 1, an endocardial pressure of 10 kPa, the base fixed in all directions.
+# Solved to its static state by dynamic relaxation. Reported: the deformed z of the
+# endocardial and epicardial apex, and the cavity volume (metrics mech.cavity_volume).
+scene: land_p2_inflation
+time: {end: 10 s}              # a bound: the solver stops at equilibrium
+output: {fields: [X, x, J]}
+geometry: {plugin: geometry/land_ellipsoid, resolution: 1 mm}
+fibres: {plugin: geometry/fibres_land_p3}   # the law needs a frame; it is isotropic here
+sph: {kernel: wendland_c2, neighbours: 20}
+mech:
+  plugin: mech/tlsph
+  integrator: quasi_static
+  law: {plugin: guccione, C: 10 kPa, bf: 1, bt: 1, bfs: 1, poisson_ratio: 0.495}
+  pressure: 10 kPa
+  pressure_set: endo
+  ramp: 20 ms
+  tolerance: 1e-6
+  cavity: endo
+  cavity_lid: base
+base: {plugin: bc/fixed, set: base}
+probes:
+  endo_apex: [0 mm, 0 mm, -17 mm]
+  epi_apex: [0 mm, 0 mm, -20 mm]

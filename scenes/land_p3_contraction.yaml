@@ -1,0 +1,25 @@
+# Land et al. 2015, problem 3: the truncated ellipsoid with the problem-3 fibres (helix
+# angle 90 deg - 180 deg t), Guccione C = 2 kPa, bf = 8, bt = 2, bfs = 4, an endocardial
+# pressure of 15 kPa and an active tension Ta = 60 kPa along the fibres (S = Ta f0 (x) f0),
+# both ramped together; the base fixed in all directions. Solved to its static state.
+scene: land_p3_contraction
+time: {end: 10 s}              # a bound: the solver stops at equilibrium
+output: {fields: [X, x, J]}
+geometry: {plugin: geometry/land_ellipsoid, resolution: 1 mm}
+fibres: {plugin: geometry/fibres_land_p3}
+sph: {kernel: wendland_c2, neighbours: 20}
+mech:
+  plugin: mech/tlsph
+  integrator: quasi_static
+  law: {plugin: guccione, C: 2 kPa, bf: 8, bt: 2, bfs: 4, poisson_ratio: 0.495}
+  pressure: 15 kPa
+  pressure_set: endo
+  ramp: 20 ms
+  tolerance: 1e-6
+  cavity: endo
+  cavity_lid: base
+active: {plugin: mech/active_stress, tension: 60 kPa, ramp: 20 ms}
+base: {plugin: bc/fixed, set: base}
+probes:
+  endo_apex: [0 mm, 0 mm, -17 mm]
+  epi_apex: [0 mm, 0 mm, -20 mm]
