@@ -123,3 +123,6 @@ add_custom_target(docs
 add_executable(bench_sph EXCLUDE_FROM_ALL bench/bench_sph.c)
 target_link_libraries(bench_sph PRIVATE csph_core)
 set_target_properties(bench_sph PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+add_executable(bench_stream EXCLUDE_FROM_ALL bench/stream.c)
+target_link_libraries(bench_stream PRIVATE OpenMP::OpenMP_C)
+set_target_properties(bench_stream PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

@@ -55,6 +55,7 @@ static int stress(const void *config, size_t n, const double *F, const double *f
                   double *psi, size_t *bad) {
   const cfg *c = config;
   law_vol v = law_vol_from(&c->vol, 0.5 * c->C * c->bt);
+  const double B[9] = {c->bf, c->bfs, c->bfs, c->bfs, c->bt, c->bt, c->bfs, c->bt, c->bt};
   for (size_t i = 0; i < n; i++) {
     const double *Fi = F + 9 * i, *M = frame + 9 * i;
     double J = m3_det(Fi);
@@ -62,17 +63,42 @@ static int stress(const void *config, size_t n, const double *F, const double *f
       *bad = i;
       return CSPH_ERR_NUMERIC;
     }
-    double Cg[9], BE[9], Sf[9], Sbar[9];
-    law_right_cauchy_green(&v, Fi, J, Cg);
-    double Q = fibre_strain(c, M, Cg, BE);
-    double eQ = exp(Q);
-    for (int k = 0; k < 9; k++) Sf[k] = c->C * eQ * BE[k];
-    law_from_fibres(M, Sf, Sbar);
-    law_first_piola(&v, Fi, J, Sbar, P + 9 * i);
-    if (psi) {
-      double dU;
-      psi[i] = 0.5 * c->C * (eQ - 1) + law_vol_energy(&v, J, &dU);
+    if (v.isochoric) { /* the general path, through C_bar and its split */
+      double Cg[9], BE[9], Sf[9], Sbar[9];
+      law_right_cauchy_green(&v, Fi, J, Cg);
+      double Q = fibre_strain(c, M, Cg, BE);
+      double eQ = exp(Q);
+      for (int k = 0; k < 9; k++) Sf[k] = c->C * eQ * BE[k];
+      law_from_fibres(M, Sf, Sbar);
+      law_first_piola(&v, Fi, J, Sbar, P + 9 * i);
+      if (psi) {
+        double dU;
+        psi[i] = 0.5 * c->C * (eQ - 1) + law_vol_energy(&v, J, &dU);
+      }
+      continue;
     }
+    /* In the fibre frame directly: G = F M^T, C_f = G^T G, E_f = (C_f - I)/2,
+       S_f = C exp(Q) (B o E_f), and P = F M^T S_f M = (G S_f) M. */
+    double G[9], Ef[9], T[9];
+    for (int a = 0; a < 3; a++)
+      for (int b = 0; b < 3; b++)
+        G[3 * a + b] =
+            Fi[3 * a] * M[3 * b] + Fi[3 * a + 1] * M[3 * b + 1] + Fi[3 * a + 2] * M[3 * b + 2];
+    m3_tmul(G, G, Ef);
+    double Q = 0;
+    for (int k = 0; k < 9; k++) {
+      Ef[k] = 0.5 * (Ef[k] - (k % 4 == 0));
+      Q += B[k] * Ef[k] * Ef[k];
+    }
+    double s = c->C * exp(Q);
+    for (int k = 0; k < 9; k++) Ef[k] *= s * B[k]; /* now S_f */
+    m3_mul(G, Ef, T);
+    double *Pi = P + 9 * i, cof[9], dU;
+    m3_mul(T, M, Pi);
+    m3_cof(Fi, cof);
+    double U = law_vol_energy(&v, J, &dU);
+    for (int k = 0; k < 9; k++) Pi[k] += dU * cof[k];
+    if (psi) psi[i] = 0.5 * c->C * (s / c->C - 1) + U;
   }
   return CSPH_OK;
 }
