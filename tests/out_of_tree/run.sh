@@ -19,4 +19,19 @@ awk -v v="$total" 'BEGIN { d = v - 2.4e-8; exit !(d < 1e-20 && d > -1e-20) }' ||
   cat "$work/out/summary.json"
   exit 1
 }
-echo "out-of-tree plug-in built against the installed package and run: ok"
+# The out-of-tree law, picked by name by the installed mechanics solver.
+env -u CARDIOSPH_PLUGIN_PATH "$work/prefix/bin/cardiosph" run "$src/tests/out_of_tree/law_scene.yaml" \
+  --plugin-dir "$work/oot/plugins" --out "$work/law" --quiet
+if ! grep -q '"plugin": "mech/law_mooney_rivlin"' "$work/law/summary.json" ||
+  ! grep -q '"stopped": "mech: static equilibrium' "$work/law/summary.json"; then
+  echo "the out-of-tree law did not run to equilibrium:"
+  cat "$work/law/summary.json"
+  exit 1
+fi
+# The middle of the pulled bar moved along x by about half the pull (0.1 mm).
+ux=$(sed -n 's/.*"middle": {.*"final": {"x": \[\([^,]*\),.*/\1/p' "$work/law/summary.json")
+awk -v x="$ux" 'BEGIN { u = x - 0.002; exit !(u > 0.07e-3 && u < 0.13e-3) }' || {
+  echo "unexpected displacement of the middle: x = $ux"
+  exit 1
+}
+echo "out-of-tree plug-ins built against the installed package and run: ok"

@@ -284,6 +284,126 @@ START_TEST(step_above_stability_refused) {
 }
 END_TEST
 
+/* ---- stiff and extreme cases (issue 3, section 7) ------------------------------------ */
+
+static double max_abs_J_minus_1(tu_run *r) {
+  const double *F = tu_field(r->s, "F");
+  double worst = 0;
+  for (csph_index i = 0; i < r->s->reg.n_owned; i++) {
+    const double *f = F + 9 * i;
+    double J = f[0] * (f[4] * f[8] - f[5] * f[7]) - f[1] * (f[3] * f[8] - f[5] * f[6]) +
+               f[2] * (f[3] * f[7] - f[4] * f[6]);
+    worst = fmax(worst, fabs(J - 1));
+  }
+  return worst;
+}
+
+static const char *beam_p1 = "%s"
+                             "time: {end: 20 s}\n"
+                             "mech: {plugin: mech/tlsph, integrator: quasi_static, ramp: 20 ms, "
+                             "pressure: 4 Pa, pressure_set: z0, tolerance: 1e-5, law: %s}\n"
+                             "clamp: {plugin: bc/fixed, set: x0}\n";
+
+START_TEST(nearly_incompressible) {
+  /* nu = 0.4999: kappa/mu ~ 5000. It still relaxes, and the volume barely changes. */
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml, beam_p1, beam, "{plugin: guccione, poisson_ratio: 0.4999}");
+  tu_run r = run_ok(yaml);
+  ck_assert_ptr_nonnull(r.s->stop_reason);
+  double dJ = max_abs_J_minus_1(&r);
+  fprintf(stderr, "nu 0.4999: max |J - 1| = %.3g\n", dJ);
+  ck_assert_msg(dJ < 5e-3, "max |J - 1| = %g", dJ);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(guccione_very_stiff_fibres) {
+  /* bf = 50 stiffens fast under strain: the solver sub-steps instead of blowing up. */
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%s"
+           "time: {end: 20 s}\n"
+           "mech: {plugin: mech/tlsph, integrator: quasi_static, ramp: 20 ms, tolerance: 1e-5, "
+           "law: {plugin: guccione, bf: 50}}\n"
+           "clamp: {plugin: bc/fixed, set: x0}\n"
+           "pull: {plugin: bc/displacement, set: x1, displacement: [1.5 mm, 0, 0], ramp: 20 ms}\n",
+           beam);
+  tu_run r = run_ok(yaml);
+  ck_assert_ptr_nonnull(r.s->stop_reason);
+  ck_assert_msg(tu_metric(r.s, "mech.substeps") > 1, "a 15%% stretch with bf = 50 should need "
+                                                     "sub-steps");
+  ck_assert(tu_metric(r.s, "mech.stable_step") < r.s->dt);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(land_p2_twice_the_pressure) {
+  const char *p2 = "geometry: {plugin: geometry/land_ellipsoid, resolution: 1.5 mm}\n"
+                   "fibres: {plugin: geometry/fibres_land_p3}\n"
+                   "sph: {neighbours: 20}\n"
+                   "time: {end: 20 s}\n"
+                   "mech: {plugin: mech/tlsph, integrator: quasi_static, ramp: 20 ms, "
+                   "tolerance: 1e-5, law: {plugin: guccione, C: 10 kPa, bf: 1, bt: 1, bfs: 1}, "
+                   "pressure_set: endo, cavity: endo, cavity_lid: base, pressure: %s}\n"
+                   "base: {plugin: bc/fixed, set: base}\n";
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml, p2, "10 kPa");
+  tu_run r = run_ok(yaml);
+  double v1 = tu_metric(r.s, "mech.cavity_volume");
+  tu_done(&r);
+  snprintf(yaml, sizeof yaml, p2, "20 kPa");
+  r = run_ok(yaml);
+  ck_assert_ptr_nonnull(r.s->stop_reason);
+  double v2 = tu_metric(r.s, "mech.cavity_volume"),
+         v0 = tu_metric(r.s, "mech.cavity_volume_reference");
+  fprintf(stderr, "P2 cavity: %.3g mL at rest, %.3g at 10 kPa, %.3g at 20 kPa\n", v0 * 1e6,
+          v1 * 1e6, v2 * 1e6);
+  ck_assert(v2 > v1 && v1 > v0);
+  double dJ = max_abs_J_minus_1(&r);
+  fprintf(stderr, "P2 at 20 kPa: max |J - 1| = %.3g\n", dJ);
+  /* kappa = 100 mu0 = 500 kPa against wall stresses of tens of kPa: a few % at most (measured
+     6.1% at the worst particle). */
+  ck_assert_msg(dJ < 0.1, "the wall should stay nearly incompressible: max |J - 1| = %g", dJ);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(one_and_a_half_times_the_stable_step) {
+  const char *yaml =
+      "geometry: {plugin: geometry/box, size: [4 mm, 2 mm, 2 mm], spacing: 0.5 mm}\n"
+      "sph: {support_radius: 1.01 mm}\n"
+      "time: {end: 1 ms}\n"
+      "mech: {plugin: mech/tlsph, integrator: verlet, law: {plugin: neo_hookean, mu: 5 kPa}}\n";
+  tu_run r = tu_scene(yaml, NULL, 0);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  double stable = r.s->dt;
+  tu_done(&r);
+  char dt[64];
+  snprintf(dt, sizeof dt, "mech.dt=%.17g s", 1.5 * stable);
+  const char *const set[] = {dt, NULL};
+  r = tu_scene(yaml, set, 0);
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "exceeds its stability limit");
+  tu_assert_error_has(r.s, "by 50% (factor 1.5)");
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(too_few_neighbours_named) {
+  /* A support just over the spacing leaves corner particles with 3 neighbours. */
+  tu_run r =
+      tu_scene("geometry: {plugin: geometry/box, size: [2 mm, 2 mm, 2 mm], spacing: 0.5 mm}\n"
+               "sph: {support_radius: 0.55 mm, min_neighbours: 4}\n"
+               "mech: {plugin: mech/tlsph, law: neo_hookean}\n",
+               NULL, 0);
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "corrected gradients: K_i is singular or ill-conditioned at ");
+  tu_assert_error_has(r.s, "particle 0 at (0, 0, 0) m with 3 neighbours");
+  tu_assert_error_has(r.s, "Hint: enlarge sph.support_radius or sph.neighbours");
+  tu_done(&r);
+}
+END_TEST
+
 static Suite *one(const char *name, const TTest *const *tests, int n) {
   Suite *s = suite_create(name);
   TCase *tc = tcase_create("mech");
@@ -303,6 +423,10 @@ int main(void) {
                        step_above_stability_refused};
   const TTest *bcs[] = {pressure_lifts_a_clamped_beam, sliding_and_prescribed};
   const TTest *act[] = {active_stress_shortens_the_fibre};
+  const TTest *stiff[] = {nearly_incompressible, guccione_very_stiff_fibres,
+                          land_p2_twice_the_pressure, one_and_a_half_times_the_stable_step,
+                          too_few_neighbours_named};
   return tu_main(one("mech/tlsph", tl, 7), one("bc/fixed+bc/displacement", bcs, 2),
-                 one("mech/active_stress", act, 1), NULL);
+                 one("mech/active_stress", act, 1), one("mech/tlsph stiff and extreme", stiff, 5),
+                 NULL);
 }
