@@ -2,7 +2,8 @@
 # clamped, a follower pressure of 4 Pa on the face z = 0, Guccione C = 2 kPa, bf = 8,
 # bt = 2, bfs = 4, nearly incompressible (equivalent Poisson ratio 0.495, the thesis').
 # Solved to its static state by dynamic relaxation (the load ramped over 20 ms of pseudo-
-# time). Reported: `tip`, the deformed (10, 0.5, 1) mm; the FEM consensus z is 4.17 mm.
+# time). Reported: `tip`, the deformed (10, 0.5, 1) mm (the FEM consensus z is 4.17 mm),
+# and the strains along the centre line.
 # 8 divisions put the tip on a particle: (10*8 + 1)(8 + 1)^2 = 6561 particles.
 scene: land_p1_beam
 time: {end: 10 s}              # a bound: the solver stops at equilibrium
@@ -19,5 +20,10 @@ mech:
   ramp: 20 ms
   tolerance: 1e-6
 clamp: {plugin: bc/fixed, set: x0}
+# The benchmark's centre line, points every 1 mm: metrics strains.centre.<k>.{s, x, y, z,
+# e_x, e_y, e_z}.
+strains:
+  plugin: mech/strain_lines
+  lines: [{name: centre, from: [0, 0.5 mm, 0.5 mm], to: [10 mm, 0.5 mm, 0.5 mm], points: 11}]
 probes:
   tip: [10 mm, 0.5 mm, 1 mm]

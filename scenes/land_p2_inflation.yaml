@@ -1,7 +1,8 @@
 # Land et al. 2015, problem 2: the truncated ellipsoid, isotropic Guccione C = 10 kPa,
 # bf = bt = bfs = 1, an endocardial pressure of 10 kPa, the base fixed in all directions.
 # Solved to its static state by dynamic relaxation. Reported: the deformed z of the
-# endocardial and epicardial apex, and the cavity volume (metrics mech.cavity_volume).
+# endocardial and epicardial apex, the cavity volume (metrics mech.cavity_volume), and
+# the strains along the long-axis lines.
 scene: land_p2_inflation
 time: {end: 10 s}              # a bound: the solver stops at equilibrium
 output: {fields: [X, x, J]}
@@ -19,6 +20,14 @@ mech:
   cavity: endo
   cavity_lid: base
 base: {plugin: bc/fixed, set: base}
+# The benchmark's long-axis lines (v = 0, apex to base) at the endocardium, midwall and
+# epicardium: metrics strains.<line>.<k>.{s, x, y, z, e_circ, e_long, e_trans}.
+strains:
+  plugin: mech/strain_lines
+  lines:
+    - {name: endo, ellipsoid: [7 mm, 17 mm, 0]}
+    - {name: mid, ellipsoid: [8.5 mm, 18.5 mm, 0]}
+    - {name: epi, ellipsoid: [10 mm, 20 mm, 0]}
 probes:
   endo_apex: [0 mm, 0 mm, -17 mm]
   epi_apex: [0 mm, 0 mm, -20 mm]

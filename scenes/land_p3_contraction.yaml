@@ -20,6 +20,14 @@ mech:
   cavity_lid: base
 active: {plugin: mech/active_stress, tension: 60 kPa, ramp: 20 ms}
 base: {plugin: bc/fixed, set: base}
+# The benchmark's long-axis lines (v = 0, apex to base) at the endocardium, midwall and
+# epicardium: metrics strains.<line>.<k>.{s, x, y, z, e_circ, e_long, e_trans}.
+strains:
+  plugin: mech/strain_lines
+  lines:
+    - {name: endo, ellipsoid: [7 mm, 17 mm, 0]}
+    - {name: mid, ellipsoid: [8.5 mm, 18.5 mm, 0]}
+    - {name: epi, ellipsoid: [10 mm, 20 mm, 0]}
 probes:
   endo_apex: [0 mm, 0 mm, -17 mm]
   epi_apex: [0 mm, 0 mm, -20 mm]

@@ -1,6 +1,6 @@
 /* The TL-SPH mechanics, its boundary conditions and active stress: conservation of linear
    and angular momentum, zero force under rigid rotation, the affine patch test, the cavity
-   volume, the loads' directions, constraints, and failures reported. */
+   volume, the loads' directions, constraints, failures reported; the strain lines. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -8,6 +8,8 @@
 
 #include "session/session.h"
 #include "testutil.h"
+
+#define PI 3.14159265358979323846
 
 static tu_run run_ok(const char *yaml) {
   tu_run r = tu_scene(yaml, NULL, 1);
@@ -404,6 +406,126 @@ START_TEST(too_few_neighbours_named) {
 }
 END_TEST
 
+/* mech/strain_lines: under an affine motion x = c + R A (X - c) the strain along a unit
+   direction d is |A d| - 1 everywhere, and positions differ by R A (q - q0). */
+static void affine(const double *d, double out[3]) {
+  const double A[9] = {1.05, 0.03, 0, 0, 0.98, 0, 0, 0, 1.02};
+  for (int a = 0; a < 3; a++) out[a] = A[3 * a] * d[0] + A[3 * a + 1] * d[1] + A[3 * a + 2] * d[2];
+}
+
+static double stretch_minus_one(const double *d) {
+  double Ad[3];
+  affine(d, Ad);
+  return sqrt(Ad[0] * Ad[0] + Ad[1] * Ad[1] + Ad[2] * Ad[2]) - 1;
+}
+
+static const char *affine_kick =
+    "time: {end: 1 ns, dt: 1 ns}\n"
+    "kick: {plugin: test/kick, angle: 0.4, stretch: [1.05, 0.98, 1.02], shear: 0.03}\n";
+
+START_TEST(strain_lines_straight_affine) {
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%s%smech: {plugin: mech/tlsph, law: {plugin: svk, youngs_modulus: 30 kPa}}\n"
+           "lines:\n  plugin: mech/strain_lines\n"
+           "  lines: [{name: diag, from: [0.3 mm, 0.2 mm, 0.1 mm], to: [3.7 mm, 2.9 mm, 1.9 mm],"
+           " points: 7}]\n",
+           cloud, affine_kick);
+  tu_run r = run_ok(yaml);
+  const double e[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  const char *en[3] = {"e_x", "e_y", "e_z"}, *xn[3] = {"x", "y", "z"};
+  double c = cos(0.4), sn = sin(0.4), x0[3];
+  for (int k = 0; k < 7; k++) {
+    char name[64];
+    for (int d = 0; d < 3; d++) {
+      snprintf(name, sizeof name, "lines.diag.%d.%s", k, en[d]);
+      double got = tu_metric(r.s, name), want = stretch_minus_one(e[d]);
+      ck_assert_msg(fabs(got - want) < 1e-9, "%s = %.12g, not %.12g", name, got, want);
+    }
+    /* Reference point and its arc length. */
+    double f = k / 6.0, q[3] = {0.3e-3 + f * 3.4e-3, 0.2e-3 + f * 2.7e-3, 0.1e-3 + f * 1.8e-3};
+    snprintf(name, sizeof name, "lines.diag.%d.s", k);
+    ck_assert_msg(fabs(tu_metric(r.s, name) - f * sqrt(3.4 * 3.4 + 2.7 * 2.7 + 1.8 * 1.8) * 1e-3) <
+                      1e-15,
+                  "%s", name);
+    double x[3], dq[3], Adq[3];
+    for (int a = 0; a < 3; a++) {
+      snprintf(name, sizeof name, "lines.diag.%d.%s", k, xn[a]);
+      x[a] = tu_metric(r.s, name);
+    }
+    if (k == 0) {
+      for (int a = 0; a < 3; a++) x0[a] = x[a];
+      continue;
+    }
+    for (int a = 0; a < 3; a++)
+      dq[a] = q[a] - (0.3e-3 * (a == 0) + 0.2e-3 * (a == 1) + 0.1e-3 * (a == 2));
+    affine(dq, Adq);
+    double want[3] = {c * Adq[0] - sn * Adq[1], sn * Adq[0] + c * Adq[1], Adq[2]};
+    for (int a = 0; a < 3; a++)
+      ck_assert_msg(fabs(x[a] - x0[a] - want[a]) < 1e-12, "point %d: position %d off by %g", k, a,
+                    x[a] - x0[a] - want[a]);
+  }
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(strain_lines_meridian_affine) {
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "geometry: {plugin: geometry/land_ellipsoid, resolution: 1.5 mm}\n"
+           "sph: {kernel: wendland_c2, neighbours: 20}\n%s"
+           "mech: {plugin: mech/tlsph, law: {plugin: svk, youngs_modulus: 30 kPa}}\n"
+           "lines:\n  plugin: mech/strain_lines\n"
+           "  lines: [{name: mid, ellipsoid: [8.5 mm, 18.5 mm, 0], v: 0.7, points: 9}]\n",
+           affine_kick);
+  tu_run r = run_ok(yaml);
+  double a = 8.5e-3, b = 18.5e-3, v = 0.7, u1 = -acos(5.0 / 18.5);
+  for (int k = 0; k < 9; k++) {
+    double u = -PI + k / 8.0 * (u1 + PI);
+    double circ[3] = {-sin(v), cos(v), 0};
+    double lng[3] = {a * cos(u) * cos(v), a * cos(u) * sin(v), -b * sin(u)};
+    double nl = sqrt(lng[0] * lng[0] + lng[1] * lng[1] + lng[2] * lng[2]);
+    for (int q = 0; q < 3; q++) lng[q] /= nl;
+    double tr[3] = {circ[1] * lng[2] - circ[2] * lng[1], circ[2] * lng[0] - circ[0] * lng[2],
+                    circ[0] * lng[1] - circ[1] * lng[0]};
+    const double *dirs[3] = {circ, lng, tr};
+    const char *en[3] = {"e_circ", "e_long", "e_trans"};
+    for (int d = 0; d < 3; d++) {
+      char name[64];
+      snprintf(name, sizeof name, "lines.mid.%d.%s", k, en[d]);
+      double got = tu_metric(r.s, name), want = stretch_minus_one(dirs[d]);
+      ck_assert_msg(fabs(got - want) < 1e-9, "%s = %.12g, not %.12g", name, got, want);
+    }
+  }
+  /* The arc length to the base, against a fine polyline of the same ellipse. */
+  double len = 0;
+  for (int i = 0; i < 100000; i++) {
+    double ua = -PI + i / 1e5 * (u1 + PI), ub = -PI + (i + 1) / 1e5 * (u1 + PI);
+    len += hypot(a * (sin(ub) - sin(ua)), b * (cos(ub) - cos(ua)));
+  }
+  ck_assert_msg(fabs(tu_metric(r.s, "lines.mid.8.s") - len) < 1e-6 * len, "arc %g, not %g",
+                tu_metric(r.s, "lines.mid.8.s"), len);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(strain_lines_bad_line_refused) {
+  const char *bad[2] = {"{name: l, from: [0, 0, 0], to: [1 mm, 0, 0], ellipsoid: [1 mm, 2 mm, 0]}",
+                        "{name: l, points: 3}"};
+  for (int k = 0; k < 2; k++) {
+    char yaml[1024];
+    snprintf(yaml, sizeof yaml,
+             "%smech: {plugin: mech/tlsph, law: neo_hookean}\n"
+             "lines: {plugin: mech/strain_lines, lines: [%s]}\n",
+             cloud, bad[k]);
+    tu_run r = tu_scene(yaml, NULL, 0);
+    ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+    tu_assert_error_has(r.s, "line l: give either from and to (a straight line) or ellipsoid");
+    tu_done(&r);
+  }
+}
+END_TEST
+
 static Suite *one(const char *name, const TTest *const *tests, int n) {
   Suite *s = suite_create(name);
   TCase *tc = tcase_create("mech");
@@ -426,7 +548,9 @@ int main(void) {
   const TTest *stiff[] = {nearly_incompressible, guccione_very_stiff_fibres,
                           land_p2_twice_the_pressure, one_and_a_half_times_the_stable_step,
                           too_few_neighbours_named};
+  const TTest *lines[] = {strain_lines_straight_affine, strain_lines_meridian_affine,
+                          strain_lines_bad_line_refused};
   return tu_main(one("mech/tlsph", tl, 7), one("bc/fixed+bc/displacement", bcs, 2),
                  one("mech/active_stress", act, 1), one("mech/tlsph stiff and extreme", stiff, 5),
-                 NULL);
+                 one("mech/strain_lines", lines, 3), NULL);
 }
