@@ -4,7 +4,7 @@ BUILD ?= build
 SANBUILD ?= build-san
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: all deps build run test test-release test-sanitize docs install clean
+.PHONY: all deps build run test test-release test-sanitize verify docs install clean
 
 all: build
 
@@ -30,6 +30,12 @@ test-sanitize: deps
 	@cmake --build $(SANBUILD) -j $(JOBS)
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	  ctest --test-dir $(SANBUILD) --output-on-failure -j $(JOBS) -L unit
+
+# The Land et al. 2015 benchmark at full resolutions: regenerates docs/VERIFICATION.md and
+# docs/verification/*.png (about half an hour on 2 cores).
+verify: build
+	@tools/install-deps.sh --verify
+	/usr/bin/python3 tools/verify/verify.py --build $(BUILD) --threads 2
 
 docs: build
 	$(BUILD)/bin/cardiosph plugins --markdown > docs/PLUGINS.md

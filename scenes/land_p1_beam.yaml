@@ -21,9 +21,12 @@ mech:
   tolerance: 1e-6
 clamp: {plugin: bc/fixed, set: x0}
 # The benchmark's centre line, points every 1 mm: metrics strains.centre.<k>.{s, x, y, z,
-# e_x, e_y, e_z}.
+# e_x, e_y, e_z}. The top line ends at the tip, so strains.top.10.z is the tip's z also
+# when no particle sits at (10, 0.5, 1) mm (an odd number of divisions).
 strains:
   plugin: mech/strain_lines
-  lines: [{name: centre, from: [0, 0.5 mm, 0.5 mm], to: [10 mm, 0.5 mm, 0.5 mm], points: 11}]
+  lines:
+    - {name: centre, from: [0, 0.5 mm, 0.5 mm], to: [10 mm, 0.5 mm, 0.5 mm], points: 11}
+    - {name: top, from: [0, 0.5 mm, 1 mm], to: [10 mm, 0.5 mm, 1 mm], points: 11}
 probes:
   tip: [10 mm, 0.5 mm, 1 mm]

@@ -16,6 +16,8 @@ mech:
   pressure_set: endo
   ramp: 20 ms
   tolerance: 1e-6
+  viscosity_alpha: 0.1         # damps the high-frequency ringing that stalls the relaxation;
+                               # it vanishes with v, so the static state is the same
   cavity: endo
   cavity_lid: base
 active: {plugin: mech/active_stress, tension: 60 kPa, ramp: 20 ms}

@@ -87,3 +87,14 @@ add_test(NAME out_of_tree_plugin
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree/run.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
           ${CMAKE_BINARY_DIR}/tests/out_of_tree)
 set_tests_properties(out_of_tree_plugin PROPERTIES LABELS integration TIMEOUT 300)
+
+# The verification script (make verify) on tiny resolutions: that it runs and writes its
+# report. Skipped where python3-numpy or python3-matplotlib is missing.
+add_test(NAME verify_quick
+  COMMAND /bin/sh -c "/usr/bin/python3 -c 'import numpy, matplotlib' 2>/dev/null || exit 77; \
+/usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/verify/verify.py --quick --build ${CMAKE_BINARY_DIR} \
+--docs ${CMAKE_BINARY_DIR}/verify-quick >/dev/null && \
+grep -q 'Problem 3' ${CMAKE_BINARY_DIR}/verify-quick/VERIFICATION.md && \
+test -s ${CMAKE_BINARY_DIR}/verify-quick/verification/p1_error_vs_time.png")
+set_tests_properties(verify_quick PROPERTIES LABELS integration TIMEOUT 600 SKIP_RETURN_CODE 77
+  ENVIRONMENT "CARDIOSPH_PLUGIN_PATH=")

@@ -255,6 +255,32 @@ START_TEST(quasi_static_reaches_equilibrium) {
 }
 END_TEST
 
+START_TEST(quasi_static_ignores_damping_forces) {
+  /* Damping and viscosity vanish with v, so they must not count in the residual: an
+     overdamped relaxation creeps with a small net force that damping balances, and would
+     otherwise stop short of equilibrium. */
+  double tip[2];
+  const char *extra[2] = {"", ", damping: 0.05, viscosity_alpha: 0.1"};
+  for (int k = 0; k < 2; k++) {
+    char yaml[2048];
+    snprintf(yaml, sizeof yaml,
+             "%stime: {end: 10 s}\n"
+             "mech: {plugin: mech/tlsph, integrator: quasi_static, law: guccione, "
+             "pressure: 4 Pa, pressure_set: z0, ramp: 20 ms, tolerance: 1e-6%s}\n"
+             "clamp: {plugin: bc/fixed, set: x0}\n",
+             beam, extra[k]);
+    tu_run r = run_ok(yaml);
+    ck_assert_ptr_nonnull(r.s->stop_reason);
+    const double *x = tu_field(r.s, "x");
+    tip[k] = 0;
+    for (csph_index i = 0; i < r.s->reg.n_owned; i++) tip[k] = fmax(tip[k], x[3 * i + 2]);
+    tu_done(&r);
+  }
+  ck_assert_msg(fabs(tip[1] - tip[0]) < 1e-4 * tip[0], "damped tip %g, undamped %g", tip[1],
+                tip[0]);
+}
+END_TEST
+
 START_TEST(inversion_stops_the_run) {
   tu_run r = tu_scene(
       "geometry: {plugin: geometry/box, size: [4 mm, 2 mm, 2 mm], spacing: 0.5 mm}\n"
@@ -541,6 +567,7 @@ int main(void) {
                        affine_patch_exact,
                        cavity_volume_of_the_land_ellipsoid,
                        quasi_static_reaches_equilibrium,
+                       quasi_static_ignores_damping_forces,
                        inversion_stops_the_run,
                        step_above_stability_refused};
   const TTest *bcs[] = {pressure_lifts_a_clamped_beam, sliding_and_prescribed};
@@ -550,7 +577,7 @@ int main(void) {
                           too_few_neighbours_named};
   const TTest *lines[] = {strain_lines_straight_affine, strain_lines_meridian_affine,
                           strain_lines_bad_line_refused};
-  return tu_main(one("mech/tlsph", tl, 7), one("bc/fixed+bc/displacement", bcs, 2),
+  return tu_main(one("mech/tlsph", tl, 8), one("bc/fixed+bc/displacement", bcs, 2),
                  one("mech/active_stress", act, 1), one("mech/tlsph stiff and extreme", stiff, 5),
                  one("mech/strain_lines", lines, 3), NULL);
 }

@@ -127,6 +127,7 @@ int tl_accel(tl_state *s, double t, double *x, double *v, double *a) {
     double Vi = s->V[i];
     for (int r = 0; r < 3; r++) f[r] *= Vi;
     const double *xi = x + 3 * i, *vi = v + 3 * i;
+    double fv[3] = {0, 0, 0}; /* velocity-dependent: viscosity and damping */
     if (viscous) { /* Monaghan, between approaching pairs, along the current separation */
       for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
         csph_index j = nb->j[p];
@@ -139,7 +140,7 @@ int tl_accel(tl_state *s, double t, double *x, double *v, double *a) {
         double phi = hb * vr / (r2 + 0.01 * hb * hb);
         double Pi = (-c->av_alpha * s->c0 * phi + c->av_beta * phi * phi) / c->density;
         double k = -s->mass[i] * s->mass[j] * Pi * nb->dwdr[p] / r;
-        for (int q = 0; q < 3; q++) f[q] += k * dx[q];
+        for (int q = 0; q < 3; q++) fv[q] += k * dx[q];
       }
     }
     if (hourglass) { /* Ganzenmueller 2015: penalise the pair error of the linear field */
@@ -164,9 +165,12 @@ int tl_accel(tl_state *s, double t, double *x, double *v, double *a) {
     double m = s->mass[i];
     double damp = cd > 0 ? cd / nb->h[i] : 0;
     for (int q = 0; q < 3; q++) {
-      a[3 * i + q] = f[q] + m * (body[q] - damp * vi[q]);
+      fv[q] -= m * damp * vi[q];
+      a[3 * i + q] = f[q] + m * body[q] + fv[q];
       scale2 += f[q] * f[q] + m * body[q] * m * body[q];
     }
+    if (s->a_dyn)
+      for (int q = 0; q < 3; q++) s->a_dyn[3 * i + q] = fv[q];
   }
   /* Follower pressure (Nanson): f = -p J F^-T N A0 = -p cof(F) N A0. */
   double p = s->cavity_pressure ? *s->cavity_pressure : c->pressure * factor;
@@ -188,15 +192,22 @@ int tl_accel(tl_state *s, double t, double *x, double *v, double *a) {
     const csph_bc_fn *fn = s->bc[b].iface;
     if (fn->forces) CSPH_TRY(fn->forces(s->bc[b].state, t, x, v, a));
   }
+  /* The static residual: the net force without its velocity-dependent part, under the
+     same constraints (held components take the prescribed acceleration, 0 once loaded). */
+  double *ar = s->a_dyn ? s->a_dyn : a;
 #pragma omp parallel for schedule(static)
   for (csph_index i = 0; i < s->n; i++)
-    for (int q = 0; q < 3; q++) a[3 * i + q] /= s->mass[i];
+    for (int q = 0; q < 3; q++) {
+      if (s->a_dyn) ar[3 * i + q] = (a[3 * i + q] - ar[3 * i + q]) / s->mass[i];
+      a[3 * i + q] /= s->mass[i];
+    }
   CSPH_TRY(tl_constrain(s, t, x, v, a));
-  double net2 = 0; /* held particles have a = 0 now */
+  if (s->a_dyn) CSPH_TRY(tl_constrain(s, t, x, v, ar));
+  double net2 = 0;
 #pragma omp parallel for reduction(+ : net2) schedule(static)
   for (csph_index i = 0; i < s->n; i++) {
     double m = s->mass[i];
-    for (int q = 0; q < 3; q++) net2 += m * a[3 * i + q] * m * a[3 * i + q];
+    for (int q = 0; q < 3; q++) net2 += m * ar[3 * i + q] * m * ar[3 * i + q];
   }
   s->res_net = sqrt(net2);
   s->res_scale = sqrt(scale2);

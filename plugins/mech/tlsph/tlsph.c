@@ -49,8 +49,9 @@ static const csph_param params[] = {
     {"cavity_lid", CSPH_P_STRING, offsetof(tl_cfg, lid_set), NULL, NULL, 0, 0, NULL,
      "Set whose common particles with `cavity` form the rim of the cavity's lid (e.g. base)."},
     {"tolerance", CSPH_P_REAL, offsetof(tl_cfg, tolerance), "1e-6", NULL, 0, 1, NULL,
-     "quasi_static: the run stops once the load is fully applied and |net force| / (|internal| + "
-     "|external|) over the free particles falls below this; 0: run to time.end."},
+     "quasi_static: the run stops once the load is fully applied and |net static force| / "
+     "(|internal| + |external|) over the free particles falls below this (viscosity and "
+     "damping, which vanish with v, are left out); 0: run to time.end."},
     {"recheck_every", CSPH_P_INT, offsetof(tl_cfg, recheck_every), "20", NULL, 1, 1e9, NULL,
      "Steps between re-estimates of the stable step as the material stiffens; below the "
      "kernel's step, each step is then split into sub-steps."},
@@ -165,6 +166,10 @@ static int init(csph_ctx *ctx, void *state) {
     s->xs = alloc3(s->n, 3);
     s->vs = alloc3(s->n, 3);
     if (!s->x0 || !s->v0 || !s->kx || !s->kv || !s->xs || !s->vs) return CSPH_ERR_NOMEM;
+  }
+  if (s->cfg.damping > 0 || s->cfg.av_alpha > 0 || s->cfg.av_beta > 0) {
+    s->a_dyn = alloc3(s->n, 3);
+    if (!s->a_dyn) return CSPH_ERR_NOMEM;
   }
   if (!s->vg || !s->vg_sum || !s->spacing || !s->mass || !s->P || !s->A || !s->a)
     return CSPH_ERR_NOMEM;
@@ -294,8 +299,17 @@ static int finalize(csph_ctx *ctx, void *state) {
   CSPH_TRY(api->metric(ctx, "stable_step", s->dt_limit));
   CSPH_TRY(api->metric(ctx, "substeps", (double)(s->substeps > 1 ? s->substeps : 1)));
   CSPH_TRY(api->metric(ctx, "residual", s->residual));
-  if (s->cfg.integrator == TL_QUASI_STATIC)
+  if (s->cfg.integrator == TL_QUASI_STATIC) {
     CSPH_TRY(api->metric(ctx, "kinetic_resets", (double)s->ke_resets));
+    /* Resets every few steps: high-frequency ringing keeps tripping the kinetic damping,
+       and the slow modes barely move between resets. */
+    if (s->steps > 1000 && s->ke_resets > s->steps / 10)
+      api->log(ctx, CSPH_LOG_WARN,
+               "the relaxation was slow: the kinetic energy peaked %lld times in %lld steps "
+               "(high-frequency ringing); viscosity_alpha: 0.1 damps it without changing the "
+               "static state",
+               (long long)s->ke_resets, (long long)s->steps);
+  }
   if (s->n_cav) {
     CSPH_TRY(api->metric(ctx, "cavity_volume", s->volume_prev));
     CSPH_TRY(api->metric(ctx, "cavity_volume_reference", s->volume0));
@@ -306,8 +320,8 @@ static int finalize(csph_ctx *ctx, void *state) {
 static void destroy(void *state) {
   tl_state *s = state;
   if (s == NULL) return;
-  double *arrays[] = {s->vg, s->vg_sum, s->spacing, s->mass, s->frame, s->P,  s->A,
-                      s->a,  s->x0,     s->v0,      s->kx,   s->kv,    s->xs, s->vs};
+  double *arrays[] = {s->vg, s->vg_sum, s->spacing, s->mass, s->frame, s->P,  s->A,    s->a,
+                      s->x0, s->v0,     s->kx,      s->kv,   s->xs,    s->vs, s->a_dyn};
   for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; k++) free(arrays[k]);
   free(s->rim);
   free(s->bc);

@@ -51,6 +51,9 @@ typedef struct tl_state {
   double *vg_sum; /* sum_j V_j gradW_ij per particle (constant): the force's self term */
   /* work arrays */
   double *P, *A, *a, *x0, *v0, *kx, *kv, *xs, *vs;
+  /* with viscosity or damping: their force per particle, then the static remainder (the
+     residual must not count forces that vanish only because v does) */
+  double *a_dyn;
   /* follower pressure on a set: outward normals and reference areas */
   csph_index n_press;
   const csph_index *press_idx;

@@ -1,0 +1,395 @@
+#!/usr/bin/python3
+"""Regenerates docs/VERIFICATION.md and its plots: the Land et al. 2015 mechanics benchmark
+(problems 1-3) at several resolutions, error against wall time, and the effect of the kernel
+and the integrator. Every number in the report comes from a run this script makes; the
+command of each run is written next to its result.
+
+    make verify                                   # the full study (about an hour on 2 cores)
+    /usr/bin/python3 tools/verify/verify.py [--build build] [--threads 2] [--quick] [--docs docs]
+
+--quick runs tiny resolutions into a scratch folder: a smoke test of this script, not a result.
+Needs python3-numpy and python3-matplotlib (tools/install-deps.sh --verify installs them).
+"""
+import argparse
+import datetime
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+P1_REFERENCE_MM = 4.17  # the FEM consensus of Land et al. 2015 (MODEL.md section 8)
+THESIS_P1 = [(1025, 4.707), (1836, 4.404), (4544, 4.217), (9100, 4.153), (15984, 4.152)]
+
+
+class Runner:
+    """Runs scenes with the cardiosph command and keeps each run's command and summary."""
+
+    def __init__(self, build, threads, scratch):
+        self.cli = os.path.join(build, "bin", "cardiosph")
+        self.threads = threads
+        self.scratch = scratch
+        self.count = 0
+
+    def run(self, scene, sets):
+        self.count += 1
+        out = os.path.join(self.scratch, "run%03d" % self.count)
+        args = [self.cli, "run", scene, "--quiet", "--threads", str(self.threads), "--out", out]
+        for s in sets:
+            args += ["--set", s]
+        shown = " ".join(["cardiosph run", scene] + ["--set " + s for s in sets] +
+                         ["--threads %d" % self.threads])
+        print("  " + shown, flush=True)
+        proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True)
+        if proc.returncode != 0:
+            sys.exit("verify: this run failed:\n  %s\n%s" % (shown, proc.stderr.strip()))
+        with open(os.path.join(out, "summary.json")) as f:
+            summary = json.load(f)
+        shutil.rmtree(out, ignore_errors=True)
+        summary["command"] = shown
+        return summary
+
+
+def fit_power(h, z):
+    """Least-squares fit z = z_inf + C h^p over p in [0.25, 4]: (z_inf, C, p, rms)."""
+    h, z = np.asarray(h, float), np.asarray(z, float)
+    best = None
+    for p in np.linspace(0.25, 4.0, 376):
+        A = np.column_stack([np.ones_like(h), h ** p])
+        coef, *_ = np.linalg.lstsq(A, z, rcond=None)
+        rms = float(np.sqrt(np.mean((A @ coef - z) ** 2)))
+        if best is None or rms < best[3]:
+            best = (float(coef[0]), float(coef[1]), float(p), rms)
+    return best
+
+
+def order_from_three(h, z):
+    """Observed order from the three finest values, z(h) = z_inf + C h^p, solved for p by
+    bisection on the ratio of differences (h need not be in geometric progression)."""
+    (h1, h2, h3), (z1, z2, z3) = h[-3:], z[-3:]
+    if (z1 - z2) * (z2 - z3) <= 0:
+        return None  # not monotone: no order
+    r = (z1 - z2) / (z2 - z3)
+
+    def g(p):
+        return (h1 ** p - h2 ** p) / (h2 ** p - h3 ** p) - r
+
+    lo, hi = 0.05, 8.0
+    if g(lo) * g(hi) > 0:
+        return None
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        if g(lo) * g(mid) <= 0:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
+
+
+def z_of(summary, probe):
+    return summary["probes"][probe]["final"]["x"][2] * 1e3
+
+
+def machine():
+    model = "unknown CPU"
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    model = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return "%s, %d cores, %s" % (model, os.cpu_count() or 0, platform.platform())
+
+
+def git_version():
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                             capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=ROOT, capture_output=True, text=True).stdout.strip()
+        return rev + ("+changes" if dirty else "")
+    except OSError:
+        return "unknown"
+
+
+def table(header, rows):
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+# ---- problem 1 ------------------------------------------------------------------------
+
+P1 = "scenes/land_p1_beam.yaml"
+
+
+def p1_tip(summary):
+    """The deformed z of (10, 0.5, 1) mm: interpolated on the `top` strain line, so that it
+    is that point also when no particle sits there (an odd number of divisions)."""
+    return summary["metrics"]["strains.top.10.z"] * 1e3
+
+
+def study_p1(R, divisions, plot_path):
+    runs = []
+    for d in divisions:
+        s = R.run(P1, ["geometry.divisions=%d" % d])
+        runs.append((d, s))
+    h = [1.0 / d for d, _ in runs]
+    z = [p1_tip(s) for _, s in runs]
+    fit = fit_power(h, z) if len(runs) >= 4 else None
+    p3 = order_from_three(h, z)
+    rows = []
+    for (d, s), zi in zip(runs, z):
+        err = abs(zi - P1_REFERENCE_MM) / P1_REFERENCE_MM
+        rows.append((d, s["particles"], s["steps"], "%.1f" % s["wall_seconds"], "%.4f" % zi,
+                     "%.2f" % (100 * err), "`%s`" % s["command"]))
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    wall = [s["wall_seconds"] for _, s in runs]
+    err = [abs(zi - P1_REFERENCE_MM) / P1_REFERENCE_MM for zi in z]
+    parts = [s["particles"] for _, s in runs]
+    ax[0].loglog(wall, err, "o-", label="cardiosph, quasi-static")
+    ax[0].set_xlabel("wall time (s, %d threads)" % R.threads)
+    ax[0].set_ylabel("|z_tip - 4.17 mm| / 4.17 mm")
+    ax[0].set_title("Land P1: tip error against wall time")
+    ax[1].loglog(parts, err, "o-", label="cardiosph")
+    tp = [n for n, _ in THESIS_P1]
+    te = [abs(v - P1_REFERENCE_MM) / P1_REFERENCE_MM for _, v in THESIS_P1]
+    ax[1].loglog(tp, te, "s--", label="thesis Table 5.2 (RK4)")
+    ax[1].set_xlabel("particles")
+    ax[1].set_title("Land P1: tip error against particles")
+    for a in ax:
+        a.grid(True, which="both", alpha=0.3)
+        a.legend()
+    fig.tight_layout()
+    fig.savefig(plot_path, dpi=110)
+    plt.close(fig)
+    return runs, rows, (fit, p3)
+
+
+# ---- problems 2 and 3 -----------------------------------------------------------------
+
+def study_ellipsoid(R, scene, layers, plot_path, title):
+    """Resolutions 3 mm / n: n particle layers across the 3 mm wall, so every run has the
+    same lattice structure (a whole number of layers)."""
+    runs = []
+    for n in layers:
+        res = 3.0 / n
+        s = R.run(scene, ["geometry.resolution=%.6gmm" % res])
+        runs.append((res, s))
+    h = [r for r, _ in runs]
+    q = {
+        "endo apex z (mm)": [z_of(s, "endo_apex") for _, s in runs],
+        "epi apex z (mm)": [z_of(s, "epi_apex") for _, s in runs],
+        "cavity volume (mL)": [s["metrics"]["mech.cavity_volume"] * 1e6 for _, s in runs],
+    }
+    rows = []
+    for k, (res, s) in enumerate(runs):
+        rows.append(["%.3g" % res, s["particles"], s["steps"], "%.1f" % s["wall_seconds"]] +
+                    ["%.4f" % q[name][k] for name in q] + ["`%s`" % s["command"]])
+    orders = []
+    for name, vals in q.items():
+        fit = fit_power(h, vals) if len(h) >= 4 else None
+        p3 = order_from_three(h, vals) if len(h) >= 3 else None
+        orders.append((name, fit, p3, vals))
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    wall = [s["wall_seconds"] for _, s in runs]
+    for name, fit, p3, vals in orders:
+        if fit is None:
+            continue
+        e = [abs(v - fit[0]) / abs(fit[0]) for v in vals]
+        ax.loglog(wall, e, "o-", label="%s (fit p = %.2f)" % (name, fit[2]))
+    ax.set_xlabel("wall time (s, %d threads)" % R.threads)
+    ax.set_ylabel("|value - extrapolated| / |extrapolated|")
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(plot_path, dpi=110)
+    plt.close(fig)
+    return runs, rows, orders
+
+
+def order_lines(orders):
+    out = []
+    for name, fit, p3, vals in orders:
+        p3s = "%.2f" % p3 if p3 is not None else "none (the three finest are not monotone)"
+        fits = ("%.4f | %.2f | %.2g" % (fit[0], fit[2], fit[3])) if fit else "- | - | -"
+        out.append("| %s | %s | %s | %.4f |" % (name, fits, p3s, abs(vals[-1] - vals[-2])))
+    head = ("| quantity | extrapolated (fit) | order p (fit) | fit rms | order from the "
+            "three finest | change between the two finest |\n|---|---|---|---|---|---|")
+    return head + "\n" + "\n".join(out)
+
+
+# ---- kernel and integrator --------------------------------------------------------------
+
+def study_methods(R, divisions, dynamic_end, plot_path):
+    """P1 with each kernel (quasi-static) and each integrator (Wendland C2)."""
+    cases = []
+    for kern in ["wendland_c2", "cubic_spline"]:
+        for d in divisions:
+            cases.append(("kernel " + kern, d, ["sph.kernel=" + kern, "geometry.divisions=%d" % d]))
+    for integ in ["verlet", "rk4"]:
+        for d in divisions:
+            dyn = ["mech.damping=%.4g" % (dynamic_end[1] / d), "time.end=%s" % dynamic_end[0]]
+            cases.append(("integrator " + integ, d,
+                          ["mech.integrator=" + integ, "geometry.divisions=%d" % d] + dyn))
+    rows, series = [], {}
+    for label, d, sets in cases:
+        s = R.run(P1, sets)
+        z = p1_tip(s)
+        err = abs(z - P1_REFERENCE_MM) / P1_REFERENCE_MM
+        rows.append((label, d, s["particles"], s["steps"], "%.1f" % s["wall_seconds"],
+                     "%.4f" % z, "%.2f" % (100 * err), "`%s`" % s["command"]))
+        series.setdefault(label, []).append((s["wall_seconds"], err))
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for label, pts in series.items():
+        ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o-", label=label)
+    ax.set_xlabel("wall time (s, %d threads)" % R.threads)
+    ax.set_ylabel("|z_tip - 4.17 mm| / 4.17 mm")
+    ax.set_title("Land P1: kernel and integrator")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(plot_path, dpi=110)
+    plt.close(fig)
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--build", default=os.path.join(ROOT, "build"))
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--docs", default=None,
+                    help="where VERIFICATION.md and verification/*.png go (default: docs, or "
+                    "BUILD/verify-quick with --quick)")
+    ap.add_argument("--quick", action="store_true",
+                    help="tiny resolutions into a scratch folder (a smoke test of this script)")
+    a = ap.parse_args()
+    build = os.path.abspath(a.build)
+    if not os.access(os.path.join(build, "bin", "cardiosph"), os.X_OK):
+        sys.exit("verify: no %s/bin/cardiosph: build first (make build)" % build)
+    scratch = tempfile.mkdtemp(prefix="cardiosph-verify-")
+    docs = os.path.abspath(a.docs or (os.path.join(build, "verify-quick") if a.quick
+                                      else os.path.join(ROOT, "docs")))
+    figdir = os.path.join(docs, "verification")
+    os.makedirs(figdir, exist_ok=True)
+    R = Runner(build, a.threads, scratch)
+    if a.quick:
+        p1_div, layers, meth_div, dyn = [2, 3, 4, 5], [2, 3, 4], [2], ("5ms", 0.064)
+    else:
+        p1_div, layers, meth_div, dyn = [4, 5, 7, 9, 11, 13], [2, 3, 4, 5, 6, 8], [4, 5, 7], \
+            DYNAMIC
+    started = datetime.datetime.now()
+    print("problem 1", flush=True)
+    p1_runs, p1_rows, p1_fit = study_p1(R, p1_div, os.path.join(figdir, "p1_error_vs_time.png"))
+    print("problem 2", flush=True)
+    p2_runs, p2_rows, p2_orders = study_ellipsoid(
+        R, "scenes/land_p2_inflation.yaml", layers, os.path.join(figdir, "p2_error_vs_time.png"),
+        "Land P2: distance to the extrapolated value")
+    print("problem 3", flush=True)
+    p3_runs, p3_rows, p3_orders = study_ellipsoid(
+        R, "scenes/land_p3_contraction.yaml", layers,
+        os.path.join(figdir, "p3_error_vs_time.png"), "Land P3: distance to the extrapolated value")
+    print("kernel and integrator", flush=True)
+    m_rows = study_methods(R, meth_div, dyn, os.path.join(figdir, "methods_error_vs_time.png"))
+    minutes = (datetime.datetime.now() - started).total_seconds() / 60
+    report = render(a, p1_runs, p1_rows, p1_fit, p2_rows, p2_orders, p3_rows, p3_orders, m_rows,
+                    dyn, minutes)
+    with open(os.path.join(docs, "VERIFICATION.md"), "w") as f:
+        f.write(report)
+    print("wrote %s (%.1f min)" % (os.path.join(docs, "VERIFICATION.md"), minutes))
+    shutil.rmtree(scratch, ignore_errors=True)
+
+
+# The dynamic integrators run P1 as a damped dynamic problem: the load ramp (20 ms) and a
+# hold until time.end, with mass-proportional damping xi_d = DYNAMIC[1] / divisions. The
+# damping rate c_d = xi_d sqrt(E / rho) / h is then the same at every resolution (h is
+# proportional to 1 / divisions): about critical for the first bending mode, which settles
+# in 220 ms at 4 divisions.
+DYNAMIC = ("250ms", 0.032)
+
+
+def render(a, p1_runs, p1_rows, p1_fit, p2_rows, p2_orders, p3_rows, p3_orders, m_rows, dyn,
+           minutes):
+    big = [(s["particles"], abs(p1_tip(s) - P1_REFERENCE_MM) / P1_REFERENCE_MM)
+           for _, s in p1_runs if s["particles"] >= 9000]
+    within = all(e < 0.01 for _, e in big) and big
+    big_txt = ", ".join("%d particles: %.2f%%" % (n, 100 * e) for n, e in big) or "none run"
+    fit, p3 = p1_fit
+    fit_txt = ("z(h) = z_inf + C h^p fitted to all %d resolutions (h = 1/divisions): "
+               "z_inf = %.4f mm, p = %.2f, rms misfit %.2g mm. " %
+               (len(p1_runs), fit[0], fit[2], fit[3]) if fit else
+               "(too few resolutions for a fit) ")
+    fit_txt += ("The order from the three finest: %.2f." % p3 if p3 is not None else
+                "The three finest are not monotone: no order from them.")
+    el_head = ["resolution (mm)", "particles", "steps", "wall (s)", "endo apex z (mm)",
+               "epi apex z (mm)", "cavity volume (mL)", "command"]
+    L = []
+    L.append("# Verification: the Land et al. 2015 cardiac mechanics benchmark\n")
+    L.append("Generated by `make verify` (`/usr/bin/python3 tools/verify/verify.py`) on %s, "
+             "commit %s, in %.1f minutes.  \nMachine: %s; %d threads. Wall times are the runs' "
+             "own `wall_seconds` (summary.json): setup, the solve and the output.%s\n" %
+             (datetime.date.today().isoformat(), git_version(), minutes, machine(), a.threads,
+              "\n\n**--quick: tiny resolutions, a smoke test of the script; not a result.**"
+              if a.quick else ""))
+    L.append("Every scene runs to its static state with the quasi-static solver (dynamic "
+             "relaxation with kinetic damping, stopping at a residual of 1e-6) unless the row "
+             "says otherwise. Each row gives the command that produced it; run from the "
+             "repository root, with `--out DIR` to keep the output.\n")
+    L.append("## Problem 1: the bending beam\n")
+    L.append("`scenes/land_p1_beam.yaml`: Guccione C = 2 kPa, bf = 8, bt = 2, bfs = 4, a "
+             "follower pressure of 4 Pa on z = 0, x = 0 clamped. The tip is the deformed z of "
+             "(10, 0.5, 1) mm, read from the `top` strain line, which samples that point "
+             "exactly. The reference is the FEM consensus of Land et al. 2015, %.2f mm. The "
+             "divisions 4, 5, 7, 9, 11 give the thesis' particle counts.\n" % P1_REFERENCE_MM)
+    L.append(table(["divisions", "particles", "steps", "wall (s)", "tip z (mm)", "error (%)",
+                    "command"], p1_rows) + "\n")
+    L.append("The thesis (Table 5.2, RK4): " +
+             ", ".join("%d particles %.3f mm" % t for t in THESIS_P1) + ".\n")
+    L.append("Convergence: " + fit_txt + "\n")
+    L.append("Within 1%% of %.2f mm at 9,000 particles or more: **%s** (%s).\n" %
+             (P1_REFERENCE_MM, "yes" if within else "no", big_txt))
+    L.append("![P1 error against wall time](verification/p1_error_vs_time.png)\n")
+    for name, scene, rows, orders, png in [
+            ("Problem 2: passive inflation", "scenes/land_p2_inflation.yaml", p2_rows, p2_orders,
+             "p2_error_vs_time.png"),
+            ("Problem 3: inflation and active contraction", "scenes/land_p3_contraction.yaml",
+             p3_rows, p3_orders, "p3_error_vs_time.png")]:
+        L.append("## %s\n" % name)
+        L.append("`%s`, resolutions 3 mm / n for n layers across the wall, so that the "
+                 "lattice keeps its structure from one resolution to the next. No reference "
+                 "value is published in a form we can cite here, so the error is measured "
+                 "against the value extrapolated from the runs themselves (a least-squares fit "
+                 "of z_inf + C h^p); the observed order is that fit's p, and, independently, "
+                 "the order from the three finest runs.\n" % scene)
+        L.append(table(el_head, rows) + "\n")
+        L.append(order_lines(orders) + "\n")
+        L.append("![%s](verification/%s)\n" % (name, png))
+    L.append("## Kernel and integrator\n")
+    L.append("Problem 1 at several resolutions. The kernels (Wendland C2, cubic B-spline) "
+             "with the same target neighbour count, 20, and the quasi-static solver. The "
+             "integrators (velocity Verlet, RK4) as a damped dynamic problem: the load ramp "
+             "of 20 ms, then a hold until t = %s, with mass-proportional damping "
+             "xi_d = %g / divisions (the same damping rate at every resolution, about "
+             "critical for the first bending mode); the tip is read at the end. Their error "
+             "includes what motion is left at that time, so it measures how fast each reaches "
+             "the static state as well as the discretisation.\n" % dyn)
+    L.append(table(["case", "divisions", "particles", "steps", "wall (s)", "tip z (mm)",
+                    "error (%)", "command"], m_rows) + "\n")
+    L.append("![Kernel and integrator](verification/methods_error_vs_time.png)\n")
+    return "\n".join(L)
+
+
+if __name__ == "__main__":
+    main()
