@@ -46,9 +46,12 @@ target_compile_definitions(csph_testutil PUBLIC
   CSPH_CLI="$<TARGET_FILE:cardiosph_cli>"
   CSPH_LIB_FILE="$<TARGET_FILE:cardiosph>")
 
+# Tests run in parallel (ctest -j) on few cores: OpenMP threads that spin at barriers while
+# another test holds the core make a run many times slower, so they sleep instead.
 set(CSPH_TEST_ENV
   "CARDIOSPH_PLUGIN_PATH=${CSPH_TEST_PLUGIN_DIR}:${CSPH_PLUGIN_BUILD_DIR}"
-  "CK_DEFAULT_TIMEOUT=120")
+  "CK_DEFAULT_TIMEOUT=120"
+  "OMP_WAIT_POLICY=passive")
 
 function(csph_unit_test name)
   add_executable(${name} ${ARGN})
@@ -86,7 +89,8 @@ set_tests_properties(scenes_check PROPERTIES LABELS unit)
 add_test(NAME out_of_tree_plugin
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree/run.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
           ${CMAKE_BINARY_DIR}/tests/out_of_tree)
-set_tests_properties(out_of_tree_plugin PROPERTIES LABELS integration TIMEOUT 300)
+set_tests_properties(out_of_tree_plugin PROPERTIES LABELS integration TIMEOUT 300
+  ENVIRONMENT "OMP_WAIT_POLICY=passive")
 
 # The verification script (make verify) on tiny resolutions: that it runs and writes its
 # report. Skipped where python3-numpy or python3-matplotlib is missing.
@@ -97,4 +101,4 @@ add_test(NAME verify_quick
 grep -q 'Problem 3' ${CMAKE_BINARY_DIR}/verify-quick/VERIFICATION.md && \
 test -s ${CMAKE_BINARY_DIR}/verify-quick/verification/p1_error_vs_time.png")
 set_tests_properties(verify_quick PROPERTIES LABELS integration TIMEOUT 600 SKIP_RETURN_CODE 77
-  ENVIRONMENT "CARDIOSPH_PLUGIN_PATH=")
+  ENVIRONMENT "CARDIOSPH_PLUGIN_PATH=;OMP_WAIT_POLICY=passive")
