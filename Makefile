@@ -32,7 +32,7 @@ test-sanitize: deps
 	  ctest --test-dir $(SANBUILD) --output-on-failure -j $(JOBS) -L unit
 
 # The Land et al. 2015 benchmark at full resolutions: regenerates docs/VERIFICATION.md and
-# docs/verification/*.png (about half an hour on 2 cores).
+# docs/verification/*.png (about 20 minutes on 2 cores).
 verify: build
 	@tools/install-deps.sh --verify
 	/usr/bin/python3 tools/verify/verify.py --build $(BUILD) --threads 2

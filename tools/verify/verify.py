@@ -4,10 +4,11 @@
 and the integrator. Every number in the report comes from a run this script makes; the
 command of each run is written next to its result.
 
-    make verify                                   # the full study (about an hour on 2 cores)
+    make verify                                   # the full study (about 20 minutes on 2 cores)
     /usr/bin/python3 tools/verify/verify.py [--build build] [--threads 2] [--quick] [--docs docs]
 
---quick runs tiny resolutions into a scratch folder: a smoke test of this script, not a result.
+--quick runs tiny resolutions and writes BUILD/verify-quick: a smoke test of this script, not a
+result.
 Needs python3-numpy and python3-matplotlib (tools/install-deps.sh --verify installs them).
 """
 import argparse
@@ -46,7 +47,10 @@ class Runner:
         args = [self.cli, "run", scene, "--quiet", "--threads", str(self.threads), "--out", out]
         for s in sets:
             args += ["--set", s]
-        shown = " ".join(["cardiosph run", scene] + ["--set " + s for s in sets] +
+        cli = os.path.relpath(self.cli, ROOT)
+        if cli.startswith(".."):
+            cli = self.cli
+        shown = " ".join([cli, "run", scene] + ["--set " + s for s in sets] +
                          ["--threads %d" % self.threads])
         print("  " + shown, flush=True)
         proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True)
@@ -59,31 +63,19 @@ class Runner:
         return summary
 
 
-def fit_power(h, z):
-    """Least-squares fit z = z_inf + C h^p over p in [0.25, 4]: (z_inf, C, p, rms)."""
-    h, z = np.asarray(h, float), np.asarray(z, float)
-    best = None
-    for p in np.linspace(0.25, 4.0, 376):
-        A = np.column_stack([np.ones_like(h), h ** p])
-        coef, *_ = np.linalg.lstsq(A, z, rcond=None)
-        rms = float(np.sqrt(np.mean((A @ coef - z) ** 2)))
-        if best is None or rms < best[3]:
-            best = (float(coef[0]), float(coef[1]), float(p), rms)
-    return best
-
-
-def order_from_three(h, z):
-    """Observed order from the three finest values, z(h) = z_inf + C h^p, solved for p by
-    bisection on the ratio of differences (h need not be in geometric progression)."""
-    (h1, h2, h3), (z1, z2, z3) = h[-3:], z[-3:]
+def order_of_three(h, z):
+    """Observed order p of z(h) = z_inf + C h^p through three resolutions h1 > h2 > h3,
+    solved by bisection on the ratio of differences (the h need not be in geometric
+    progression). None when the three are not monotone, or p is outside [0.05, 12]."""
+    (h1, h2, h3), (z1, z2, z3) = h, z
     if (z1 - z2) * (z2 - z3) <= 0:
-        return None  # not monotone: no order
+        return None
     r = (z1 - z2) / (z2 - z3)
 
     def g(p):
         return (h1 ** p - h2 ** p) / (h2 ** p - h3 ** p) - r
 
-    lo, hi = 0.05, 8.0
+    lo, hi = 0.05, 12.0
     if g(lo) * g(hi) > 0:
         return None
     for _ in range(100):
@@ -93,6 +85,21 @@ def order_from_three(h, z):
         else:
             lo = mid
     return 0.5 * (lo + hi)
+
+
+def convergence_table(h, labels, quantities):
+    """Per quantity: the value at the finest resolution, the change from the next finest
+    (absolute and relative), and the observed order of every three consecutive resolutions
+    (h: the resolutions' lengths, coarse to fine; labels: how the table names them)."""
+    head = ["quantity", "finest", "change, two finest", "relative"] + \
+        ["order, %s" % "/".join(labels[k:k + 3]) for k in range(len(h) - 2)]
+    rows = []
+    for name, vals in quantities:
+        orders = [order_of_three(h[k:k + 3], vals[k:k + 3]) for k in range(len(h) - 2)]
+        d = abs(vals[-1] - vals[-2])
+        rows.append([name, "%.4f" % vals[-1], "%.4f" % d, "%.2f%%" % (100 * d / abs(vals[-1]))] +
+                    ["%.2f" % p if p is not None else "not monotone" for p in orders])
+    return table(head, rows)
 
 
 def z_of(summary, probe):
@@ -147,8 +154,6 @@ def study_p1(R, divisions, plot_path):
         runs.append((d, s))
     h = [1.0 / d for d, _ in runs]
     z = [p1_tip(s) for _, s in runs]
-    fit = fit_power(h, z) if len(runs) >= 4 else None
-    p3 = order_from_three(h, z)
     rows = []
     for (d, s), zi in zip(runs, z):
         err = abs(zi - P1_REFERENCE_MM) / P1_REFERENCE_MM
@@ -158,11 +163,13 @@ def study_p1(R, divisions, plot_path):
     wall = [s["wall_seconds"] for _, s in runs]
     err = [abs(zi - P1_REFERENCE_MM) / P1_REFERENCE_MM for zi in z]
     parts = [s["particles"] for _, s in runs]
-    ax[0].loglog(wall, err, "o-", label="cardiosph, quasi-static")
+    ax[0].loglog(wall, err, "o-", label="against 4.17 mm (FEM consensus)")
+    self_err = [abs(zi - z[-1]) / abs(z[-1]) for zi in z[:-1]]
+    ax[0].loglog(wall[:-1], self_err, "^:", label="against the finest run")
     ax[0].set_xlabel("wall time (s, %d threads)" % R.threads)
-    ax[0].set_ylabel("|z_tip - 4.17 mm| / 4.17 mm")
+    ax[0].set_ylabel("relative error of the tip z")
     ax[0].set_title("Land P1: tip error against wall time")
-    ax[1].loglog(parts, err, "o-", label="cardiosph")
+    ax[1].loglog(parts, err, "o-", label="cardiosph, against 4.17 mm")
     tp = [n for n, _ in THESIS_P1]
     te = [abs(v - P1_REFERENCE_MM) / P1_REFERENCE_MM for _, v in THESIS_P1]
     ax[1].loglog(tp, te, "s--", label="thesis Table 5.2 (RK4)")
@@ -174,7 +181,9 @@ def study_p1(R, divisions, plot_path):
     fig.tight_layout()
     fig.savefig(plot_path, dpi=110)
     plt.close(fig)
-    return runs, rows, (fit, p3)
+    conv = convergence_table([1.0 / d for d in divisions],
+                             ["%d div." % d for d in divisions], [("tip z (mm)", z)])
+    return runs, rows, conv
 
 
 # ---- problems 2 and 3 -----------------------------------------------------------------
@@ -197,38 +206,21 @@ def study_ellipsoid(R, scene, layers, plot_path, title):
     for k, (res, s) in enumerate(runs):
         rows.append(["%.3g" % res, s["particles"], s["steps"], "%.1f" % s["wall_seconds"]] +
                     ["%.4f" % q[name][k] for name in q] + ["`%s`" % s["command"]])
-    orders = []
-    for name, vals in q.items():
-        fit = fit_power(h, vals) if len(h) >= 4 else None
-        p3 = order_from_three(h, vals) if len(h) >= 3 else None
-        orders.append((name, fit, p3, vals))
     fig, ax = plt.subplots(figsize=(6, 4.5))
     wall = [s["wall_seconds"] for _, s in runs]
-    for name, fit, p3, vals in orders:
-        if fit is None:
-            continue
-        e = [abs(v - fit[0]) / abs(fit[0]) for v in vals]
-        ax.loglog(wall, e, "o-", label="%s (fit p = %.2f)" % (name, fit[2]))
+    for name, vals in q.items():
+        e = [abs(v - vals[-1]) / abs(vals[-1]) for v in vals[:-1]]
+        ax.loglog(wall[:-1], e, "o-", label=name)
     ax.set_xlabel("wall time (s, %d threads)" % R.threads)
-    ax.set_ylabel("|value - extrapolated| / |extrapolated|")
+    ax.set_ylabel("|value - value at %.3g mm| / |value at %.3g mm|" % (h[-1], h[-1]))
     ax.set_title(title)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(plot_path, dpi=110)
     plt.close(fig)
-    return runs, rows, orders
-
-
-def order_lines(orders):
-    out = []
-    for name, fit, p3, vals in orders:
-        p3s = "%.2f" % p3 if p3 is not None else "none (the three finest are not monotone)"
-        fits = ("%.4f | %.2f | %.2g" % (fit[0], fit[2], fit[3])) if fit else "- | - | -"
-        out.append("| %s | %s | %s | %.4f |" % (name, fits, p3s, abs(vals[-1] - vals[-2])))
-    head = ("| quantity | extrapolated (fit) | order p (fit) | fit rms | order from the "
-            "three finest | change between the two finest |\n|---|---|---|---|---|---|")
-    return head + "\n" + "\n".join(out)
+    conv = convergence_table(h, ["%.3g mm" % x for x in h], list(q.items()))
+    return runs, rows, conv
 
 
 # ---- kernel and integrator --------------------------------------------------------------
@@ -292,19 +284,19 @@ def main():
             DYNAMIC
     started = datetime.datetime.now()
     print("problem 1", flush=True)
-    p1_runs, p1_rows, p1_fit = study_p1(R, p1_div, os.path.join(figdir, "p1_error_vs_time.png"))
+    p1_runs, p1_rows, p1_conv = study_p1(R, p1_div, os.path.join(figdir, "p1_error_vs_time.png"))
     print("problem 2", flush=True)
-    p2_runs, p2_rows, p2_orders = study_ellipsoid(
+    p2_runs, p2_rows, p2_conv = study_ellipsoid(
         R, "scenes/land_p2_inflation.yaml", layers, os.path.join(figdir, "p2_error_vs_time.png"),
         "Land P2: distance to the extrapolated value")
     print("problem 3", flush=True)
-    p3_runs, p3_rows, p3_orders = study_ellipsoid(
+    p3_runs, p3_rows, p3_conv = study_ellipsoid(
         R, "scenes/land_p3_contraction.yaml", layers,
         os.path.join(figdir, "p3_error_vs_time.png"), "Land P3: distance to the extrapolated value")
     print("kernel and integrator", flush=True)
     m_rows = study_methods(R, meth_div, dyn, os.path.join(figdir, "methods_error_vs_time.png"))
     minutes = (datetime.datetime.now() - started).total_seconds() / 60
-    report = render(a, p1_runs, p1_rows, p1_fit, p2_rows, p2_orders, p3_rows, p3_orders, m_rows,
+    report = render(a, p1_runs, p1_rows, p1_conv, p2_rows, p2_conv, p3_rows, p3_conv, m_rows,
                     dyn, minutes)
     with open(os.path.join(docs, "VERIFICATION.md"), "w") as f:
         f.write(report)
@@ -320,19 +312,12 @@ def main():
 DYNAMIC = ("250ms", 0.032)
 
 
-def render(a, p1_runs, p1_rows, p1_fit, p2_rows, p2_orders, p3_rows, p3_orders, m_rows, dyn,
+def render(a, p1_runs, p1_rows, p1_conv, p2_rows, p2_conv, p3_rows, p3_conv, m_rows, dyn,
            minutes):
     big = [(s["particles"], abs(p1_tip(s) - P1_REFERENCE_MM) / P1_REFERENCE_MM)
            for _, s in p1_runs if s["particles"] >= 9000]
     within = all(e < 0.01 for _, e in big) and big
     big_txt = ", ".join("%d particles: %.2f%%" % (n, 100 * e) for n, e in big) or "none run"
-    fit, p3 = p1_fit
-    fit_txt = ("z(h) = z_inf + C h^p fitted to all %d resolutions (h = 1/divisions): "
-               "z_inf = %.4f mm, p = %.2f, rms misfit %.2g mm. " %
-               (len(p1_runs), fit[0], fit[2], fit[3]) if fit else
-               "(too few resolutions for a fit) ")
-    fit_txt += ("The order from the three finest: %.2f." % p3 if p3 is not None else
-                "The three finest are not monotone: no order from them.")
     el_head = ["resolution (mm)", "particles", "steps", "wall (s)", "endo apex z (mm)",
                "epi apex z (mm)", "cavity volume (mL)", "command"]
     L = []
@@ -345,36 +330,39 @@ def render(a, p1_runs, p1_rows, p1_fit, p2_rows, p2_orders, p3_rows, p3_orders, 
               if a.quick else ""))
     L.append("Every scene runs to its static state with the quasi-static solver (dynamic "
              "relaxation with kinetic damping, stopping at a residual of 1e-6) unless the row "
-             "says otherwise. Each row gives the command that produced it; run from the "
-             "repository root, with `--out DIR` to keep the output.\n")
+             "says otherwise. Each row gives the command that produced it, to run from the "
+             "repository root (add `--out DIR` to keep the output). The observed order of "
+             "three consecutive resolutions h1 > h2 > h3 is the p for which "
+             "z(h) = z_inf + C h^p passes through all three; where the three are not "
+             "monotone, the differences are below the discretisation's irregularity from one "
+             "cloud to the next, and no order can be read from them.\n")
     L.append("## Problem 1: the bending beam\n")
     L.append("`scenes/land_p1_beam.yaml`: Guccione C = 2 kPa, bf = 8, bt = 2, bfs = 4, a "
              "follower pressure of 4 Pa on z = 0, x = 0 clamped. The tip is the deformed z of "
              "(10, 0.5, 1) mm, read from the `top` strain line, which samples that point "
-             "exactly. The reference is the FEM consensus of Land et al. 2015, %.2f mm. The "
+             "exactly. The reference is the FEM consensus of Land et al. 2015, %.2f mm; the "
              "divisions 4, 5, 7, 9, 11 give the thesis' particle counts.\n" % P1_REFERENCE_MM)
-    L.append(table(["divisions", "particles", "steps", "wall (s)", "tip z (mm)", "error (%)",
-                    "command"], p1_rows) + "\n")
+    L.append(table(["divisions", "particles", "steps", "wall (s)", "tip z (mm)",
+                    "error against 4.17 mm (%)", "command"], p1_rows) + "\n")
     L.append("The thesis (Table 5.2, RK4): " +
              ", ".join("%d particles %.3f mm" % t for t in THESIS_P1) + ".\n")
-    L.append("Convergence: " + fit_txt + "\n")
+    L.append("Self-convergence (h = 1 mm / divisions):\n")
+    L.append(p1_conv + "\n")
     L.append("Within 1%% of %.2f mm at 9,000 particles or more: **%s** (%s).\n" %
              (P1_REFERENCE_MM, "yes" if within else "no", big_txt))
     L.append("![P1 error against wall time](verification/p1_error_vs_time.png)\n")
-    for name, scene, rows, orders, png in [
-            ("Problem 2: passive inflation", "scenes/land_p2_inflation.yaml", p2_rows, p2_orders,
+    for name, scene, rows, conv, png in [
+            ("Problem 2: passive inflation", "scenes/land_p2_inflation.yaml", p2_rows, p2_conv,
              "p2_error_vs_time.png"),
             ("Problem 3: inflation and active contraction", "scenes/land_p3_contraction.yaml",
-             p3_rows, p3_orders, "p3_error_vs_time.png")]:
+             p3_rows, p3_conv, "p3_error_vs_time.png")]:
         L.append("## %s\n" % name)
-        L.append("`%s`, resolutions 3 mm / n for n layers across the wall, so that the "
-                 "lattice keeps its structure from one resolution to the next. No reference "
-                 "value is published in a form we can cite here, so the error is measured "
-                 "against the value extrapolated from the runs themselves (a least-squares fit "
-                 "of z_inf + C h^p); the observed order is that fit's p, and, independently, "
-                 "the order from the three finest runs.\n" % scene)
+        L.append("`%s` at resolutions 3 mm / n, n particle layers across the 3 mm wall, so "
+                 "that the lattice keeps its structure from one resolution to the next. With "
+                 "no published reference value to cite here, the error is measured against the "
+                 "finest run (self-convergence).\n" % scene)
         L.append(table(el_head, rows) + "\n")
-        L.append(order_lines(orders) + "\n")
+        L.append(conv + "\n")
         L.append("![%s](verification/%s)\n" % (name, png))
     L.append("## Kernel and integrator\n")
     L.append("Problem 1 at several resolutions. The kernels (Wendland C2, cubic B-spline) "
@@ -386,7 +374,7 @@ def render(a, p1_runs, p1_rows, p1_fit, p2_rows, p2_orders, p3_rows, p3_orders, 
              "includes what motion is left at that time, so it measures how fast each reaches "
              "the static state as well as the discretisation.\n" % dyn)
     L.append(table(["case", "divisions", "particles", "steps", "wall (s)", "tip z (mm)",
-                    "error (%)", "command"], m_rows) + "\n")
+                    "error against 4.17 mm (%)", "command"], m_rows) + "\n")
     L.append("![Kernel and integrator](verification/methods_error_vs_time.png)\n")
     return "\n".join(L)
 
