@@ -120,10 +120,13 @@ def machine():
 
 
 def git_version():
+    """The commit, with "+changes" when tracked files other than this report's own outputs
+    differ from it."""
     try:
         rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
                              capture_output=True, text=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                ".", ":!docs/VERIFICATION.md", ":!docs/verification"],
                                cwd=ROOT, capture_output=True, text=True).stdout.strip()
         return rev + ("+changes" if dirty else "")
     except OSError:
