@@ -126,3 +126,8 @@ set_target_properties(bench_sph PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINA
 add_executable(bench_stream EXCLUDE_FROM_ALL bench/stream.c)
 target_link_libraries(bench_stream PRIVATE OpenMP::OpenMP_C)
 set_target_properties(bench_stream PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+
+# The independent finite-difference EP reference (tools/ep_grid; make verify runs it).
+add_executable(ep_grid tools/ep_grid/ep_grid.c)
+target_link_libraries(ep_grid PRIVATE OpenMP::OpenMP_C m)
+set_target_properties(ep_grid PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

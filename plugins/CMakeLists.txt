@@ -2,5 +2,6 @@
 add_custom_target(csph_all_plugins)
 add_subdirectory(kernels)
 add_subdirectory(geometry)
+add_subdirectory(ep)
 add_subdirectory(mech)
 add_subdirectory(bc)

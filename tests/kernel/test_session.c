@@ -85,7 +85,7 @@ START_TEST(missing_provider_names_who_would) {
   ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
   ck_assert_str_eq(r.stage, "load");
   tu_assert_error_has(r.s, "plug-in act (test/needs_activation) requires field 'activation_time'; "
-                           "no loaded plug-in provides it; test/fake_ep would");
+                           "no loaded plug-in provides it; ep/mitchell_schaeffer or test/fake_ep would");
   assert_loaded(r.s, (const char *[]){"geometry/box", "test/needs_activation", NULL});
   tu_done(&r);
 }

@@ -1,0 +1,602 @@
+/*
+ * ep/mitchell_schaeffer: monodomain Mitchell-Schaeffer electrophysiology with an SPH
+ * diffusion operator assembled once (ms.h), conductivity regions (scar, grey zone),
+ * stimulus protocols, and activation / repolarisation tracking.
+ *
+ * Activation: the first upward crossing of v_threshold since the particle last repolarised,
+ * its time interpolated linearly inside the step; repolarisation: the next downward
+ * crossing; APD: their difference. A re-activation is an activation of a particle that had
+ * already activated since the latest stimulus pulse began (a wave that comes back before the
+ * next beat: re-entry).
+ */
+#include <math.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ms.h"
+
+#define ZONE_DOC_SHAPE                                                                             \
+  "set: the tag set `set`; sphere: `centre`, `radius`; box: `min`, `max`; apex: the particles "    \
+  "within `radius` of the one furthest along -`axis`."
+
+static const csph_param region_params[] = {
+    {"shape", CSPH_P_CHOICE, offsetof(ms_zone, shape), "set", NULL, 0, 0, "set|sphere|box|apex",
+     ZONE_DOC_SHAPE},
+    {"set", CSPH_P_STRING, offsetof(ms_zone, set), NULL, NULL, 0, 0, NULL,
+     "Tag set of the region (shape: set)."},
+    {"centre", CSPH_P_VEC3, offsetof(ms_zone, centre), "[0, 0, 0]", "m", 0, 0, NULL,
+     "Centre of the sphere."},
+    {"radius", CSPH_P_REAL, offsetof(ms_zone, radius), "0 m", "m", 0, INFINITY, NULL,
+     "Radius of the sphere (shapes sphere and apex)."},
+    {"min", CSPH_P_VEC3, offsetof(ms_zone, lo), "[0, 0, 0]", "m", 0, 0, NULL, "Box: lower corner."},
+    {"max", CSPH_P_VEC3, offsetof(ms_zone, hi), "[0, 0, 0]", "m", 0, 0, NULL, "Box: upper corner."},
+    {"axis", CSPH_P_VEC3, offsetof(ms_zone, axis), "[0, 0, 1]", NULL, 0, 0, NULL,
+     "Apex: the long axis, pointing from the apex to the base."},
+    {"scale", CSPH_P_REAL, offsetof(ms_zone, scale), NULL, NULL, 0, 1e6, NULL,
+     "Conductivity factor inside the region (0: a scar that conducts nothing). A later region "
+     "overrides an earlier one where they overlap.",
+     CSPH_PF_REQUIRED},
+    {NULL},
+};
+
+static const csph_param stimulus_params[] = {
+    {"shape", CSPH_P_CHOICE, offsetof(ms_zone, shape), "set", NULL, 0, 0, "set|sphere|box|apex",
+     ZONE_DOC_SHAPE},
+    {"set", CSPH_P_STRING, offsetof(ms_zone, set), NULL, NULL, 0, 0, NULL,
+     "Tag set stimulated (shape: set)."},
+    {"centre", CSPH_P_VEC3, offsetof(ms_zone, centre), "[0, 0, 0]", "m", 0, 0, NULL,
+     "Centre of the sphere."},
+    {"radius", CSPH_P_REAL, offsetof(ms_zone, radius), "0 m", "m", 0, INFINITY, NULL,
+     "Radius of the sphere (shapes sphere and apex)."},
+    {"min", CSPH_P_VEC3, offsetof(ms_zone, lo), "[0, 0, 0]", "m", 0, 0, NULL, "Box: lower corner."},
+    {"max", CSPH_P_VEC3, offsetof(ms_zone, hi), "[0, 0, 0]", "m", 0, 0, NULL, "Box: upper corner."},
+    {"axis", CSPH_P_VEC3, offsetof(ms_zone, axis), "[0, 0, 1]", NULL, 0, 0, NULL,
+     "Apex: the long axis, pointing from the apex to the base."},
+    {"amplitude", CSPH_P_REAL, offsetof(ms_zone, amplitude), "5 1/ms", "1/s", 0, INFINITY, NULL,
+     "Stimulus current J_stim (dimensionless potential per time)."},
+    {"duration", CSPH_P_REAL, offsetof(ms_zone, duration), "2 ms", "s", 0, INFINITY, NULL,
+     "Pulse length.", CSPH_PF_MIN_OPEN},
+    {"start", CSPH_P_REAL, offsetof(ms_zone, start), "0 s", "s", 0, INFINITY, NULL,
+     "Start of the first pulse."},
+    {"repeat", CSPH_P_BOOL, offsetof(ms_zone, repeat), "true", NULL, 0, 0, NULL,
+     "Repeat the pulse every cycle_length (when that is above 0)."},
+    {NULL},
+};
+
+static const csph_param params[] = {
+    {"tau_in", CSPH_P_REAL, offsetof(ms_cfg, tau_in), "0.3 ms", "s", 0, INFINITY, NULL,
+     "Time constant of the inward (depolarising) current.", CSPH_PF_MIN_OPEN},
+    {"tau_out", CSPH_P_REAL, offsetof(ms_cfg, tau_out), "6 ms", "s", 0, INFINITY, NULL,
+     "Time constant of the outward (repolarising) current.", CSPH_PF_MIN_OPEN},
+    {"tau_open", CSPH_P_REAL, offsetof(ms_cfg, tau_open), "120 ms", "s", 0, INFINITY, NULL,
+     "Time constant of the gate's recovery (v < v_gate).", CSPH_PF_MIN_OPEN},
+    {"tau_close", CSPH_P_REAL, offsetof(ms_cfg, tau_close), "150 ms", "s", 0, INFINITY, NULL,
+     "Time constant of the gate's closing (v >= v_gate); sets the APD.", CSPH_PF_MIN_OPEN},
+    {"v_gate", CSPH_P_REAL, offsetof(ms_cfg, v_gate), "0.13", NULL, 0, 1, NULL,
+     "Potential at which the gate switches."},
+    {"v_threshold", CSPH_P_REAL, offsetof(ms_cfg, v_threshold), "0.5", NULL, 0, 1, NULL,
+     "Activation threshold: activation and repolarisation are crossings of it.",
+     CSPH_PF_MIN_OPEN | CSPH_PF_MAX_OPEN},
+    {"d_f", CSPH_P_REAL, offsetof(ms_cfg, d_f), "3e-4 m^2/s", "m^2/s", 0, INFINITY, NULL,
+     "Diffusivity along the fibre (gives about 0.6 m/s along and 0.25 m/s across the fibres "
+     "with ar = 0.16)."},
+    {"ar", CSPH_P_REAL, offsetof(ms_cfg, ar), "0.16", NULL, 0, 1, NULL,
+     "Anisotropy ratio: transverse over fibre diffusivity (1: isotropic, needs no fibres).",
+     CSPH_PF_MIN_OPEN},
+    {"operator", CSPH_P_CHOICE, offsetof(ms_cfg, op), "pair", NULL, 0, 0, "pair|hessian",
+     "Discrete div(D grad v): pair (Espanol-Revenga; any kernel) or hessian (the thesis' "
+     "Hessian form; a kernel with second derivatives). Both conserve sum V v."},
+    {"moment_correction", CSPH_P_BOOL, offsetof(ms_cfg, correct), "true", NULL, 0, 0, NULL,
+     "Correct each particle's kernel moments so that the operator is exact for quadratic "
+     "fields where the neighbourhood is complete (lattices otherwise carry an error of a few "
+     "percent, whatever the resolution)."},
+    {"scheme", CSPH_P_CHOICE, offsetof(ms_cfg, scheme), "split", NULL, 0, 0, "split|euler",
+     "split: diffusion by forward Euler, then the reaction and stimulus sub-stepped below the "
+     "reaction's limit, the gate by Rush-Larsen (the step is limited by diffusion only); "
+     "euler: forward Euler for v and w at one step (the thesis)."},
+    {"cfl", CSPH_P_REAL, offsetof(ms_cfg, cfl), "0.5", NULL, 0, 1, NULL,
+     "Stable step = cfl * the smallest limit (diffusion; reaction with euler). A fixed step "
+     "above it is refused.",
+     CSPH_PF_MIN_OPEN},
+    {"kernel", CSPH_P_PLUGIN, offsetof(ms_cfg, kernel), NULL, NULL, 0, 0, "kernels/",
+     "Kernel of the diffusion operator (the thesis: mueller_viscosity); default the sph "
+     "section's."},
+    {"support_radius", CSPH_P_REAL, offsetof(ms_cfg, support_radius), "0 m", "m", 0, INFINITY, NULL,
+     "Support radius of the operator (the thesis' kernel size, 3 mm); 0: the sph section's."},
+    {"neighbours", CSPH_P_INT, offsetof(ms_cfg, neighbours), "0", NULL, 0, 10000, NULL,
+     "Target neighbour count of the operator instead of a support radius; 0: the sph section's."},
+    {"regions", CSPH_P_LIST, offsetof(ms_cfg, regions), NULL, NULL, 0, 0, NULL,
+     "Conductivity regions (scar, grey zone), applied in order.", 0, region_params,
+     sizeof(ms_zone)},
+    {"stimuli", CSPH_P_LIST, offsetof(ms_cfg, stimuli), NULL, NULL, 0, 0, NULL,
+     "Stimulus regions with their pulses.", 0, stimulus_params, sizeof(ms_zone)},
+    {"cycle_length", CSPH_P_REAL, offsetof(ms_cfg, cycle_length), "0 s", "s", 0, INFINITY, NULL,
+     "Basic cycle length of repeated beats (0.8 s: 75 bpm); 0: one pulse per stimulus."},
+    {"v_rest", CSPH_P_REAL, offsetof(ms_cfg, v_rest), "-80 mV", "V", -INFINITY, INFINITY, NULL,
+     "Transmembrane potential at v = 0 (for V_m)."},
+    {"v_peak", CSPH_P_REAL, offsetof(ms_cfg, v_peak), "20 mV", "V", -INFINITY, INFINITY, NULL,
+     "Transmembrane potential at v = 1 (for V_m)."},
+    {"v0", CSPH_P_REAL, offsetof(ms_cfg, v0), "0", NULL, 0, 1, NULL,
+     "Initial v (a provider of v_initial overrides it)."},
+    {"w0", CSPH_P_REAL, offsetof(ms_cfg, w0), "1", NULL, 0, 1, NULL, "Initial gate w (1: rest)."},
+    {NULL},
+};
+
+static const csph_field_spec provides[] = {
+    {"ep_v", CSPH_SCALAR, CSPH_PER_PARTICLE, NULL, "Dimensionless potential v in [0, 1]."},
+    {"ep_w", CSPH_SCALAR, CSPH_PER_PARTICLE, NULL, "Gate variable w."},
+    {"V_m", CSPH_SCALAR, CSPH_PER_PARTICLE, "V",
+     "Transmembrane potential v_rest + v (v_peak - v_rest).", CSPH_FF_OPTIONAL},
+    {"activation_time", CSPH_SCALAR, CSPH_PER_PARTICLE, "s",
+     "Time of the latest activation; -1 before the first."},
+    {"repolarisation_time", CSPH_SCALAR, CSPH_PER_PARTICLE, "s",
+     "Time of the latest repolarisation; -1 before the first."},
+    {"apd", CSPH_SCALAR, CSPH_PER_PARTICLE, "s",
+     "Latest action potential duration (repolarisation - activation); 0 before the first."},
+    {"activations", CSPH_INT32, CSPH_PER_PARTICLE, NULL, "Number of activations so far."},
+    {"diffusion", CSPH_SCALAR, CSPH_PER_PARTICLE, "1/s",
+     "div(D grad v) at the start of the latest step (at init: of the initial v).",
+     CSPH_FF_OPTIONAL},
+    {"conductivity_scale", CSPH_SCALAR, CSPH_PER_PARTICLE, NULL,
+     "Conductivity factor of the regions (1 outside them).", CSPH_FF_OPTIONAL},
+    {NULL},
+};
+
+static const csph_field_spec requires[] = {
+    {"X", CSPH_VEC3, CSPH_PER_PARTICLE, "m", "Reference position."},
+    {"volume", CSPH_SCALAR, CSPH_PER_PARTICLE, "m^3", "Reference volume."},
+    {"fibre", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Fibre direction (needed unless ar = 1).",
+     CSPH_FF_OPTIONAL},
+    {"v_initial", CSPH_SCALAR, CSPH_PER_PARTICLE, NULL,
+     "Initial potential from another plug-in (a restart, a test), in place of v0.",
+     CSPH_FF_OPTIONAL},
+    {NULL},
+};
+
+/* A stimulus or region resolved to particles. */
+typedef struct zone {
+  const ms_zone *z;
+  csph_index n;
+  csph_index *idx;
+} zone;
+
+typedef struct state {
+  csph_ctx *ctx;
+  ms_cfg c;
+  csph_index n;
+  const double *X, *V, *fibre;
+  double *v, *w, *vm, *t_act, *t_rep, *apd, *diff, *scale_field;
+  int32_t *count;
+  double *lv, *v_old, *t_first, *apd_first; /* owned work and statistics */
+  double *jstim; /* stimulus current of the step per particle (1/s); NULL without stimuli */
+  double *scale; /* owned unless it is the field */
+  ms_matrix m;
+  zone *stim;
+  int n_stim;
+  double dt_diffusion, dt_reaction, v_bound;
+  int64_t reactivations;
+  double first_reactivation;
+  double last_pulse; /* start of the latest pulse so far; -INFINITY before the first */
+} state;
+
+static void *alloc_n(csph_index n, size_t size) { return calloc((size_t)(n ? n : 1), size); }
+
+static int create(csph_ctx *ctx, const void *config, void **out) {
+  state *s = calloc(1, sizeof *s);
+  if (s == NULL) return CSPH_ERR_NOMEM;
+  *out = s;
+  s->ctx = ctx;
+  s->c = *(const ms_cfg *)config;
+  s->first_reactivation = -1;
+  s->last_pulse = -INFINITY;
+  const ms_cfg *c = &s->c;
+  if (c->support_radius > 0 && c->neighbours > 0)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT, "give support_radius or neighbours, not both");
+  const csph_list *lists[2] = {&c->regions, &c->stimuli};
+  for (int l = 0; l < 2; l++) {
+    const ms_zone *z = lists[l]->items;
+    const char *what = l ? "stimuli" : "regions";
+    for (int k = 0; k < lists[l]->n; k++) {
+      if (z[k].shape == MS_SET && z[k].set == NULL)
+        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s[%d]: shape set needs `set`", what, k);
+      if ((z[k].shape == MS_SPHERE || z[k].shape == MS_APEX) && !(z[k].radius > 0))
+        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s[%d]: shape %s needs a radius above 0", what,
+                               k, z[k].shape == MS_APEX ? "apex" : "sphere");
+      if (z[k].shape == MS_BOX)
+        for (int q = 0; q < 3; q++)
+          if (!(z[k].lo[q] < z[k].hi[q]))
+            return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s[%d]: box min must be below max", what,
+                                   k);
+      if (z[k].shape == MS_APEX && z[k].axis[0] == 0 && z[k].axis[1] == 0 && z[k].axis[2] == 0)
+        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s[%d]: the apex axis is zero", what, k);
+    }
+  }
+  return CSPH_OK;
+}
+
+/* The particles of a zone, as a sorted index list (malloc'ed into *idx). */
+static int zone_resolve(state *s, const ms_zone *z, const char *what, int k, csph_index *n_out,
+                        csph_index **idx) {
+  csph_ctx *ctx = s->ctx;
+  const double *X = s->X;
+  *idx = malloc(sizeof **idx * (size_t)(s->n ? s->n : 1));
+  if (*idx == NULL) return CSPH_ERR_NOMEM;
+  csph_index n = 0;
+  if (z->shape == MS_SET) {
+    csph_set set;
+    int rc = ctx->api->set_get(ctx, z->set, 0, &set);
+    if (rc != CSPH_OK) return rc;
+    for (csph_index q = 0; q < set.n; q++)
+      if (set.index[q] < s->n) (*idx)[n++] = set.index[q];
+  } else {
+    double centre[3];
+    memcpy(centre, z->centre, sizeof centre);
+    if (z->shape == MS_APEX) {
+      double an = sqrt(z->axis[0] * z->axis[0] + z->axis[1] * z->axis[1] + z->axis[2] * z->axis[2]);
+      double best = INFINITY;
+      for (csph_index i = 0; i < s->n; i++) {
+        double h =
+            (X[3 * i] * z->axis[0] + X[3 * i + 1] * z->axis[1] + X[3 * i + 2] * z->axis[2]) / an;
+        if (h < best) {
+          best = h;
+          memcpy(centre, X + 3 * i, sizeof centre);
+        }
+      }
+    }
+    for (csph_index i = 0; i < s->n; i++) {
+      const double *x = X + 3 * i;
+      int in;
+      if (z->shape == MS_BOX) {
+        in = 1;
+        for (int q = 0; q < 3; q++) in &= x[q] >= z->lo[q] && x[q] <= z->hi[q];
+      } else {
+        double d2 = 0;
+        for (int q = 0; q < 3; q++) d2 += (x[q] - centre[q]) * (x[q] - centre[q]);
+        in = d2 <= z->radius * z->radius;
+      }
+      if (in) (*idx)[n++] = i;
+    }
+  }
+  if (n == 0)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s[%d] holds no particle: check its %s", what, k,
+                           z->shape == MS_SET ? "set" : "position and size");
+  *n_out = n;
+  return CSPH_OK;
+}
+
+static double *view(csph_ctx *ctx, const char *name, int write, int *rc) {
+  csph_view v;
+  int r = ctx->api->field(ctx, name, write ? CSPH_READ | CSPH_WRITE : CSPH_READ, &v);
+  if (r != CSPH_OK) *rc = r;
+  return v.data;
+}
+
+static void write_vm(state *s) {
+  if (s->vm == NULL) return;
+  double a = s->c.v_rest, b = s->c.v_peak - s->c.v_rest;
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < s->n; i++) s->vm[i] = a + b * s->v[i];
+}
+
+static int init(csph_ctx *ctx, void *st) {
+  state *s = st;
+  const csph_api *api = ctx->api;
+  const ms_cfg *c = &s->c;
+  csph_particles parts;
+  CSPH_TRY(api->particles(ctx, &parts));
+  s->n = parts.n_owned;
+  int rc = CSPH_OK;
+  s->X = view(ctx, "X", 0, &rc);
+  s->V = view(ctx, "volume", 0, &rc);
+  s->fibre = view(ctx, "fibre", 0, &rc);
+  const double *v_init = view(ctx, "v_initial", 0, &rc);
+  s->v = view(ctx, "ep_v", 1, &rc);
+  s->w = view(ctx, "ep_w", 1, &rc);
+  s->vm = view(ctx, "V_m", 1, &rc);
+  s->t_act = view(ctx, "activation_time", 1, &rc);
+  s->t_rep = view(ctx, "repolarisation_time", 1, &rc);
+  s->apd = view(ctx, "apd", 1, &rc);
+  s->diff = view(ctx, "diffusion", 1, &rc);
+  s->scale_field = view(ctx, "conductivity_scale", 1, &rc);
+  csph_view cv;
+  rc = rc ? rc : api->field(ctx, "activations", CSPH_READ | CSPH_WRITE, &cv);
+  if (rc != CSPH_OK) return rc;
+  s->count = cv.data;
+  if (c->ar < 1 && s->fibre == NULL)
+    return api->error(ctx, CSPH_ERR_INPUT,
+                      "anisotropic conduction (ar = %g) needs fibres: add a fibre rule, or set "
+                      "ar: 1 for isotropic conduction",
+                      c->ar);
+
+  s->v_old = alloc_n(s->n, sizeof(double));
+  s->t_first = alloc_n(s->n, sizeof(double));
+  s->apd_first = alloc_n(s->n, sizeof(double));
+  if (s->diff == NULL) s->lv = alloc_n(s->n, sizeof(double));
+  if (!s->v_old || !s->t_first || !s->apd_first || (s->diff == NULL && !s->lv))
+    return CSPH_ERR_NOMEM;
+  if (s->diff) s->lv = s->diff;
+  for (csph_index i = 0; i < s->n; i++) {
+    s->v[i] = v_init ? v_init[i] : c->v0;
+    s->w[i] = c->w0;
+    s->t_act[i] = s->t_rep[i] = s->t_first[i] = -1;
+    s->apd[i] = s->apd_first[i] = 0;
+    s->count[i] = 0;
+  }
+  write_vm(s);
+
+  /* Conductivity scales: only when a region exists or someone asked for the field. */
+  const ms_zone *regions = c->regions.items;
+  if (c->regions.n > 0 || s->scale_field) {
+    s->scale = s->scale_field ? s->scale_field : alloc_n(s->n, sizeof(double));
+    if (s->scale == NULL) return CSPH_ERR_NOMEM;
+    for (csph_index i = 0; i < s->n; i++) s->scale[i] = 1;
+    for (int k = 0; k < c->regions.n; k++) {
+      csph_index nz, *idx;
+      rc = zone_resolve(s, &regions[k], "regions", k, &nz, &idx);
+      if (rc == CSPH_OK) {
+        for (csph_index q = 0; q < nz; q++) s->scale[idx[q]] = regions[k].scale;
+        api->log(ctx, CSPH_LOG_INFO, "region %d: %lld particles, conductivity x %g", k,
+                 (long long)nz, regions[k].scale);
+      }
+      free(idx);
+      if (rc != CSPH_OK) return rc;
+    }
+  }
+  const ms_zone *stimuli = c->stimuli.items;
+  s->stim = calloc((size_t)(c->stimuli.n ? c->stimuli.n : 1), sizeof *s->stim);
+  if (s->stim == NULL) return CSPH_ERR_NOMEM;
+  double j_max = 0;
+  if (c->stimuli.n > 0) {
+    s->jstim = alloc_n(s->n, sizeof(double));
+    if (s->jstim == NULL) return CSPH_ERR_NOMEM;
+  }
+  for (int k = 0; k < c->stimuli.n; k++) {
+    s->stim[k].z = &stimuli[k];
+    s->n_stim = k + 1;
+    CSPH_TRY(zone_resolve(s, &stimuli[k], "stimuli", k, &s->stim[k].n, &s->stim[k].idx));
+    j_max += stimuli[k].amplitude; /* overlapping stimuli add up */
+  }
+
+  /* The operator, assembled once. */
+  csph_nbr_request req = {c->kernel, c->support_radius, (int)c->neighbours};
+  const csph_neighbours *nb;
+  int own = c->kernel || c->support_radius > 0 || c->neighbours > 0;
+  CSPH_TRY(api->neighbours(ctx, own ? &req : NULL, &nb));
+  if (c->op == MS_HESSIAN && nb->d2wdr2 == NULL)
+    return api->error(ctx, CSPH_ERR_INPUT,
+                      "operator hessian needs a kernel with second derivatives; kernel %s has "
+                      "none (use operator: pair, or another kernel)",
+                      nb->kernel);
+  csph_index bad = -1;
+  rc = ms_assemble(&s->m, c->op, c->correct, nb, s->X, s->V, c->ar < 1 ? s->fibre : NULL, s->scale,
+                   c->d_f, c->ar, &bad);
+  if (rc == CSPH_ERR_INPUT)
+    return api->fail_at(ctx, CSPH_ERR_INPUT, bad,
+                        "a larger support_radius or neighbours, or remove the stray point from "
+                        "the cloud",
+                        "particle is isolated: no neighbour within the operator's support");
+  if (rc != CSPH_OK) return rc;
+  s->dt_diffusion = s->m.gersh > 0 ? 1.0 / s->m.gersh : INFINITY;
+  /* The reaction's stiffest rate |df/dv| = w (3 v^2 - 2 v) / tau_in + 1 / tau_out grows with
+     v: up to 1 without stimulus, up to the plateau v_s^2 (v_s - 1) = J tau_in where the
+     strongest stimulus holds a cell that no neighbour drains. */
+  double v_s = 1, jt = j_max * c->tau_in;
+  if (jt > 0) { /* Newton on g(v) = v^2 (v - 1) - jt from above: g is convex for v > 1/3 */
+    v_s = 1 + cbrt(jt) + jt;
+    for (int it = 0; it < 100; it++) {
+      double step = (v_s * v_s * (v_s - 1) - jt) / (3 * v_s * v_s - 2 * v_s);
+      v_s -= step;
+      if (fabs(step) < 1e-12 * v_s) break;
+    }
+  }
+  s->v_bound = v_s;
+  s->dt_reaction = 2.0 / ((3 * v_s * v_s - 2 * v_s) / c->tau_in + 1.0 / c->tau_out);
+  api->log(ctx, CSPH_LOG_INFO,
+           "operator %s, kernel %s: %lld pairs (%.1f per particle, %.1f%% negative weights, "
+           "%lld of %lld particles moment-corrected); limits: diffusion %.4g ms, reaction %.4g "
+           "ms%s",
+           c->op == MS_HESSIAN ? "hessian" : "pair", nb->kernel, (long long)nb->pairs,
+           nb->mean_count, nb->pairs ? 100.0 * (double)s->m.negative / (double)nb->pairs : 0.0,
+           (long long)s->m.corrected, (long long)s->n, 1e3 * s->dt_diffusion, 1e3 * s->dt_reaction,
+           c->scheme == MS_SPLIT ? " (sub-stepped)" : "");
+  ms_apply(&s->m, s->v, s->lv);
+  return CSPH_OK;
+}
+
+static double limit(const state *s) {
+  double d = s->dt_diffusion;
+  if (s->c.scheme == MS_EULER && s->dt_reaction < d) d = s->dt_reaction;
+  return d;
+}
+
+static int stable_dt(csph_ctx *ctx, void *st, double *dt) {
+  (void)ctx;
+  state *s = st;
+  *dt = s->c.cfl * limit(s);
+  return CSPH_OK;
+}
+
+/* Overlap of [a, b] with [c, d]. */
+static double overlap(double a, double b, double c, double d) {
+  double lo = a > c ? a : c, hi = b < d ? b : d;
+  return hi > lo ? hi - lo : 0;
+}
+
+/* The stimulus current of each particle over [t, t + dt]: each pulse's exact overlap with
+   the step, so that the delivered charge does not depend on the step. Tracks the latest
+   pulse start. */
+static void stimulate(state *s, double t, double dt) {
+  if (s->jstim == NULL) return;
+  double bcl = s->c.cycle_length;
+  for (int k = 0; k < s->n_stim; k++) {
+    const csph_index *idx = s->stim[k].idx;
+    for (csph_index m = 0; m < s->stim[k].n; m++) s->jstim[idx[m]] = 0;
+  }
+  for (int k = 0; k < s->n_stim; k++) {
+    const ms_zone *z = s->stim[k].z;
+    double q = 0; /* amplitude x time in the step */
+    if (z->repeat && bcl > 0) {
+      double k0 = floor((t - z->start) / bcl);
+      if (k0 < 0) k0 = 0;
+      for (double p = k0; z->start + p * bcl < t + dt; p++) {
+        double a = z->start + p * bcl;
+        q += z->amplitude * overlap(t, t + dt, a, a + z->duration);
+        if (a > s->last_pulse) s->last_pulse = a;
+      }
+    } else {
+      q = z->amplitude * overlap(t, t + dt, z->start, z->start + z->duration);
+      if (z->start < t + dt && z->start > s->last_pulse) s->last_pulse = z->start;
+    }
+    if (q == 0) continue;
+    const csph_index *idx = s->stim[k].idx;
+    for (csph_index m = 0; m < s->stim[k].n; m++) s->jstim[idx[m]] += q / dt;
+  }
+}
+
+static int step(csph_ctx *ctx, void *st, double t, double dt) {
+  state *s = st;
+  const ms_cfg *c = &s->c;
+  if (dt > limit(s) * (1 + 1e-9))
+    return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
+                           "step %g s is above the stability limit %g s (%s)", dt, limit(s),
+                           dt > s->dt_diffusion ? "diffusion" : "reaction");
+  double *v = s->v, *w = s->w, *lv = s->lv, *v_old = s->v_old;
+  const double ti = c->tau_in, to = c->tau_out, tc = c->tau_close, top = c->tau_open;
+  const double vg = c->v_gate;
+  const double *js = s->jstim;
+  ms_apply(&s->m, v, lv);
+  stimulate(s, t, dt);
+  if (c->scheme == MS_EULER) {
+#pragma omp parallel for schedule(static)
+    for (csph_index i = 0; i < s->n; i++) {
+      double vi = v[i], wi = w[i];
+      v_old[i] = vi;
+      v[i] = vi + dt * (lv[i] + wi * vi * vi * (1 - vi) / ti - vi / to + (js ? js[i] : 0));
+      w[i] = wi + dt * (vi < vg ? (1 - wi) / top : -wi / tc);
+    }
+  } else {
+    /* Diffusion over the step, then the reaction and the stimulus in sub-steps below the
+       reaction's limit, the gate by Rush-Larsen (exact for v frozen over a sub-step). */
+    int sub = (int)ceil(dt / (c->cfl * s->dt_reaction) - 1e-9);
+    if (sub < 1) sub = 1;
+    double h = dt / sub, eo = exp(-h / top), ec = exp(-h / tc);
+#pragma omp parallel for schedule(static)
+    for (csph_index i = 0; i < s->n; i++) {
+      double vi = v[i], wi = w[i], ji = js ? js[i] : 0;
+      v_old[i] = vi;
+      vi += dt * lv[i];
+      for (int k = 0; k < sub; k++) {
+        double wn = vi < vg ? 1 + (wi - 1) * eo : wi * ec;
+        vi += h * (wi * vi * vi * (1 - vi) / ti - vi / to + ji);
+        wi = wn;
+      }
+      v[i] = vi;
+      w[i] = wi;
+    }
+  }
+
+  /* Crossings of the threshold inside [t, t + dt]. */
+  const double thr = c->v_threshold, last_pulse = s->last_pulse;
+  int64_t react = 0;
+  double first_react = INFINITY;
+#pragma omp parallel for schedule(static) reduction(+ : react) reduction(min : first_react)
+  for (csph_index i = 0; i < s->n; i++) {
+    double a = v_old[i], b = v[i];
+    if (a < thr && b >= thr && s->t_rep[i] >= s->t_act[i]) {
+      double tc_ = t + dt * (thr - a) / (b - a);
+      if (s->t_act[i] >= 0 && s->t_act[i] >= last_pulse) {
+        react++;
+        if (tc_ < first_react) first_react = tc_;
+      }
+      s->t_act[i] = tc_;
+      if (s->t_first[i] < 0) s->t_first[i] = tc_;
+      s->count[i]++;
+    } else if (a >= thr && b < thr && s->t_act[i] >= 0 && s->t_rep[i] < s->t_act[i]) {
+      double tr = t + dt * (a - thr) / (a - b);
+      s->t_rep[i] = tr;
+      s->apd[i] = tr - s->t_act[i];
+      if (s->apd_first[i] == 0) s->apd_first[i] = s->apd[i];
+    }
+  }
+  s->reactivations += react;
+  if (react > 0 && (s->first_reactivation < 0 || first_react < s->first_reactivation))
+    s->first_reactivation = first_react;
+  write_vm(s);
+  return CSPH_OK;
+}
+
+static int finalize(csph_ctx *ctx, void *st) {
+  state *s = st;
+  const csph_api *api = ctx->api;
+  csph_index activated = 0, apds = 0;
+  double tmin = INFINITY, tmax = -INFINITY, amin = INFINITY, amax = -INFINITY, asum = 0;
+  for (csph_index i = 0; i < s->n; i++) {
+    if (s->t_first[i] >= 0) {
+      activated++;
+      tmin = fmin(tmin, s->t_first[i]);
+      tmax = fmax(tmax, s->t_first[i]);
+    }
+    if (s->apd_first[i] > 0) {
+      apds++;
+      amin = fmin(amin, s->apd_first[i]);
+      amax = fmax(amax, s->apd_first[i]);
+      asum += s->apd_first[i];
+    }
+  }
+  CSPH_TRY(api->metric(ctx, "activated", (double)activated));
+  CSPH_TRY(api->metric(ctx, "not_activated", (double)(s->n - activated)));
+  if (activated > 0) {
+    CSPH_TRY(api->metric(ctx, "activation_first", tmin));
+    CSPH_TRY(api->metric(ctx, "activation_latest", tmax));
+    CSPH_TRY(api->metric(ctx, "activation_range", tmax - tmin));
+  }
+  CSPH_TRY(api->metric(ctx, "apd_count", (double)apds));
+  if (apds > 0) {
+    CSPH_TRY(api->metric(ctx, "apd_mean", asum / apds));
+    CSPH_TRY(api->metric(ctx, "apd_min", amin));
+    CSPH_TRY(api->metric(ctx, "apd_max", amax));
+  }
+  CSPH_TRY(api->metric(ctx, "reactivations", (double)s->reactivations));
+  CSPH_TRY(api->metric(ctx, "first_reactivation", s->first_reactivation));
+  CSPH_TRY(api->metric(ctx, "dt_diffusion_limit", s->dt_diffusion));
+  CSPH_TRY(api->metric(ctx, "dt_reaction_limit", s->dt_reaction));
+  return CSPH_OK;
+}
+
+static void destroy(void *st) {
+  state *s = st;
+  if (s == NULL) return;
+  ms_matrix_free(&s->m);
+  for (int k = 0; k < s->n_stim; k++) free(s->stim[k].idx);
+  free(s->stim);
+  if (s->scale != s->scale_field) free(s->scale);
+  if (s->lv != s->diff) free(s->lv);
+  free(s->v_old);
+  free(s->jstim);
+  free(s->t_first);
+  free(s->apd_first);
+  free(s);
+}
+
+static const csph_plugin desc = {
+    .abi_version = CSPH_ABI_VERSION,
+    .fingerprint = CSPH_FINGERPRINT,
+    .name = "ep/mitchell_schaeffer",
+    .kind = CSPH_KIND_EP,
+    .summary = "Monodomain Mitchell-Schaeffer EP with an assembled SPH diffusion operator",
+    .version = "1.0",
+    .config_size = sizeof(ms_cfg),
+    .params = params,
+    .provides = provides,
+    .requires = requires,
+    .create = create,
+    .init = init,
+    .step = step,
+    .stable_dt = stable_dt,
+    .finalize = finalize,
+    .destroy = destroy,
+};
+
+CSPH_PLUGIN(desc)

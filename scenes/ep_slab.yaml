@@ -1,0 +1,20 @@
+# The slab of the N-version EP benchmark (Niederer et al. 2011): 20 x 7 x 3 mm, fibres
+# along x, a 1.5 mm cube stimulated at the corner (0, 0, 0), here with the Mitchell-Schaeffer
+# model. The activation time at the far corner p8 is the benchmark's headline number;
+# tools/verify/verify.py compares the whole map with the finite-difference reference
+# (tools/ep_grid) and refines this scene's spacing and support radius.
+scene: ep_slab
+time: {end: 80 ms}
+output: {every: 10 ms, fields: [ep_v, activation_time]}
+geometry: {plugin: geometry/box, size: [20 mm, 7 mm, 3 mm], spacing: 0.25 mm}
+fibres: {plugin: geometry/fibres_constant, direction: [1, 0, 0]}
+sph: {kernel: wendland_c2, support_radius: 0.75 mm}   # 3 spacings
+ep:
+  plugin: ep/mitchell_schaeffer
+  operator: pair
+  stimuli:
+    - {shape: box, min: [0, 0, 0], max: [1.5 mm, 1.5 mm, 1.5 mm], amplitude: 1 1/ms, duration: 2 ms}
+probes:
+  p1: [0 mm, 0 mm, 0 mm]
+  p8: [20 mm, 7 mm, 3 mm]
+  p9: [10 mm, 3.5 mm, 1.5 mm]

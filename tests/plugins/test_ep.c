@@ -1,0 +1,530 @@
+/* The Mitchell-Schaeffer EP plug-in: its diffusion operators (consistency on quadratic
+   fields, conservation), time integration against an independent ODE solution, stimuli,
+   regions, activation tracking, stability limits and the stiff and extreme cases. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "session/session.h"
+#include "testutil.h"
+
+/* Error of the operator on v = X.H X / 2 + g.X against D : H (constant fibres f) on a box at
+   spacing dx, support radius R, over the particles further than 2R from the faces (whose
+   neighbours all have complete neighbourhoods); returns max |err| / (|D| |H|). */
+static double quadratic_error(const char *fill, double dx, double R, const char *kernel,
+                              const char *op, const double fib[3], const char *extra, double *l2) {
+  double fn = sqrt(fib[0] * fib[0] + fib[1] * fib[1] + fib[2] * fib[2]);
+  const double f[3] = {fib[0] / fn, fib[1] / fn, fib[2] / fn};
+  const double hd[3] = {2e6, -1e6, 3e6}, ho[3] = {0.5e6, 1e6, -0.7e6}; /* 1/m^2 */
+  const double d_f = 1e-4, ar = 0.16, edge = 4e-3;
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "geometry: {plugin: geometry/box, size: [%g, %g, %g], spacing: %g, fill: %s, seed: 3}\n"
+           "fibres: {plugin: geometry/fibres_constant, direction: [%.17g, %.17g, %.17g]}\n"
+           "sph: {kernel: %s, support_radius: %.17g, volumes: %s}\n"
+           "init: {plugin: test/ep_initial, gradient: [100, -50, 30], hess_diag: [%g, %g, %g], "
+           "hess_off: [%g, %g, %g]}\n"
+           "ep: {plugin: ep/mitchell_schaeffer, operator: %s, d_f: %g, ar: %g%s}\n"
+           "output: {fields: [diffusion]}\n",
+           edge, edge, edge, dx, fill, f[0], f[1], f[2], kernel, R,
+           strcmp(fill, "random") ? "geometry" : "shepard", hd[0], hd[1], hd[2], ho[0], ho[1],
+           ho[2], op, d_f, ar, extra ? extra : "");
+  tu_run r = tu_scene(yaml, NULL, 0);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  double H[3][3] = {{hd[0], ho[0], ho[2]}, {ho[0], hd[1], ho[1]}, {ho[2], ho[1], hd[2]}};
+  double DH = 0, nD = 0, nH = 0;
+  for (int a = 0; a < 3; a++)
+    for (int b = 0; b < 3; b++) {
+      double Dab = d_f * (ar * (a == b) + (1 - ar) * f[a] * f[b]);
+      DH += Dab * H[a][b];
+      nD += Dab * Dab;
+      nH += H[a][b] * H[a][b];
+    }
+  double scale = sqrt(nD * nH);
+  const double *X = tu_field(r.s, "X"), *L = tu_field(r.s, "diffusion");
+  double worst = 0, sum2 = 0;
+  int n_in = 0;
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
+    const double *x = X + 3 * i;
+    int inside = 1;
+    for (int a = 0; a < 3; a++) inside &= x[a] > 2 * R * 1.0001 && x[a] < edge - 2 * R * 1.0001;
+    if (!inside) continue;
+    double e = fabs(L[i] - DH) / scale;
+    worst = fmax(worst, e);
+    sum2 += e * e;
+    n_in++;
+  }
+  ck_assert_int_gt(n_in, 0);
+  tu_done(&r);
+  if (l2) *l2 = sqrt(sum2 / n_in);
+  return worst;
+}
+
+/* ---- The operator ------------------------------------------------------------------- */
+
+/* On a lattice, with the moment correction, both operators are exact for quadratic fields
+   away from the surface, for any fibre direction and support. */
+START_TEST(quadratic_on_lattice) {
+  const double dirs[3][3] = {{1, 0, 0}, {0.233, 0.972, 0}, {1, 2, 3}};
+  const char *ops[2] = {"pair", "hessian"};
+  for (int o = 0; o < 2; o++)
+    for (int d = 0; d < 3; d++)
+      for (int k = 0; k < 2; k++) {
+        double ratio = k ? 3.0 : 2.5;
+        double e = quadratic_error("vertex", 0.25e-3, ratio * 0.25e-3, "wendland_c2", ops[o],
+                                   dirs[d], NULL, NULL);
+        ck_assert_msg(e < 1e-10, "%s, fibre %d, R/dx %g: relative error %g", ops[o], d, ratio, e);
+      }
+  /* Without the correction the lattice's cubic (not isotropic) kernel moments leave an error
+     that refinement at a fixed R / dx does not remove. */
+  double e1 = quadratic_error("vertex", 0.25e-3, 0.75e-3, "wendland_c2", "pair", dirs[0],
+                              ", moment_correction: false", NULL);
+  double e2 = quadratic_error("vertex", 0.125e-3, 0.375e-3, "wendland_c2", "pair", dirs[0],
+                              ", moment_correction: false", NULL);
+  ck_assert_msg(e1 > 1e-2 && fabs(e2 - e1) < 1e-3 * e1, "uncorrected: %g at dx, %g at dx/2", e1,
+                e2);
+}
+END_TEST
+
+/* Fibres turning along x: D varies, div D = d_f (1 - ar) k (-sin 2kx, cos 2kx, 0). The error
+   is the kernel's smoothing of the varying D: second order in the spacing at a fixed R / dx. */
+static double twisted_error(const char *op, double dx, double ratio) {
+  const double d_f = 1e-4, ar = 0.16, k = 2 * TU_PI / 8e-3, edge = 3e-3, R = ratio * dx;
+  const double g[3] = {100, -50, 30};
+  const double hd[3] = {2e6, -1e6, 3e6}, ho[3] = {0.5e6, 1e6, -0.7e6};
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "geometry: {plugin: geometry/box, size: [%g, %g, %g], spacing: %.17g}\n"
+           "fibres: {plugin: test/fibre_twist, k: %.17g}\n"
+           "sph: {kernel: wendland_c2, support_radius: %.17g}\n"
+           "init: {plugin: test/ep_initial, gradient: [%g, %g, %g], hess_diag: [%g, %g, %g], "
+           "hess_off: [%g, %g, %g]}\n"
+           "ep: {plugin: ep/mitchell_schaeffer, operator: %s, d_f: %g, ar: %g}\n"
+           "output: {fields: [diffusion]}\n",
+           edge, edge, edge, dx, k, R, g[0], g[1], g[2], hd[0], hd[1], hd[2], ho[0], ho[1], ho[2],
+           op, d_f, ar);
+  tu_run r = tu_scene(yaml, NULL, 0);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  double H[3][3] = {{hd[0], ho[0], ho[2]}, {ho[0], hd[1], ho[1]}, {ho[2], ho[1], hd[2]}};
+  const double *X = tu_field(r.s, "X"), *L = tu_field(r.s, "diffusion");
+  double worst = 0, scale = 0;
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
+    const double *x = X + 3 * i;
+    int inside = 1;
+    for (int a = 0; a < 3; a++) inside &= x[a] > 2 * R * 1.0001 && x[a] < edge - 2 * R * 1.0001;
+    if (!inside) continue;
+    double f[3] = {cos(k * x[0]), sin(k * x[0]), 0}, grad[3], exact = 0;
+    for (int a = 0; a < 3; a++) {
+      grad[a] = g[a];
+      for (int b = 0; b < 3; b++) grad[a] += H[a][b] * x[b];
+    }
+    for (int a = 0; a < 3; a++)
+      for (int b = 0; b < 3; b++) exact += d_f * (ar * (a == b) + (1 - ar) * f[a] * f[b]) * H[a][b];
+    double divD[3] = {-d_f * (1 - ar) * k * sin(2 * k * x[0]),
+                      d_f * (1 - ar) * k * cos(2 * k * x[0]), 0};
+    for (int a = 0; a < 3; a++) exact += divD[a] * grad[a];
+    worst = fmax(worst, fabs(L[i] - exact));
+    scale = fmax(scale, fabs(exact));
+  }
+  tu_done(&r);
+  return worst / scale;
+}
+
+START_TEST(variable_conductivity_second_order) {
+  const char *ops[2] = {"pair", "hessian"};
+  const double ratio[2] = {2.5, 2.5};
+  for (int o = 0; o < 2; o++) {
+    double e1 = twisted_error(ops[o], 0.2e-3, ratio[o]);
+    double e2 = twisted_error(ops[o], 0.1e-3, ratio[o]);
+    double order = log(e1 / e2) / log(2.0);
+    printf("%s: twisted fibres, error %.3e at dx 0.2 mm, %.3e at 0.1 mm: order %.2f\n", ops[o], e1,
+           e2, order);
+    ck_assert_msg(order > 1.8, "%s: observed order %g (errors %g, %g)", ops[o], order, e1, e2);
+  }
+}
+END_TEST
+
+/* sum_i V_i (L v)_i = 0 to round-off for any v, on a lattice and a random cloud, with a
+   scar and a grey zone. */
+START_TEST(operators_conserve) {
+  const char *ops[2] = {"pair", "hessian"}, *fills[2] = {"vertex", "random"};
+  for (int o = 0; o < 2; o++)
+    for (int f = 0; f < 2; f++) {
+      char yaml[2048];
+      snprintf(yaml, sizeof yaml,
+               "geometry: {plugin: geometry/box, size: [3 mm, 2 mm, 2 mm], spacing: 0.25 mm, "
+               "fill: %s, seed: 5}\n"
+               "fibres: {plugin: geometry/fibres_constant, direction: [1, 1, 0]}\n"
+               "sph: {kernel: wendland_c2, support_radius: 0.8 mm, volumes: %s}\n"
+               "init: {plugin: test/ep_initial, noise: 1, c: 0.5}\n"
+               "ep:\n  plugin: ep/mitchell_schaeffer\n  operator: %s\n"
+               "  regions:\n"
+               "    - {shape: sphere, centre: [1.5 mm, 1 mm, 1 mm], radius: 0.8 mm, scale: 0.1}\n"
+               "    - {shape: sphere, centre: [1.5 mm, 1 mm, 1 mm], radius: 0.4 mm, scale: 0}\n"
+               "output: {fields: [diffusion, conductivity_scale]}\n",
+               fills[f], f ? "shepard" : "geometry", ops[o]);
+      tu_run r = tu_scene(yaml, NULL, 0);
+      ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+      const double *V = tu_field(r.s, "volume"), *L = tu_field(r.s, "diffusion");
+      const double *sc = tu_field(r.s, "conductivity_scale");
+      double sum = 0, mag = 0;
+      int scar = 0;
+      for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
+        sum += V[i] * L[i];
+        mag += V[i] * fabs(L[i]);
+        scar += sc[i] == 0;
+        if (sc[i] == 0) ck_assert_msg(L[i] == 0, "a scar particle exchanges current");
+      }
+      ck_assert_int_gt(scar, 0);
+      ck_assert_msg(fabs(sum) < 1e-13 * mag, "%s on %s: sum V Lv = %g of %g", ops[o], fills[f], sum,
+                    mag);
+      tu_done(&r);
+    }
+}
+END_TEST
+
+/* ---- Time integration against an independent ODE solution --------------------------- */
+
+typedef struct ode_times {
+  double act, rep;
+} ode_times;
+
+/* The space-clamped MS cell under a stimulus of 1/ms for 2 ms, by RK4 at 0.1 us. */
+static ode_times ode_reference(void) {
+  const double ti = 0.3e-3, to = 6e-3, top = 120e-3, tc = 150e-3, vg = 0.13, thr = 0.5;
+  double v = 0, w = 1, t = 0, h = 1e-7;
+  ode_times r = {-1, -1};
+  while (t < 0.5) {
+    double y[2] = {v, w}, k[4][2];
+    for (int s = 0; s < 4; s++) {
+      double c = s == 0 ? 0 : (s == 3 ? 1 : 0.5), ts = t + c * h;
+      double vv = y[0] + (s ? c * h * k[s - 1][0] : 0), ww = y[1] + (s ? c * h * k[s - 1][1] : 0);
+      double J = ts < 2e-3 ? 1e3 : 0;
+      k[s][0] = ww * vv * vv * (1 - vv) / ti - vv / to + J;
+      k[s][1] = vv < vg ? (1 - ww) / top : -ww / tc;
+    }
+    double vn = v + h / 6 * (k[0][0] + 2 * k[1][0] + 2 * k[2][0] + k[3][0]);
+    w += h / 6 * (k[0][1] + 2 * k[1][1] + 2 * k[2][1] + k[3][1]);
+    if (r.act < 0 && v < thr && vn >= thr) r.act = t + h * (thr - v) / (vn - v);
+    if (r.act >= 0 && r.rep < 0 && v >= thr && vn < thr) r.rep = t + h * (v - thr) / (v - vn);
+    v = vn;
+    t += h;
+  }
+  return r;
+}
+
+static ode_times uniform_cell(const char *scheme, double dt) {
+  char yaml[1024];
+  snprintf(yaml, sizeof yaml,
+           "time: {end: 0.5 s}\n"
+           "geometry: {plugin: geometry/box, size: [1 mm, 1 mm, 1 mm], spacing: 0.5 mm}\n"
+           "sph: {kernel: wendland_c2, support_radius: 1.2 mm}\n"
+           "ep:\n  plugin: ep/mitchell_schaeffer\n  dt: %.17g\n  ar: 1\n  scheme: %s\n"
+           "  stimuli: [{shape: box, min: [-1 mm, -1 mm, -1 mm], max: [2 mm, 2 mm, 2 mm], "
+           "amplitude: 1 1/ms, duration: 2 ms}]\n",
+           dt, scheme);
+  tu_run r = tu_scene(yaml, NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  const double *ta = tu_field(r.s, "activation_time"), *tr = tu_field(r.s, "repolarisation_time");
+  ode_times o = {ta[0], tr[0]};
+  for (csph_index i = 1; i < r.s->reg.n_owned; i++)
+    ck_assert_msg(ta[i] == ta[0] && tr[i] == tr[0], "a uniform state stays uniform");
+  tu_done(&r);
+  return o;
+}
+
+START_TEST(cell_against_rk4) {
+  ode_times ref = ode_reference();
+  ck_assert(ref.act > 0 && ref.rep > ref.act);
+  const char *schemes[2] = {"euler", "split"};
+  for (int s = 0; s < 2; s++) {
+    ode_times a = uniform_cell(schemes[s], 0.02e-3), b = uniform_cell(schemes[s], 0.01e-3);
+    double eb = fabs(b.rep - ref.rep);
+    fprintf(stderr,
+            "%s: activation %.5f / %.5f ms (rk4 %.5f), repolarisation %.4f / %.4f ms (rk4 "
+            "%.4f): activation order %.2f\n",
+            schemes[s], 1e3 * a.act, 1e3 * b.act, 1e3 * ref.act, 1e3 * a.rep, 1e3 * b.rep,
+            1e3 * ref.rep, log(fabs(a.act - ref.act) / fabs(b.act - ref.act)) / log(2.0));
+    ck_assert_msg(fabs(b.act - ref.act) < 3 * 0.01e-3, "%s: activation off by %g s", schemes[s],
+                  b.act - ref.act);
+    ck_assert_msg(eb < 1e-3 * (ref.rep - ref.act), "%s: APD off by %g s", schemes[s], eb);
+    /* The upstroke converges at first order; the repolarisation error, a few us, is set by
+       where the gate's switch falls between steps and does not fall monotonically. */
+    double order = log(fabs(a.act - ref.act) / fabs(b.act - ref.act)) / log(2.0);
+    ck_assert_msg(order > 0.8 && order < 1.3, "%s: first order expected, got %g", schemes[s],
+                  order);
+  }
+}
+END_TEST
+
+/* Beats at a cycle length: three activations, no re-activation, APD statistics. */
+START_TEST(beats_at_cycle_length) {
+  tu_run r =
+      tu_scene("time: {end: 1.05 s, dt: 0.05 ms}\n"
+               "geometry: {plugin: geometry/box, size: [1 mm, 1 mm, 1 mm], spacing: 0.5 mm}\n"
+               "sph: {kernel: wendland_c2, support_radius: 1.2 mm}\n"
+               "ep:\n  plugin: ep/mitchell_schaeffer\n  ar: 1\n  cycle_length: 0.5 s\n"
+               "  stimuli: [{shape: box, min: [0, 0, 0], max: [1 mm, 1 mm, 1 mm]}]\n",
+               NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  const int32_t *count = NULL;
+  for (int f = 0; f < r.s->reg.n_fields; f++)
+    if (strcmp(r.s->reg.fields[f]->name, "activations") == 0) count = r.s->reg.fields[f]->data;
+  ck_assert_ptr_nonnull(count);
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++) ck_assert_int_eq(count[i], 3);
+  ck_assert_double_eq(tu_metric(r.s, "ep.reactivations"), 0);
+  double ta = tu_field(r.s, "activation_time")[0];
+  ck_assert_msg(ta > 1.0 && ta < 1.002, "latest activation %g s", ta);
+  double apd = tu_metric(r.s, "ep.apd_mean");
+  ck_assert_msg(apd > 0.1 && apd < 0.45, "APD %g s", apd);
+  ck_assert_double_eq(tu_metric(r.s, "ep.apd_min"), tu_metric(r.s, "ep.apd_max"));
+  tu_done(&r);
+}
+END_TEST
+
+/* A bar stimulated at x = 0: the wave reaches the far end; used by the cases below. */
+static const char *bar =
+    "geometry: {plugin: geometry/box, size: [6 mm, 1 mm, 1 mm], spacing: 0.1 mm}\n"
+    "fibres: {plugin: geometry/fibres_constant, direction: [1, 0, 0]}\n"
+    "sph: {kernel: wendland_c2, support_radius: 0.3 mm}\n";
+
+/* The same at 0.2 mm: its diffusion limit (75 us) is above the reaction's at tau_in =
+   0.03 ms (60 us), so the reaction limit decides. */
+static const char *coarse_bar =
+    "geometry: {plugin: geometry/box, size: [6 mm, 1 mm, 1 mm], spacing: 0.2 mm}\n"
+    "fibres: {plugin: geometry/fibres_constant, direction: [1, 0, 0]}\n"
+    "sph: {kernel: wendland_c2, support_radius: 0.6 mm}\n";
+
+static double far_activation(tu_run *r, double *vmin, double *vmax) {
+  const double *X = tu_field(r->s, "X"), *ta = tu_field(r->s, "activation_time");
+  const double *v = tu_field(r->s, "ep_v");
+  double far = -2;
+  *vmin = INFINITY;
+  *vmax = -INFINITY;
+  for (csph_index i = 0; i < r->s->reg.n_owned; i++) {
+    if (X[3 * i] > 6e-3 - 1e-9) far = fmax(far, ta[i]);
+    *vmin = fmin(*vmin, v[i]);
+    *vmax = fmax(*vmax, v[i]);
+  }
+  return far;
+}
+
+/* tau_in = 0.03 ms: forward Euler at 0.035 ms is refused with the number; the split scheme
+   runs it at that step, stays bounded and conducts. */
+START_TEST(stiff_tau_in) {
+  char yaml[2048];
+  const char *fmt = "%stime: {end: 20 ms, dt: 0.035 ms}\n"
+                    "ep:\n  plugin: ep/mitchell_schaeffer\n  tau_in: 0.03 ms\n  scheme: %s\n"
+                    "  stimuli: [{shape: set, set: x0}]\n";
+  snprintf(yaml, sizeof yaml, fmt, coarse_bar, "euler");
+  tu_run r = tu_scene(yaml, NULL, 0);
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "exceeds the stability limit");
+  tu_done(&r);
+  snprintf(yaml, sizeof yaml, fmt, coarse_bar, "split");
+  r = tu_scene(yaml, NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  double lo, hi, far = far_activation(&r, &lo, &hi);
+  ck_assert_msg(far > 0, "the wave did not reach the far end");
+  ck_assert_msg(lo > -1e-6 && hi < 1.5, "v left its range: [%g, %g]", lo, hi);
+  tu_done(&r);
+}
+END_TEST
+
+/* ar = 0.01: the transverse diffusivity is 1% of the fibre one. The run stays bounded and
+   the planar wave along the fibres is unaffected; across them it is 10x slower. */
+START_TEST(tiny_anisotropy_ratio) {
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 15 ms}\n"
+           "ep:\n  plugin: ep/mitchell_schaeffer\n  ar: 0.01\n"
+           "  stimuli: [{shape: set, set: x0}]\n",
+           bar);
+  tu_run r = tu_scene(yaml, NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  double lo, hi, far = far_activation(&r, &lo, &hi);
+  ck_assert_msg(far > 0, "the wave did not reach the far end along the fibres");
+  ck_assert_msg(lo > -0.05 && hi < 1.5, "v left its range: [%g, %g]", lo, hi);
+  tu_done(&r);
+}
+END_TEST
+
+/* The EP instance of a prepared session. */
+static csk_inst *ep_instance(tu_run *r) {
+  for (int k = 0; k < r->s->n_inst; k++)
+    if (strcmp(r->s->inst[k]->name, "ep") == 0) return r->s->inst[k];
+  ck_abort_msg("no ep instance");
+  return NULL;
+}
+
+/* A fixed step 1.5x the diffusion limit is refused at check, with the limit; at the limit
+   it runs. */
+START_TEST(step_above_diffusion_limit) {
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 1 ms}\n"
+           "ep: {plugin: ep/mitchell_schaeffer, cfl: 1, stimuli: [{shape: set, set: x0}]}\n",
+           bar);
+  tu_run r = tu_scene(yaml, NULL, 0);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  double limit = ep_instance(&r)->dt_stable;
+  /* The diffusion limit of a lattice is about dx^2 / (2 (d_x + d_y + d_z)) (the 7-point
+     stencil's); the SPH stencil is wider, so its limit is of that order. */
+  double fd = 1e-8 / (2 * 3e-4 * 1.32);
+  ck_assert_msg(limit > 0.3 * fd && limit < 3 * fd, "limit %g s, stencil estimate %g s", limit, fd);
+  tu_done(&r);
+  char over[64];
+  snprintf(over, sizeof over, "time.dt=%.17gs", 1.5 * limit);
+  const char *ov[] = {over, NULL};
+  r = tu_scene(yaml, ov, 0);
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "exceeds the stability limit");
+  tu_assert_error_has(r.s, "factor 1.5");
+  tu_done(&r);
+  snprintf(over, sizeof over, "time.dt=%.17gs", limit);
+  r = tu_scene(yaml, ov, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  tu_done(&r);
+}
+END_TEST
+
+/* A wall of zero conductivity across most of a sheet: nothing inside it activates, and the
+   wave reaches the far side later, around the wall's end. */
+START_TEST(zero_conductivity_region) {
+  const char *sheet =
+      "time: {end: 40 ms}\n"
+      "geometry: {plugin: geometry/box, size: [6 mm, 6 mm, 0.4 mm], spacing: 0.1 mm}\n"
+      "sph: {kernel: wendland_c2, support_radius: 0.3 mm}\n"
+      "ep:\n  plugin: ep/mitchell_schaeffer\n  ar: 1\n"
+      "  stimuli: [{shape: set, set: x0}]\n"
+      "%s";
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml, sheet, "");
+  tu_run r = tu_scene(yaml, NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  const double *X = tu_field(r.s, "X"), *ta = tu_field(r.s, "activation_time");
+  csph_index far = -1;
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++)
+    if (fabs(X[3 * i] - 6e-3) < 1e-9 && fabs(X[3 * i + 1]) < 1e-9 && X[3 * i + 2] == 0) far = i;
+  ck_assert_int_ge(far, 0);
+  double t_open = ta[far];
+  ck_assert_msg(t_open > 0, "no activation without the wall");
+  tu_done(&r);
+  snprintf(yaml, sizeof yaml, sheet,
+           "  regions: [{shape: box, min: [2.9 mm, -1 mm, -1 mm], max: [3.1 mm, 4.5 mm, 1 mm], "
+           "scale: 0}]\n");
+  r = tu_scene(yaml, NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  X = tu_field(r.s, "X");
+  ta = tu_field(r.s, "activation_time");
+  int inside = 0;
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++)
+    if (X[3 * i] > 2.9e-3 && X[3 * i] < 3.1e-3 && X[3 * i + 1] < 4.5e-3) {
+      inside++;
+      ck_assert_msg(ta[i] == -1, "a particle of the scar activated at %g s", ta[i]);
+    }
+  ck_assert_int_gt(inside, 0);
+  ck_assert_msg(ta[far] > t_open + 2e-3, "the wave went through the wall: %g s vs %g s", ta[far],
+                t_open);
+  tu_done(&r);
+}
+END_TEST
+
+/* A stray particle far from the cloud: the run does not start, and the message names it. */
+START_TEST(isolated_particle) {
+  char csv[8192] = "x,y,z,volume\n";
+  size_t n = strlen(csv);
+  for (int i = 0; i < 4; i++)
+    for (int j = 0; j < 4; j++)
+      for (int k = 0; k < 4; k++)
+        n += (size_t)snprintf(csv + n, sizeof csv - n, "%g,%g,%g,0.125\n", 0.5 * i, 0.5 * j,
+                              0.5 * k);
+  snprintf(csv + n, sizeof csv - n, "9,9,9,0.125\n");
+  const char *path = tu_write("stray.csv", csv);
+  char yaml[1024];
+  snprintf(yaml, sizeof yaml,
+           "geometry: {plugin: geometry/point_cloud, file: %s, length_unit: 1 mm}\n"
+           "sph: {kernel: wendland_c2, support_radius: 1.2 mm}\n"
+           "ep: {plugin: ep/mitchell_schaeffer, ar: 1}\n",
+           path);
+  tu_run r = tu_scene(yaml, NULL, 0);
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "isolated");
+  tu_assert_error_has(r.s, "64"); /* its global id */
+  tu_assert_error_has(r.s, "0.009");
+  tu_done(&r);
+}
+END_TEST
+
+/* Scene errors: clear messages, no run. */
+START_TEST(bad_input) {
+  struct {
+    const char *ep, *needle;
+  } cases[] = {
+      {"{plugin: ep/mitchell_schaeffer}", "needs fibres"},
+      {"{plugin: ep/mitchell_schaeffer, ar: 1, stimuli: [{shape: sphere}]}", "needs a radius"},
+      {"{plugin: ep/mitchell_schaeffer, ar: 1, stimuli: [{shape: set, set: nowhere}]}", "nowhere"},
+      {"{plugin: ep/mitchell_schaeffer, ar: 1, regions: [{shape: sphere, radius: 1 mm, "
+       "centre: [50 mm, 0, 0], scale: 0}]}",
+       "holds no particle"},
+      {"{plugin: ep/mitchell_schaeffer, ar: 1, support_radius: 1 mm, neighbours: 20}", "not both"},
+      {"{plugin: ep/mitchell_schaeffer, ar: 1, tau_in: -1 ms}", "tau_in"},
+  };
+  for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+    char yaml[1024];
+    snprintf(yaml, sizeof yaml,
+             "geometry: {plugin: geometry/box, size: [2 mm, 2 mm, 2 mm], spacing: 0.5 mm}\n"
+             "sph: {kernel: wendland_c2, support_radius: 1.2 mm}\n"
+             "ep: %s\n",
+             cases[k].ep);
+    tu_run r = tu_scene(yaml, NULL, 0);
+    ck_assert_msg(r.status == CSPH_ERR_INPUT, "case %zu: status %d", k, r.status);
+    tu_assert_error_has(r.s, cases[k].needle);
+    tu_done(&r);
+  }
+}
+END_TEST
+
+/* The EP slab scene loads the EP plug-in and no mechanics. */
+START_TEST(ep_scene_loads_no_mechanics) {
+  char *text = tu_read(CSPH_SOURCE_DIR "/scenes/ep_slab.yaml");
+  ck_assert_ptr_nonnull(text);
+  const char *ov[] = {"geometry.spacing=1mm", "sph.support_radius=3mm", NULL};
+  tu_run r = tu_scene(text, ov, 0);
+  free(text);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  int ep = 0;
+  for (int k = 0; k < r.s->n_inst; k++) {
+    const char *name = r.s->inst[k]->desc->name;
+    ck_assert_msg(strncmp(name, "mech/", 5) != 0, "loaded %s", name);
+    ep += strcmp(name, "ep/mitchell_schaeffer") == 0;
+  }
+  ck_assert_int_eq(ep, 1);
+  tu_done(&r);
+}
+END_TEST
+
+int main(void) {
+  Suite *s = suite_create("ep/mitchell_schaeffer");
+  TCase *op = tcase_create("operator");
+  tcase_add_test(op, quadratic_on_lattice);
+  tcase_add_test(op, variable_conductivity_second_order);
+  tcase_add_test(op, operators_conserve);
+  suite_add_tcase(s, op);
+  TCase *t = tcase_create("time");
+  tcase_add_test(t, cell_against_rk4);
+  tcase_add_test(t, beats_at_cycle_length);
+  suite_add_tcase(s, t);
+  TCase *x = tcase_create("extreme");
+  tcase_add_test(x, stiff_tau_in);
+  tcase_add_test(x, tiny_anisotropy_ratio);
+  tcase_add_test(x, step_above_diffusion_limit);
+  tcase_add_test(x, zero_conductivity_region);
+  tcase_add_test(x, isolated_particle);
+  tcase_add_test(x, bad_input);
+  tcase_add_test(x, ep_scene_loads_no_mechanics);
+  suite_add_tcase(s, x);
+  return tu_main(s, NULL);
+}
