@@ -80,6 +80,30 @@ START_TEST(override_paths) {
 }
 END_TEST
 
+/* List items by index: a parameter of an item, or the whole item. */
+START_TEST(override_list_items) {
+  csk_arena a = {0};
+  csk_err e;
+  csk_err_clear(&e);
+  const char *text = "ep:\n  stimuli:\n    - {set: x0, amplitude: 1}\n    - {set: x1}\n";
+  csk_ynode *root;
+  ck_assert_int_eq(csk_yaml_parse(&a, "f.yaml", text, strlen(text), &root, &e), CSPH_OK);
+  ck_assert_int_eq(csk_yaml_override(&a, root, "ep.stimuli.0.amplitude=2/ms", &e), CSPH_OK);
+  ck_assert_int_eq(csk_yaml_override(&a, root, "ep.stimuli.1.start=5 ms", &e), CSPH_OK);
+  const csk_ynode *list = csk_ymap_get(csk_ymap_get(root, "ep"), "stimuli");
+  ck_assert_str_eq(csk_ymap_get(list->items[0], "amplitude")->scalar, "2/ms");
+  ck_assert_str_eq(csk_ymap_get(list->items[1], "start")->scalar, "5 ms");
+  ck_assert_str_eq(csk_ymap_get(list->items[1], "set")->scalar, "x1");
+  ck_assert_int_eq(csk_yaml_override(&a, root, "ep.stimuli.1={set: y0}", &e), CSPH_OK);
+  ck_assert_str_eq(csk_ymap_get(list->items[1], "set")->scalar, "y0");
+  csk_err_clear(&e);
+  ck_assert_int_eq(csk_yaml_override(&a, root, "ep.stimuli.2.start=1 ms", &e), CSPH_ERR_INPUT);
+  ck_assert_msg(strstr(e.msg, "'2' is not an index of that list of 2 item(s) (0 to 1)"), "%s",
+                e.msg);
+  csk_arena_free(&a);
+}
+END_TEST
+
 /* ---- params ------------------------------------------------------------------------ */
 
 typedef struct cfg {
@@ -309,6 +333,7 @@ static Suite *yaml_suite(void) {
   tcase_add_test(tc, duplicate_key);
   tcase_add_test(tc, syntax_error_position);
   tcase_add_test(tc, override_paths);
+  tcase_add_test(tc, override_list_items);
   suite_add_tcase(s, tc);
   return s;
 }

@@ -1,15 +1,18 @@
 #!/usr/bin/python3
-"""Regenerates docs/VERIFICATION.md and its plots: the Land et al. 2015 mechanics benchmark
+"""Regenerates docs/VERIFICATION.md and its plots. Mechanics: the Land et al. 2015 benchmark
 (problems 1-3) at several resolutions, error against wall time, and the effect of the kernel
-and the integrator. Every number in the report comes from a run this script makes; the
-command of each run is written next to its result.
+and the integrator. Electrophysiology (verify_ep.py): the SPH Mitchell-Schaeffer slab against
+an independent finite-difference solver, conduction velocities, the ventricle and the scar.
+Every number in the report comes from a run this script makes; the command of each run is
+written next to its result.
 
-    make verify                                   # the full study (about 20 minutes on 2 cores)
-    /usr/bin/python3 tools/verify/verify.py [--build build] [--threads 2] [--quick] [--docs docs]
+    make verify                                   # the full study (about 35 minutes on 2 cores)
+    /usr/bin/python3 tools/verify/verify.py [--build build] [--threads 2] [--quick]
+                                            [--only mech|ep] [--docs docs]
 
 --quick runs tiny resolutions and writes BUILD/verify-quick: a smoke test of this script, not a
-result.
-Needs python3-numpy and python3-matplotlib (tools/install-deps.sh --verify installs them).
+result. --only runs one part and writes BUILD/verify-<part> (docs/VERIFICATION.md holds both).
+Needs python3-numpy, python3-matplotlib and python3-h5py (tools/install-deps.sh --verify).
 """
 import argparse
 import datetime
@@ -27,6 +30,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import verify_ep  # noqa: E402
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 P1_REFERENCE_MM = 4.17  # the FEM consensus of Land et al. 2015 (MODEL.md section 8)
 THESIS_P1 = [(1025, 4.707), (1836, 4.404), (4544, 4.217), (9100, 4.153), (15984, 4.152)]
@@ -41,7 +47,9 @@ class Runner:
         self.scratch = scratch
         self.count = 0
 
-    def run(self, scene, sets):
+    def run(self, scene, sets, keep=False):
+        """Runs a scene with --set overrides and returns its summary with the command; with
+        keep, the output folder stays (summary["out"]) until drop()."""
         self.count += 1
         out = os.path.join(self.scratch, "run%03d" % self.count)
         args = [self.cli, "run", scene, "--quiet", "--threads", str(self.threads), "--out", out]
@@ -58,9 +66,15 @@ class Runner:
             sys.exit("verify: this run failed:\n  %s\n%s" % (shown, proc.stderr.strip()))
         with open(os.path.join(out, "summary.json")) as f:
             summary = json.load(f)
-        shutil.rmtree(out, ignore_errors=True)
         summary["command"] = shown
+        if keep:
+            summary["out"] = out
+        else:
+            shutil.rmtree(out, ignore_errors=True)
         return summary
+
+    def drop(self, summary):
+        shutil.rmtree(summary.pop("out"), ignore_errors=True)
 
 
 def order_of_three(h, z):
@@ -268,6 +282,8 @@ def main():
     ap.add_argument("--docs", default=None,
                     help="where VERIFICATION.md and verification/*.png go (default: docs, or "
                     "BUILD/verify-quick with --quick)")
+    ap.add_argument("--only", choices=["mech", "ep"], default=None,
+                    help="run one part only (written to BUILD/verify-<part> unless --docs)")
     ap.add_argument("--quick", action="store_true",
                     help="tiny resolutions into a scratch folder (a smoke test of this script)")
     a = ap.parse_args()
@@ -275,8 +291,12 @@ def main():
     if not os.access(os.path.join(build, "bin", "cardiosph"), os.X_OK):
         sys.exit("verify: no %s/bin/cardiosph: build first (make build)" % build)
     scratch = tempfile.mkdtemp(prefix="cardiosph-verify-")
-    docs = os.path.abspath(a.docs or (os.path.join(build, "verify-quick") if a.quick
-                                      else os.path.join(ROOT, "docs")))
+    default_docs = os.path.join(ROOT, "docs")
+    if a.quick:
+        default_docs = os.path.join(build, "verify-quick")
+    elif a.only:
+        default_docs = os.path.join(build, "verify-" + a.only)
+    docs = os.path.abspath(a.docs or default_docs)
     figdir = os.path.join(docs, "verification")
     os.makedirs(figdir, exist_ok=True)
     R = Runner(build, a.threads, scratch)
@@ -286,21 +306,32 @@ def main():
         p1_div, layers, meth_div, dyn = [4, 5, 7, 9, 11, 13], [2, 3, 4, 5, 6, 8], [4, 5, 7], \
             DYNAMIC
     started = datetime.datetime.now()
-    print("problem 1", flush=True)
-    p1_runs, p1_rows, p1_conv = study_p1(R, p1_div, os.path.join(figdir, "p1_error_vs_time.png"))
-    print("problem 2", flush=True)
-    p2_runs, p2_rows, p2_conv = study_ellipsoid(
-        R, "scenes/land_p2_inflation.yaml", layers, os.path.join(figdir, "p2_error_vs_time.png"),
-        "Land P2: distance to the extrapolated value")
-    print("problem 3", flush=True)
-    p3_runs, p3_rows, p3_conv = study_ellipsoid(
-        R, "scenes/land_p3_contraction.yaml", layers,
-        os.path.join(figdir, "p3_error_vs_time.png"), "Land P3: distance to the extrapolated value")
-    print("kernel and integrator", flush=True)
-    m_rows = study_methods(R, meth_div, dyn, os.path.join(figdir, "methods_error_vs_time.png"))
+    mech = ep = None
+    if a.only in (None, "mech"):
+        print("problem 1", flush=True)
+        p1_runs, p1_rows, p1_conv = study_p1(R, p1_div,
+                                             os.path.join(figdir, "p1_error_vs_time.png"))
+        print("problem 2", flush=True)
+        p2_runs, p2_rows, p2_conv = study_ellipsoid(
+            R, "scenes/land_p2_inflation.yaml", layers,
+            os.path.join(figdir, "p2_error_vs_time.png"),
+            "Land P2: distance to the extrapolated value")
+        print("problem 3", flush=True)
+        p3_runs, p3_rows, p3_conv = study_ellipsoid(
+            R, "scenes/land_p3_contraction.yaml", layers,
+            os.path.join(figdir, "p3_error_vs_time.png"),
+            "Land P3: distance to the extrapolated value")
+        print("kernel and integrator", flush=True)
+        m_rows = study_methods(R, meth_div, dyn, os.path.join(figdir, "methods_error_vs_time.png"))
+        mech = (p1_runs, p1_rows, p1_conv, p2_rows, p2_conv, p3_rows, p3_conv, m_rows, dyn)
+    if a.only in (None, "ep"):
+        ep = verify_ep.study(R, build, a.threads, a.quick, figdir, plt, table)
     minutes = (datetime.datetime.now() - started).total_seconds() / 60
-    report = render(a, p1_runs, p1_rows, p1_conv, p2_rows, p2_conv, p3_rows, p3_conv, m_rows,
-                    dyn, minutes)
+    report = header(a, minutes)
+    if mech:
+        report += render(*mech)
+    if ep:
+        report += "\n" + ep
     with open(os.path.join(docs, "VERIFICATION.md"), "w") as f:
         f.write(report)
     print("wrote %s (%.1f min)" % (os.path.join(docs, "VERIFICATION.md"), minutes))
@@ -315,8 +346,17 @@ def main():
 DYNAMIC = ("250ms", 0.032)
 
 
-def render(a, p1_runs, p1_rows, p1_conv, p2_rows, p2_conv, p3_rows, p3_conv, m_rows, dyn,
-           minutes):
+def header(a, minutes):
+    return ("# Verification\n\nGenerated by `make verify` (`/usr/bin/python3 "
+            "tools/verify/verify.py`) on %s, commit %s, in %.1f minutes.  \nMachine: %s; %d "
+            "threads. Wall times are the runs' own `wall_seconds` (summary.json): setup, the "
+            "solve and the output.%s\n\n" %
+            (datetime.date.today().isoformat(), git_version(), minutes, machine(), a.threads,
+             "\n\n**--quick: tiny resolutions, a smoke test of the script; not a result.**"
+             if a.quick else ""))
+
+
+def render(p1_runs, p1_rows, p1_conv, p2_rows, p2_conv, p3_rows, p3_conv, m_rows, dyn):
     big = [(s["particles"], abs(p1_tip(s) - P1_REFERENCE_MM) / P1_REFERENCE_MM)
            for _, s in p1_runs if s["particles"] >= 9000]
     within = all(e < 0.01 for _, e in big) and big
@@ -324,13 +364,7 @@ def render(a, p1_runs, p1_rows, p1_conv, p2_rows, p2_conv, p3_rows, p3_conv, m_r
     el_head = ["resolution (mm)", "particles", "steps", "wall (s)", "endo apex z (mm)",
                "epi apex z (mm)", "cavity volume (mL)", "command"]
     L = []
-    L.append("# Verification: the Land et al. 2015 cardiac mechanics benchmark\n")
-    L.append("Generated by `make verify` (`/usr/bin/python3 tools/verify/verify.py`) on %s, "
-             "commit %s, in %.1f minutes.  \nMachine: %s; %d threads. Wall times are the runs' "
-             "own `wall_seconds` (summary.json): setup, the solve and the output.%s\n" %
-             (datetime.date.today().isoformat(), git_version(), minutes, machine(), a.threads,
-              "\n\n**--quick: tiny resolutions, a smoke test of the script; not a result.**"
-              if a.quick else ""))
+    L.append("# Mechanics: the Land et al. 2015 cardiac mechanics benchmark\n")
     L.append("Every scene runs to its static state with the quasi-static solver (dynamic "
              "relaxation with kinetic damping, stopping at a residual of 1e-6) unless the row "
              "says otherwise. Each row gives the command that produced it, to run from the "

@@ -1,6 +1,7 @@
 /* YAML tree with source marks; see ydom.h. */
 #include "scene/ydom.h"
 
+#include <stdlib.h>
 #include <string.h>
 #include <yaml.h>
 
@@ -220,6 +221,22 @@ int csk_yaml_override(csk_arena *a, csk_ynode *root, const char *assignment, csk
       name->type = CSK_Y_MAP;
       name->scalar = NULL;
       CSK_TRY(e, csk_ymap_put(a, name, pk, copy));
+    }
+    if (node->type == CSK_Y_SEQ) {
+      /* A list item by its 0-based index: `--set ep.stimuli.0.amplitude=2/ms`. */
+      char *end;
+      long k = strtol(part, &end, 10);
+      if (end == part || *end != '\0' || k < 0 || k >= node->n)
+        return csk_err_set(e, CSPH_ERR_INPUT,
+                           "%s: '%s' is not an index of that list of %d item(s) (0 to %d)", desc,
+                           part, node->n, node->n - 1);
+      if (next == NULL) {
+        node->items[k] = value;
+        return CSPH_OK;
+      }
+      node = node->items[k];
+      part = next;
+      continue;
     }
     if (node->type != CSK_Y_MAP)
       return csk_err_set(e, CSPH_ERR_INPUT, "%s: '%s' is not a section that takes parameters", desc,

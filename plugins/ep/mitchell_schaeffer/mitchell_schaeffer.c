@@ -38,6 +38,10 @@ static const csph_param region_params[] = {
      "Conductivity factor inside the region (0: a scar that conducts nothing). A later region "
      "overrides an earlier one where they overlap.",
      CSPH_PF_REQUIRED},
+    {"tau_close_scale", CSPH_P_REAL, offsetof(ms_zone, tau_close_scale), "1", NULL, 0, 100, NULL,
+     "Factor on tau_close inside the region: remodelled tissue's shorter (below 1) or longer "
+     "action potential.",
+     CSPH_PF_MIN_OPEN},
     {NULL},
 };
 
@@ -107,6 +111,11 @@ static const csph_param params[] = {
      "Support radius of the operator (the thesis' kernel size, 3 mm); 0: the sph section's."},
     {"neighbours", CSPH_P_INT, offsetof(ms_cfg, neighbours), "0", NULL, 0, 10000, NULL,
      "Target neighbour count of the operator instead of a support radius; 0: the sph section's."},
+    {"interface_mean", CSPH_P_CHOICE, offsetof(ms_cfg, interface_mean), "harmonic", NULL, 0, 0,
+     "harmonic|arithmetic",
+     "How two particles' conductivity scales combine in their pair: harmonic (series "
+     "resistances: the weaker side dominates) or arithmetic (as the thesis' D_i form couples "
+     "a slow zone to healthy tissue); a zero scale always insulates."},
     {"regions", CSPH_P_LIST, offsetof(ms_cfg, regions), NULL, NULL, 0, 0, NULL,
      "Conductivity regions (scar, grey zone), applied in order.", 0, region_params,
      sizeof(ms_zone)},
@@ -170,8 +179,9 @@ typedef struct state {
   double *v, *w, *vm, *t_act, *t_rep, *apd, *diff, *scale_field;
   int32_t *count;
   double *lv, *v_old, *t_first, *apd_first; /* owned work and statistics */
-  double *jstim; /* stimulus current of the step per particle (1/s); NULL without stimuli */
-  double *scale; /* owned unless it is the field */
+  double *jstim;     /* stimulus current of the step per particle (1/s); NULL without stimuli */
+  double *scale;     /* owned unless it is the field */
+  double *tau_close; /* per particle, only when a region changes it; NULL: c.tau_close */
   ms_matrix m;
   zone *stim;
   int n_stim;
@@ -337,8 +347,15 @@ static int init(csph_ctx *ctx, void *st) {
       rc = zone_resolve(s, &regions[k], "regions", k, &nz, &idx);
       if (rc == CSPH_OK) {
         for (csph_index q = 0; q < nz; q++) s->scale[idx[q]] = regions[k].scale;
-        api->log(ctx, CSPH_LOG_INFO, "region %d: %lld particles, conductivity x %g", k,
-                 (long long)nz, regions[k].scale);
+        if (regions[k].tau_close_scale != 1 && s->tau_close == NULL) {
+          s->tau_close = alloc_n(s->n, sizeof(double));
+          if (s->tau_close == NULL) rc = CSPH_ERR_NOMEM;
+          for (csph_index i = 0; s->tau_close && i < s->n; i++) s->tau_close[i] = c->tau_close;
+        }
+        for (csph_index q = 0; s->tau_close && q < nz; q++)
+          s->tau_close[idx[q]] = c->tau_close * regions[k].tau_close_scale;
+        api->log(ctx, CSPH_LOG_INFO, "region %d: %lld particles, conductivity x %g, tau_close x %g",
+                 k, (long long)nz, regions[k].scale, regions[k].tau_close_scale);
       }
       free(idx);
       if (rc != CSPH_OK) return rc;
@@ -371,7 +388,7 @@ static int init(csph_ctx *ctx, void *st) {
                       nb->kernel);
   csph_index bad = -1;
   rc = ms_assemble(&s->m, c->op, c->correct, nb, s->X, s->V, c->ar < 1 ? s->fibre : NULL, s->scale,
-                   c->d_f, c->ar, &bad);
+                   c->interface_mean == MS_ARITHMETIC, c->d_f, c->ar, &bad);
   if (rc == CSPH_ERR_INPUT)
     return api->fail_at(ctx, CSPH_ERR_INPUT, bad,
                         "a larger support_radius or neighbours, or remove the stray point from "
@@ -465,7 +482,7 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
   double *v = s->v, *w = s->w, *lv = s->lv, *v_old = s->v_old;
   const double ti = c->tau_in, to = c->tau_out, tc = c->tau_close, top = c->tau_open;
   const double vg = c->v_gate;
-  const double *js = s->jstim;
+  const double *js = s->jstim, *tcl = s->tau_close;
   ms_apply(&s->m, v, lv);
   stimulate(s, t, dt);
   if (c->scheme == MS_EULER) {
@@ -474,7 +491,8 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
       double vi = v[i], wi = w[i];
       v_old[i] = vi;
       v[i] = vi + dt * (lv[i] + wi * vi * vi * (1 - vi) / ti - vi / to + (js ? js[i] : 0));
-      w[i] = wi + dt * (vi < vg ? (1 - wi) / top : -wi / tc);
+      double tci = tcl ? tcl[i] : tc;
+      w[i] = wi + dt * (vi < vg ? (1 - wi) / top : -wi / tci);
     }
   } else {
     /* Diffusion over the step, then the reaction and the stimulus in sub-steps below the
@@ -484,11 +502,11 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
     double h = dt / sub, eo = exp(-h / top), ec = exp(-h / tc);
 #pragma omp parallel for schedule(static)
     for (csph_index i = 0; i < s->n; i++) {
-      double vi = v[i], wi = w[i], ji = js ? js[i] : 0;
+      double vi = v[i], wi = w[i], ji = js ? js[i] : 0, eci = tcl ? exp(-h / tcl[i]) : ec;
       v_old[i] = vi;
       vi += dt * lv[i];
       for (int k = 0; k < sub; k++) {
-        double wn = vi < vg ? 1 + (wi - 1) * eo : wi * ec;
+        double wn = vi < vg ? 1 + (wi - 1) * eo : wi * eci;
         vi += h * (wi * vi * vi * (1 - vi) / ti - vi / to + ji);
         wi = wn;
       }
@@ -575,6 +593,7 @@ static void destroy(void *st) {
   if (s->lv != s->diff) free(s->lv);
   free(s->v_old);
   free(s->jstim);
+  free(s->tau_close);
   free(s->t_first);
   free(s->apd_first);
   free(s);

@@ -10,7 +10,8 @@
  * Spatial operator. Both choices are linear and fixed in the reference configuration, so they
  * are assembled once into a sparse matrix: (L v)_i = sum_j a_ij (v_j - v_i). With the pair
  * mean Dbar_ij = s_ij d_f [ar I + (1 - ar)(f_i f_i + f_j f_j)/2], s_ij the harmonic mean of the
- * scales (0 when either is 0: a scar conducts nothing, in or out), e = (X_i - X_j)/r, W' and
+ * scales (0 when either is 0: a scar conducts nothing, in or out; `interface_mean`: arithmetic
+ * as an option), e = (X_i - X_j)/r, W' and
  * W'' the kernel's radial derivatives:
  *   pair    (Espanol & Revenga 2003; Brookshaw when D is isotropic)
  *           a_ij = -V_j (W'/r) [ (d + 2) e.Dbar e - tr Dbar ],   d = 3
@@ -42,6 +43,7 @@
 
 enum { MS_PAIR = 0, MS_HESSIAN = 1 };
 enum { MS_SPLIT = 0, MS_EULER = 1 };
+enum { MS_HARMONIC = 0, MS_ARITHMETIC = 1 };
 enum { MS_SET = 0, MS_SPHERE = 1, MS_BOX = 2, MS_APEX = 3 };
 
 /* A region of particles: a tag set, a sphere, a box, or a sphere around the apex (the
@@ -51,6 +53,7 @@ typedef struct ms_zone {
   const char *set;
   double centre[3], radius, lo[3], hi[3], axis[3];
   double scale;                      /* regions: conductivity factor */
+  double tau_close_scale;            /* regions: factor on tau_close (the APD) */
   double amplitude, duration, start; /* stimuli (1/s, s, s) */
   int repeat;                        /* stimuli: repeat at the cycle length */
 } ms_zone;
@@ -60,7 +63,7 @@ typedef struct ms_cfg {
   double d_f, ar;
   double v_rest, v_peak; /* V for the V_m output */
   double v0, w0;         /* initial state */
-  int op, scheme, correct;
+  int op, scheme, correct, interface_mean;
   double cfl;
   csph_sub *kernel;
   double support_radius;
@@ -86,8 +89,8 @@ typedef struct ms_matrix {
    Returns CSPH_OK, CSPH_ERR_NOMEM, or CSPH_ERR_INPUT with *bad the first particle without
    neighbours. */
 int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, const double *X,
-                const double *V, const double *fibre, const double *scale, double d_f, double ar,
-                csph_index *bad);
+                const double *V, const double *fibre, const double *scale, int arithmetic,
+                double d_f, double ar, csph_index *bad);
 /* out_i = (L v)_i for all rows. */
 void ms_apply(const ms_matrix *m, const double *v, double *out);
 void ms_matrix_free(ms_matrix *m);

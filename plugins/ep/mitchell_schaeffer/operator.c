@@ -17,8 +17,13 @@
 
 #include "ms.h"
 
-/* Harmonic mean of two conductivity scales: zero when either is zero. */
-static double harmonic(double a, double b) { return a > 0 && b > 0 ? 2 * a * b / (a + b) : 0; }
+/* The pair's share of two conductivity scales: zero when either is zero (a scar insulates);
+   otherwise their harmonic mean (series resistances) or, with `arithmetic`, the pair mean
+   that D_bar takes for the fibre tensor. */
+static double pair_scale(double a, double b, int arithmetic) {
+  if (!(a > 0 && b > 0)) return 0;
+  return arithmetic ? 0.5 * (a + b) : 2 * a * b / (a + b);
+}
 
 /* Symmetric tensors as 6-vectors (xx, yy, zz, xy, yz, xz). */
 static void d_tensor(const double *f, double d_f, double ar, double t[6]) {
@@ -118,8 +123,8 @@ static int corrected_tensor(int op, const csph_neighbours *nb, const double *X, 
 }
 
 int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, const double *X,
-                const double *V, const double *fibre, const double *scale, double d_f, double ar,
-                csph_index *bad) {
+                const double *V, const double *fibre, const double *scale, int arithmetic,
+                double d_f, double ar, csph_index *bad) {
   m->n = nb->n;
   m->row = nb->offset;
   m->col = nb->j;
@@ -151,7 +156,7 @@ int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, co
       for (int q = 0; q < 3; q++) e[q] = (X[3 * i + q] - X[3 * j + q]) / r;
       for (int q = 0; q < 6; q++) Aij[q] = 0.5 * (A[6 * i + q] + A[6 * j + q]);
       radial(op, nb, p, &alpha, &beta);
-      double s = scale ? harmonic(scale[i], scale[j]) : 1.0;
+      double s = scale ? pair_scale(scale[i], scale[j], arithmetic) : 1.0;
       double a = s * V[j] * (alpha * quad(Aij, e) + beta * (Aij[0] + Aij[1] + Aij[2]));
       m->a[p] = a;
       row_abs += fabs(a);
