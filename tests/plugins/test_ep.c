@@ -80,9 +80,9 @@ START_TEST(quadratic_on_lattice) {
   /* Without the correction the lattice's cubic (not isotropic) kernel moments leave an error
      that refinement at a fixed R / dx does not remove. */
   double e1 = quadratic_error("vertex", 0.25e-3, 0.75e-3, "wendland_c2", "pair", dirs[0],
-                              ", moment_correction: false", NULL);
+                              ", correction: none", NULL);
   double e2 = quadratic_error("vertex", 0.125e-3, 0.375e-3, "wendland_c2", "pair", dirs[0],
-                              ", moment_correction: false", NULL);
+                              ", correction: none", NULL);
   ck_assert_msg(e1 > 1e-2 && fabs(e2 - e1) < 1e-3 * e1, "uncorrected: %g at dx, %g at dx/2", e1,
                 e2);
 }
@@ -131,6 +131,22 @@ static double twisted_error(const char *op, double dx, double ratio) {
   tu_done(&r);
   return worst / scale;
 }
+
+/* On a random cloud only the weights correction is consistent: the kernel's and the tensor-
+   corrected weights keep O(1) errors (their first moments do not vanish). */
+START_TEST(quadratic_on_random_cloud) {
+  const double dir[3] = {1, 2, 3};
+  const char *ops[2] = {"pair", "hessian"};
+  for (int o = 0; o < 2; o++) {
+    double e = quadratic_error("random", 0.25e-3, 0.75e-3, "wendland_c2", ops[o], dir,
+                               ", correction: weights", NULL);
+    double et = quadratic_error("random", 0.25e-3, 0.75e-3, "wendland_c2", ops[o], dir, NULL, NULL);
+    fprintf(stderr, "%s random: weights %.3e, tensor %.3e\n", ops[o], e, et);
+    ck_assert_msg(e < 1e-6, "%s, weights: relative error %g", ops[o], e);
+    ck_assert_msg(et > 0.1, "%s, tensor: relative error %g", ops[o], et);
+  }
+}
+END_TEST
 
 START_TEST(variable_conductivity_second_order) {
   const char *ops[2] = {"pair", "hessian"};
@@ -510,6 +526,7 @@ int main(void) {
   Suite *s = suite_create("ep/mitchell_schaeffer");
   TCase *op = tcase_create("operator");
   tcase_add_test(op, quadratic_on_lattice);
+  tcase_add_test(op, quadratic_on_random_cloud);
   tcase_add_test(op, variable_conductivity_second_order);
   tcase_add_test(op, operators_conserve);
   suite_add_tcase(s, op);

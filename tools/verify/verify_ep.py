@@ -142,11 +142,14 @@ def study(R, build, threads, quick, figdir, plt, table):
     if quick:
         grid_dx, sph_dx, ratios, ks_dx, cv_dx, cv_grid = [0.5e-3, 0.25e-3], [0.5e-3, 1e-3 / 3], \
             [2.5, 3.0], [0.5e-3], [0.5e-3], [0.5e-3, 0.25e-3]
+        rnd_dx, hs_dx, rw_dx = [0.5e-3], [0.5e-3], [0.5e-3]
     else:
         grid_dx = [0.4e-3, 0.2e-3, 0.1e-3, 0.05e-3]
         sph_dx = [0.5e-3, 1e-3 / 3, 0.25e-3, 0.2e-3, 1e-3 / 6, 0.125e-3]
         ratios, ks_dx = [2.0, 2.5, 3.0, 4.0], [0.25e-3, 1e-3 / 6]
         cv_dx, cv_grid = [0.25e-3, 1e-3 / 6, 0.125e-3], [0.4e-3, 0.2e-3, 0.1e-3]
+        rnd_dx, hs_dx, rw_dx = [1e-3 / 3, 0.25e-3, 1e-3 / 6], [0.25e-3, 1e-3 / 6], \
+            [1e-3 / 3, 0.25e-3]
     L = []
 
     # -- the reference and its own convergence
@@ -185,23 +188,61 @@ def study(R, build, threads, quick, figdir, plt, table):
             R.drop(s)
             ks_runs.append((dx, ratio, s, X, t))
 
-    def row(r):
+    def row(r, lattice_cloud=True):
         dx, ratio, s, X, t = r
         l2, mx, never = slab_errors(X, t, ref, href)
-        grid, h = lattice(X, t)
-        dd = diagonal(grid, h) - diagonal(ref, href)
+        if lattice_cloud:
+            grid, h = lattice(X, t)
+            dd = diagonal(grid, h) - diagonal(ref, href)
+        else:
+            dd = np.array([np.nan])
         p8 = t[np.argmin(np.linalg.norm(X - P8, axis=1))]
         return dict(dx=dx, ratio=ratio, s=s, l2=l2, mx=mx, never=never, p8=p8,
                     diag=np.max(np.abs(dd)))
 
+    # the Hessian operator at two spacings
+    hs_runs = []
+    for dx in hs_dx:
+        s = R.run(SLAB, corner_sets(dx, 3.0, end) + ["ep.operator=hessian"], keep=True)
+        X, t = read_map(s["out"])
+        R.drop(s)
+        hs_runs.append((dx, 3.0, s, X, t))
+
+    # random clouds (Shepard volumes), the same support ratio
+    rnd_runs = []
+    for dx in rnd_dx:
+        s = R.run(SLAB, corner_sets(dx, 3.0, end) + ["geometry.fill=random", "sph.volumes=shepard"],
+                  keep=True)
+        X, t = read_map(s["out"])
+        R.drop(s)
+        rnd_runs.append((dx, 3.0, s, X, t))
+
+    # the weights correction on a random cloud (consistent in the interior; a global solve)
+    rw_runs = []
+    for dx in rw_dx:
+        s = R.run(SLAB, corner_sets(dx, 3.0, end) + ["geometry.fill=random", "sph.volumes=shepard",
+                                                      "ep.correction=weights"], keep=True)
+        X, t = read_map(s["out"])
+        R.drop(s)
+        rw_runs.append((dx, 3.0, s, X, t))
+
     res = [row(r) for r in runs]
+
+    def lat_l2(dx):
+        hit = [r["l2"] for r in res if abs(r["dx"] - dx) < 1e-12]
+        return hit[0] if hit else np.nan
+
     ks = [row(r) for r in ks_runs]
+    rnd = [row(r, lattice_cloud=False) for r in rnd_runs]
+    hs = [row(r) for r in hs_runs]
+    rw = [row(r, lattice_cloud=False) for r in rw_runs]
 
     def fmt(r):
         return ["%.3g" % (r["dx"] * 1e3), "%.3g" % (r["ratio"] * r["dx"] * 1e3),
                 r["s"]["particles"], r["s"]["steps"], "%.1f" % r["s"]["wall_seconds"],
                 "%.3f" % (1e3 * r["p8"]), "%.3f" % (1e3 * r["l2"]), "%.3f" % (1e3 * r["mx"]),
-                "%.3f" % (1e3 * r["diag"]), r["never"], "`%s`" % r["s"]["command"]]
+                "-" if np.isnan(r["diag"]) else "%.3f" % (1e3 * r["diag"]), r["never"],
+                "`%s`" % r["s"]["command"]]
 
     head = ["spacing (mm)", "support (mm)", "particles", "steps", "wall (s)", "p8 (ms)",
             "L2 (ms)", "max (ms)", "diagonal max (ms)", "not activated", "command"]
@@ -340,6 +381,22 @@ def study(R, build, threads, quick, figdir, plt, table):
     L.append("Several support radii at %s spacings, with the same columns.\n" %
              " and ".join("%.3g mm" % (d * 1e3) for d in ks_dx))
     L.append(table(head, [fmt(r) for r in ks]) + "\n")
+    L.append("## The Hessian operator\n")
+    L.append("`ep.operator=hessian` (the thesis' form) on the same lattices, support 3 spacings.\n")
+    L.append(table(head, [fmt(r) for r in hs]) + "\n")
+    L.append("## Random clouds\n")
+    L.append("The same runs on uniform random clouds (`geometry.fill=random`, Shepard volumes, "
+             "support 3 mean spacings). Here the operators are not consistent: the first "
+             "moments of the pair weights do not vanish. From %.3g to %.3g mm the L2 error "
+             "goes from %.2f to %.2f ms (on lattices: from %.2f to %.2f ms). Use lattice-like "
+             "clouds for EP until a consistent operator for irregular clouds exists.\n" %
+             (rnd[0]["dx"] * 1e3, rnd[-1]["dx"] * 1e3, 1e3 * rnd[0]["l2"], 1e3 * rnd[-1]["l2"],
+              1e3 * lat_l2(rnd[0]["dx"]), 1e3 * lat_l2(rnd[-1]["dx"])))
+    L.append(table(head, [fmt(r) for r in rnd]) + "\n")
+    L.append("With `ep.correction=weights` (the least change of the symmetric weights that makes "
+             "them exact for quadratic fields at every particle with a complete neighbourhood; "
+             "`tests/plugins/test_ep.c` checks that on a random cloud), the same clouds:\n")
+    L.append(table(head, [fmt(r) for r in rw]) + "\n")
     L.append("![EP slab: error against wall time](verification/ep_slab_error_vs_time.png)\n")
     L.append("## Conduction velocities\n")
     L.append("A planar stimulus on the face x = 0 (along the fibres) or y = 0 (across); the "

@@ -9,11 +9,13 @@
  * already activated since the latest stimulus pulse began (a wave that comes back before the
  * next beat: re-entry).
  */
+#define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "ms.h"
 
@@ -92,10 +94,13 @@ static const csph_param params[] = {
     {"operator", CSPH_P_CHOICE, offsetof(ms_cfg, op), "pair", NULL, 0, 0, "pair|hessian",
      "Discrete div(D grad v): pair (Espanol-Revenga; any kernel) or hessian (the thesis' "
      "Hessian form; a kernel with second derivatives). Both conserve sum V v."},
-    {"moment_correction", CSPH_P_BOOL, offsetof(ms_cfg, correct), "true", NULL, 0, 0, NULL,
-     "Correct each particle's kernel moments so that the operator is exact for quadratic "
-     "fields where the neighbourhood is complete (lattices otherwise carry an error of a few "
-     "percent, whatever the resolution)."},
+    {"correction", CSPH_P_CHOICE, offsetof(ms_cfg, correct), "tensor", NULL, 0, 0,
+     "none|tensor|weights",
+     "none: the kernel's analytic weights (a lattice keeps an error of a few percent whatever "
+     "the resolution); tensor: each particle's kernel moments corrected, exact for quadratic "
+     "fields on lattices away from the surface; weights: also the least change of the "
+     "symmetric pair weights that makes them exact for quadratic fields on any cloud (a "
+     "global solve at the start)."},
     {"scheme", CSPH_P_CHOICE, offsetof(ms_cfg, scheme), "split", NULL, 0, 0, "split|euler",
      "split: diffusion by forward Euler, then the reaction and stimulus sub-stepped below the "
      "reaction's limit, the gate by Rush-Larsen (the step is limited by diffusion only); "
@@ -189,6 +194,8 @@ typedef struct state {
   int64_t reactivations;
   double first_reactivation;
   double last_pulse; /* start of the latest pulse so far; -INFINITY before the first */
+  double op_seconds; /* wall time in the operator's application, for the bandwidth */
+  int64_t op_applies;
 } state;
 
 static void *alloc_n(csph_index n, size_t size) { return calloc((size_t)(n ? n : 1), size); }
@@ -412,11 +419,13 @@ static int init(csph_ctx *ctx, void *st) {
   s->dt_reaction = 2.0 / ((3 * v_s * v_s - 2 * v_s) / c->tau_in + 1.0 / c->tau_out);
   api->log(ctx, CSPH_LOG_INFO,
            "operator %s, kernel %s: %lld pairs (%.1f per particle, %.1f%% negative weights, "
-           "%lld of %lld particles moment-corrected); limits: diffusion %.4g ms, reaction %.4g "
-           "ms%s",
+           "%lld of %lld particles moment-corrected, %lld constrained in %d iterations to %.1e); "
+           "limits: "
+           "diffusion %.4g ms, reaction %.4g ms%s",
            c->op == MS_HESSIAN ? "hessian" : "pair", nb->kernel, (long long)nb->pairs,
            nb->mean_count, nb->pairs ? 100.0 * (double)s->m.negative / (double)nb->pairs : 0.0,
-           (long long)s->m.corrected, (long long)s->n, 1e3 * s->dt_diffusion, 1e3 * s->dt_reaction,
+           (long long)s->m.corrected, (long long)s->n, (long long)s->m.constrained,
+           s->m.cg_iterations, s->m.cg_residual, 1e3 * s->dt_diffusion, 1e3 * s->dt_reaction,
            c->scheme == MS_SPLIT ? " (sub-stepped)" : "");
   ms_apply(&s->m, s->v, s->lv);
   return CSPH_OK;
@@ -472,6 +481,12 @@ static void stimulate(state *s, double t, double dt) {
   }
 }
 
+static double wall_seconds(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 static int step(csph_ctx *ctx, void *st, double t, double dt) {
   state *s = st;
   const ms_cfg *c = &s->c;
@@ -483,7 +498,10 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
   const double ti = c->tau_in, to = c->tau_out, tc = c->tau_close, top = c->tau_open;
   const double vg = c->v_gate;
   const double *js = s->jstim, *tcl = s->tau_close;
+  double t0 = wall_seconds();
   ms_apply(&s->m, v, lv);
+  s->op_seconds += wall_seconds() - t0;
+  s->op_applies++;
   stimulate(s, t, dt);
   if (c->scheme == MS_EULER) {
 #pragma omp parallel for schedule(static)
@@ -580,6 +598,12 @@ static int finalize(csph_ctx *ctx, void *st) {
   CSPH_TRY(api->metric(ctx, "first_reactivation", s->first_reactivation));
   CSPH_TRY(api->metric(ctx, "dt_diffusion_limit", s->dt_diffusion));
   CSPH_TRY(api->metric(ctx, "dt_reaction_limit", s->dt_reaction));
+  /* The operator's traffic per application: per pair the weight (8 bytes), the column (4)
+     and the gathered v_j (8); per row its offset (8), v_i and the result (16). */
+  double bytes = 20.0 * (double)s->m.row[s->m.n] + 24.0 * (double)s->m.n;
+  CSPH_TRY(api->metric(ctx, "operator_applies", (double)s->op_applies));
+  CSPH_TRY(api->metric(ctx, "operator_seconds", s->op_seconds));
+  CSPH_TRY(api->metric(ctx, "operator_bytes", bytes));
   return CSPH_OK;
 }
 

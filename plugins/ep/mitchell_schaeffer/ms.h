@@ -44,6 +44,7 @@
 enum { MS_PAIR = 0, MS_HESSIAN = 1 };
 enum { MS_SPLIT = 0, MS_EULER = 1 };
 enum { MS_HARMONIC = 0, MS_ARITHMETIC = 1 };
+enum { MS_CORRECT_NONE = 0, MS_CORRECT_TENSOR = 1, MS_CORRECT_WEIGHTS = 2 };
 enum { MS_SET = 0, MS_SPHERE = 1, MS_BOX = 2, MS_APEX = 3 };
 
 /* A region of particles: a tag set, a sphere, a box, or a sphere around the apex (the
@@ -75,12 +76,15 @@ typedef struct ms_cfg {
 /* The assembled operator: (L v)_i = sum_p a[p] (v[col[p]] - v[i]), p in [row[i], row[i+1]). */
 typedef struct ms_matrix {
   csph_index n;
-  const int64_t *row;    /* the neighbour list's offsets (owned by the kernel) */
-  const csph_index *col; /* its neighbour indices (owned by the kernel) */
-  double *a;             /* one weight per pair (1/s), owned here */
-  double gersh;          /* max_i sum_j |a_ij| (1/s) */
-  int64_t negative;      /* entries below zero (anti-diffusive pairs; allowed, counted) */
-  csph_index corrected;  /* particles whose moments were corrected */
+  const int64_t *row;     /* the neighbour list's offsets (owned by the kernel) */
+  const csph_index *col;  /* its neighbour indices (owned by the kernel) */
+  double *a;              /* one weight per pair (1/s), owned here */
+  double gersh;           /* max_i sum_j |a_ij| (1/s) */
+  int64_t negative;       /* entries below zero (anti-diffusive pairs; allowed, counted) */
+  csph_index corrected;   /* particles whose moments were corrected */
+  csph_index constrained; /* correction weights: particles whose moments were imposed */
+  int cg_iterations;      /* correction weights: conjugate-gradient iterations */
+  double cg_residual;     /* and the final relative residual */
 } ms_matrix;
 
 /* Assembles the operator from the neighbour list, the reference positions and volumes,

@@ -122,6 +122,237 @@ static int corrected_tensor(int op, const csph_neighbours *nb, const double *X, 
   return 1;
 }
 
+/* ---- The least-change correction of the pair weights (correction: weights) ------------
+
+   On an irregular cloud the tensor correction is not enough: the weights' first moments
+   sum_j a_ij (X_j - X_i) do not vanish, so the operator answers a gradient. This finds the
+   smallest change delta_ij = delta_ji (weighted by |B_ij|, B_ij = V_i a_ij, so that a zero
+   weight, a scar's, stays zero) of the symmetric weights such that at every interior particle
+       sum_j a_ij g_ij = t_i,   g_ij = [y; y_x^2/2, y_y^2/2, y_z^2/2, y_x y_y/2, y_y y_z/2, y_x
+   y_z/2], y = X_j - X_i, t_i = [div D_i; D_i]: exact for quadratic fields, conservation kept. The
+   Lagrange multipliers lambda_i (9 per interior particle) solve K lambda = r, K symmetric
+   positive definite, by conjugate gradients with block-Jacobi preconditioning; then
+   delta_ij = w_ij (lambda_i . g_ij / V_i + lambda_j . g_ji / V_j). */
+
+static void moments9(const double *y, double L, double g[9]) {
+  double u[3] = {y[0] / L, y[1] / L, y[2] / L};
+  g[0] = u[0], g[1] = u[1], g[2] = u[2];
+  g[3] = 0.5 * u[0] * u[0], g[4] = 0.5 * u[1] * u[1], g[5] = 0.5 * u[2] * u[2];
+  g[6] = 0.5 * u[0] * u[1], g[7] = 0.5 * u[1] * u[2], g[8] = 0.5 * u[0] * u[2];
+}
+
+/* Inverts a symmetric positive definite 9 x 9 matrix in place (Gauss-Jordan); 0 if singular. */
+static int invert9(double M[81]) {
+  double A[9][18];
+  for (int r = 0; r < 9; r++)
+    for (int c = 0; c < 18; c++) A[r][c] = c < 9 ? M[9 * r + c] : (c - 9 == r);
+  for (int c = 0; c < 9; c++) {
+    int piv = c;
+    for (int r = c + 1; r < 9; r++)
+      if (fabs(A[r][c]) > fabs(A[piv][c])) piv = r;
+    if (!(fabs(A[piv][c]) > 1e-14 * (fabs(A[0][0]) + 1e-300))) return 0;
+    if (piv != c)
+      for (int k = 0; k < 18; k++) {
+        double t = A[c][k];
+        A[c][k] = A[piv][k];
+        A[piv][k] = t;
+      }
+    double d = A[c][c];
+    for (int k = 0; k < 18; k++) A[c][k] /= d;
+    for (int r = 0; r < 9; r++) {
+      if (r == c || A[r][c] == 0) continue;
+      double f = A[r][c];
+      for (int k = 0; k < 18; k++) A[r][k] -= f * A[c][k];
+    }
+  }
+  for (int r = 0; r < 9; r++)
+    for (int c = 0; c < 9; c++) M[9 * r + c] = A[r][9 + c];
+  return 1;
+}
+
+typedef struct wsys {
+  const csph_neighbours *nb;
+  const double *X, *V, *B0; /* B0: |V_i a_ij| per pair, the change's weights */
+  const unsigned char *in;  /* interior particles: their constraints are imposed */
+  double L;                 /* length scale of the moments */
+} wsys;
+
+/* The pair's s_p = lambda_i . g_ij / V_i + lambda_j . g_ji / V_j. */
+static double pair_s(const wsys *w, csph_index i, int64_t p, const double *lam) {
+  csph_index j = w->nb->j[p];
+  double y[3], g[9], s = 0;
+  for (int q = 0; q < 3; q++) y[q] = w->X[3 * j + q] - w->X[3 * i + q];
+  moments9(y, w->L, g);
+  if (w->in[i])
+    for (int q = 0; q < 9; q++) s += lam[9 * i + q] * g[q] / w->V[i];
+  if (w->in[j]) /* g_ji: the first moments change sign */
+    for (int q = 0; q < 9; q++) s += lam[9 * j + q] * (q < 3 ? -g[q] : g[q]) / w->V[j];
+  return s;
+}
+
+static void apply_K(const wsys *w, const double *lam, double *out) {
+  const csph_neighbours *nb = w->nb;
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < nb->n; i++) {
+    double acc[9] = {0};
+    if (w->in[i])
+      for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
+        csph_index j = nb->j[p];
+        double y[3], g[9];
+        for (int q = 0; q < 3; q++) y[q] = w->X[3 * j + q] - w->X[3 * i + q];
+        moments9(y, w->L, g);
+        double sp = w->B0[p] * pair_s(w, i, p, lam) / w->V[i];
+        for (int q = 0; q < 9; q++) acc[q] += g[q] * sp;
+      }
+    for (int q = 0; q < 9; q++) out[9 * i + q] = acc[q];
+  }
+}
+
+static double dot(const double *a, const double *b, size_t n) {
+  double s = 0;
+#pragma omp parallel for schedule(static) reduction(+ : s)
+  for (size_t k = 0; k < n; k++) s += a[k] * b[k];
+  return s;
+}
+
+/* div D_i by corrected gradients, for the unscaled tensors D (6 per particle). */
+static void div_tensor(const csph_neighbours *nb, const double *X, const double *V, const double *D,
+                       csph_index i, double out[3]) {
+  double K[9] = {0};
+  for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
+    csph_index j = nb->j[p];
+    for (int a = 0; a < 3; a++)
+      for (int b = 0; b < 3; b++)
+        K[3 * a + b] += V[j] * nb->grad_w[3 * p + a] * (X[3 * j + b] - X[3 * i + b]);
+  }
+  double det = K[0] * (K[4] * K[8] - K[5] * K[7]) - K[1] * (K[3] * K[8] - K[5] * K[6]) +
+               K[2] * (K[3] * K[7] - K[4] * K[6]);
+  out[0] = out[1] = out[2] = 0;
+  if (!(fabs(det) > 1e-300)) return;
+  double Li[9] = {(K[4] * K[8] - K[5] * K[7]) / det, (K[2] * K[7] - K[1] * K[8]) / det,
+                  (K[1] * K[5] - K[2] * K[4]) / det, (K[5] * K[6] - K[3] * K[8]) / det,
+                  (K[0] * K[8] - K[2] * K[6]) / det, (K[2] * K[3] - K[0] * K[5]) / det,
+                  (K[3] * K[7] - K[4] * K[6]) / det, (K[1] * K[6] - K[0] * K[7]) / det,
+                  (K[0] * K[4] - K[1] * K[3]) / det};
+  static const int idx[3][3] = {{0, 3, 5}, {3, 1, 4}, {5, 4, 2}}; /* (a, b) -> 6-vector */
+  for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
+    csph_index j = nb->j[p];
+    double g[3];
+    for (int a = 0; a < 3; a++)
+      g[a] = Li[3 * a] * nb->grad_w[3 * p] + Li[3 * a + 1] * nb->grad_w[3 * p + 1] +
+             Li[3 * a + 2] * nb->grad_w[3 * p + 2];
+    for (int b = 0; b < 3; b++)
+      for (int a = 0; a < 3; a++)
+        out[b] += V[j] * (D[6 * j + idx[a][b]] - D[6 * i + idx[a][b]]) * g[a];
+  }
+}
+
+/* Whether i's neighbourhood is complete enough for its constraints: the neighbours' volume
+   fills most of the support sphere and is not lopsided (a particle on or next to the surface
+   keeps the natural weights, which make the no-flux boundary). */
+static int complete(const csph_neighbours *nb, const double *X, const double *V, csph_index i) {
+  double vol = V[i], first[3] = {0, 0, 0}, mean_r = 0;
+  for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
+    csph_index j = nb->j[p];
+    vol += V[j];
+    mean_r += V[j] * nb->r[p];
+    for (int q = 0; q < 3; q++) first[q] += V[j] * (X[3 * j + q] - X[3 * i + q]);
+  }
+  double R = nb->support[i], ball = 4.0 / 3.0 * 3.14159265358979323846 * R * R * R;
+  double lop = sqrt(first[0] * first[0] + first[1] * first[1] + first[2] * first[2]) /
+               (mean_r > 0 ? mean_r : 1);
+  return vol > 0.7 * ball && lop < 0.3;
+}
+
+static int correct_weights(ms_matrix *m, const csph_neighbours *nb, const double *X,
+                           const double *V, const double *D, const double *scale,
+                           unsigned char *in) {
+  size_t n9 = 9 * (size_t)(nb->n ? nb->n : 1);
+  double *B0 = malloc(sizeof *B0 * (size_t)(nb->pairs ? nb->pairs : 1));
+  double *r = calloc(n9, sizeof *r), *z = calloc(n9, sizeof *z), *d = calloc(n9, sizeof *d);
+  double *q = calloc(n9, sizeof *q), *lam = calloc(n9, sizeof *lam);
+  double *P = calloc(81 * (size_t)(nb->n ? nb->n : 1), sizeof *P);
+  int rc = CSPH_OK;
+  if (!B0 || !r || !z || !d || !q || !lam || !P) {
+    rc = CSPH_ERR_NOMEM;
+    goto done;
+  }
+  double L = 0;
+  for (int64_t p = 0; p < nb->pairs; p++) L += nb->r[p];
+  L = nb->pairs ? L / (double)nb->pairs : 1;
+  wsys w = {nb, X, V, B0, in, L};
+  /* Weights of the change, residuals of the constraints, block-Jacobi blocks. */
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < nb->n; i++) {
+    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) B0[p] = fabs(V[i] * m->a[p]);
+  }
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < nb->n; i++) {
+    if (!in[i]) continue;
+    double t[9], dv[3];
+    div_tensor(nb, X, V, D, i, dv);
+    double si = scale ? scale[i] : 1;
+    for (int k = 0; k < 3; k++) t[k] = si * dv[k] / L; /* in the units of the scaled moments */
+    for (int k = 0; k < 6; k++) t[3 + k] = si * D[6 * i + k] / (L * L);
+    double *blk = P + 81 * (size_t)i;
+    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
+      csph_index j = nb->j[p];
+      double y[3], g[9];
+      for (int k = 0; k < 3; k++) y[k] = X[3 * j + k] - X[3 * i + k];
+      moments9(y, L, g);
+      for (int k = 0; k < 9; k++) {
+        t[k] -= m->a[p] * g[k];
+        for (int l = 0; l < 9; l++) blk[9 * k + l] += B0[p] * g[k] * g[l] / (V[i] * V[i]);
+      }
+    }
+    for (int k = 0; k < 9; k++) r[9 * i + k] = t[k];
+    if (!invert9(blk)) {
+      in[i] = 0; /* degenerate: left uncorrected */
+      for (int k = 0; k < 9; k++) r[9 * i + k] = 0;
+    }
+  }
+  double r0 = sqrt(dot(r, r, n9)), rr = 0;
+  int it = 0;
+  if (r0 > 0) {
+#define PRECOND(src, dst)                                                                          \
+  _Pragma("omp parallel for schedule(static)") for (csph_index i = 0; i < nb->n; i++) {            \
+    for (int k = 0; k < 9; k++) {                                                                  \
+      double acc = 0;                                                                              \
+      if (in[i])                                                                                   \
+        for (int l = 0; l < 9; l++) acc += P[81 * (size_t)i + 9 * k + l] * (src)[9 * i + l];       \
+      (dst)[9 * i + k] = acc;                                                                      \
+    }                                                                                              \
+  }
+    PRECOND(r, z);
+    memcpy(d, z, sizeof *d * n9);
+    rr = dot(r, z, n9);
+    for (it = 0; it < 5000; it++) {
+      apply_K(&w, d, q);
+      double alpha = rr / dot(d, q, n9);
+      for (size_t k = 0; k < n9; k++) {
+        lam[k] += alpha * d[k];
+        r[k] -= alpha * q[k];
+      }
+      if (sqrt(dot(r, r, n9)) < 1e-10 * r0) break;
+      PRECOND(r, z);
+      double rr_new = dot(r, z, n9);
+      for (size_t k = 0; k < n9; k++) d[k] = z[k] + rr_new / rr * d[k];
+      rr = rr_new;
+    }
+#undef PRECOND
+  }
+  m->cg_iterations = it;
+  m->cg_residual = r0 > 0 ? sqrt(dot(r, r, n9)) / r0 : 0;
+  /* delta_ij = w_ij s_ij; a_ij += delta_ij / V_i. */
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < nb->n; i++)
+    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++)
+      m->a[p] += B0[p] * pair_s(&w, i, p, lam) / V[i];
+done:
+  free(B0), free(r), free(z), free(d), free(q), free(lam), free(P);
+  return rc;
+}
+
 int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, const double *X,
                 const double *V, const double *fibre, const double *scale, int arithmetic,
                 double d_f, double ar, csph_index *bad) {
@@ -130,26 +361,31 @@ int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, co
   m->col = nb->j;
   m->a = malloc(sizeof *m->a * (size_t)(nb->pairs ? nb->pairs : 1));
   double *A = malloc(sizeof *A * 6 * (size_t)(nb->n ? nb->n : 1));
-  if (m->a == NULL || A == NULL) {
-    free(A);
+  double *D = malloc(sizeof *D * 6 * (size_t)(nb->n ? nb->n : 1));
+  unsigned char *in = calloc((size_t)(nb->n ? nb->n : 1), 1);
+  if (m->a == NULL || A == NULL || D == NULL || in == NULL) {
+    free(A), free(D), free(in);
     return CSPH_ERR_NOMEM;
   }
   csph_index first_bad = nb->n, corrected = 0;
 #pragma omp parallel for schedule(static) reduction(min : first_bad) reduction(+ : corrected)
   for (csph_index i = 0; i < nb->n; i++) {
     if (nb->offset[i + 1] == nb->offset[i] && i < first_bad) first_bad = i;
-    double D[6];
-    d_tensor(fibre ? fibre + 3 * i : NULL, d_f, ar, D);
-    if (correct)
-      corrected += corrected_tensor(op, nb, X, V, i, D, A + 6 * i);
-    else
-      memcpy(A + 6 * i, D, sizeof D);
+    d_tensor(fibre ? fibre + 3 * i : NULL, d_f, ar, D + 6 * i);
+    if (correct >= MS_CORRECT_TENSOR) {
+      in[i] = (unsigned char)corrected_tensor(op, nb, X, V, i, D + 6 * i, A + 6 * i);
+      corrected += in[i];
+    } else {
+      memcpy(A + 6 * i, D + 6 * i, 6 * sizeof(double));
+    }
   }
-  double gersh = 0;
-  int64_t negative = 0;
-#pragma omp parallel for schedule(static) reduction(max : gersh) reduction(+ : negative)
+  if (first_bad < nb->n) {
+    free(A), free(D), free(in);
+    *bad = first_bad;
+    return CSPH_ERR_INPUT;
+  }
+#pragma omp parallel for schedule(static)
   for (csph_index i = 0; i < nb->n; i++) {
-    double row_abs = 0;
     for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
       csph_index j = nb->j[p];
       double r = nb->r[p], e[3], Aij[6], alpha, beta;
@@ -157,21 +393,40 @@ int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, co
       for (int q = 0; q < 6; q++) Aij[q] = 0.5 * (A[6 * i + q] + A[6 * j + q]);
       radial(op, nb, p, &alpha, &beta);
       double s = scale ? pair_scale(scale[i], scale[j], arithmetic) : 1.0;
-      double a = s * V[j] * (alpha * quad(Aij, e) + beta * (Aij[0] + Aij[1] + Aij[2]));
-      m->a[p] = a;
-      row_abs += fabs(a);
-      if (a < 0) negative++;
+      m->a[p] = s * V[j] * (alpha * quad(Aij, e) + beta * (Aij[0] + Aij[1] + Aij[2]));
+    }
+  }
+  int rc = CSPH_OK;
+  m->cg_iterations = 0;
+  m->cg_residual = 0;
+  m->constrained = 0;
+  if (correct == MS_CORRECT_WEIGHTS) {
+#pragma omp parallel for schedule(static)
+    for (csph_index i = 0; i < nb->n; i++) {
+      int iface = 0;
+      for (int64_t p = nb->offset[i]; scale && p < nb->offset[i + 1]; p++)
+        iface |= scale[nb->j[p]] != scale[i];
+      in[i] = (unsigned char)(!iface && complete(nb, X, V, i));
+    }
+    for (csph_index i = 0; i < nb->n; i++) m->constrained += in[i];
+    rc = correct_weights(m, nb, X, V, D, scale, in);
+  }
+  free(A), free(D), free(in);
+  if (rc != CSPH_OK) return rc;
+  double gersh = 0;
+  int64_t negative = 0;
+#pragma omp parallel for schedule(static) reduction(max : gersh) reduction(+ : negative)
+  for (csph_index i = 0; i < nb->n; i++) {
+    double row_abs = 0;
+    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
+      row_abs += fabs(m->a[p]);
+      if (m->a[p] < 0) negative++;
     }
     if (row_abs > gersh) gersh = row_abs;
   }
-  free(A);
   m->gersh = gersh;
   m->negative = negative;
   m->corrected = corrected;
-  if (first_bad < nb->n) {
-    *bad = first_bad;
-    return CSPH_ERR_INPUT;
-  }
   return CSPH_OK;
 }
 
