@@ -325,7 +325,7 @@ def main():
         m_rows = study_methods(R, meth_div, dyn, os.path.join(figdir, "methods_error_vs_time.png"))
         mech = (p1_runs, p1_rows, p1_conv, p2_rows, p2_conv, p3_rows, p3_conv, m_rows, dyn)
     if a.only in (None, "ep"):
-        ep = verify_ep.study(R, build, a.threads, a.quick, figdir, plt, table)
+        ep = verify_ep.study(R, build, a.threads, a.quick, figdir, plt, table, order_of_three)
     minutes = (datetime.datetime.now() - started).total_seconds() / 60
     report = header(a, minutes)
     if mech:

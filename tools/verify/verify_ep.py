@@ -136,7 +136,9 @@ def fit_order(h, e):
     return float(np.polyfit(np.log(h[m]), np.log(e[m]), 1)[0])
 
 
-def study(R, build, threads, quick, figdir, plt, table):
+def study(R, build, threads, quick, figdir, plt, table, order_of_three):
+    """The EP part of the report, as Markdown; R runs scenes, plt, table and order_of_three
+    are verify.py's."""
     G = Grid(build, threads, R.scratch)
     end = "70ms"
     if quick:
@@ -202,11 +204,13 @@ def study(R, build, threads, quick, figdir, plt, table):
 
     # the Hessian operator at two spacings
     hs_runs = []
-    for dx in hs_dx:
-        s = R.run(SLAB, corner_sets(dx, 3.0, end) + ["ep.operator=hessian"], keep=True)
-        X, t = read_map(s["out"])
-        R.drop(s)
-        hs_runs.append((dx, 3.0, s, X, t))
+    for kern in ["mueller_viscosity", "wendland_c2"]:
+        for dx in hs_dx:
+            s = R.run(SLAB, corner_sets(dx, 3.0, end) + ["ep.operator=hessian", "sph.kernel=" + kern],
+                      keep=True)
+            X, t = read_map(s["out"])
+            R.drop(s)
+            hs_runs.append((dx, 3.0, s, X, t))
 
     # random clouds (Shepard volumes), the same support ratio
     rnd_runs = []
@@ -240,8 +244,9 @@ def study(R, build, threads, quick, figdir, plt, table):
     def fmt(r):
         return ["%.3g" % (r["dx"] * 1e3), "%.3g" % (r["ratio"] * r["dx"] * 1e3),
                 r["s"]["particles"], r["s"]["steps"], "%.1f" % r["s"]["wall_seconds"],
-                "%.3f" % (1e3 * r["p8"]), "%.3f" % (1e3 * r["l2"]), "%.3f" % (1e3 * r["mx"]),
-                "-" if np.isnan(r["diag"]) else "%.3f" % (1e3 * r["diag"]), r["never"],
+                "never" if r["p8"] < 0 else "%.3f" % (1e3 * r["p8"]), "%.3f" % (1e3 * r["l2"]),
+                "%.3f" % (1e3 * r["mx"]),
+                "-" if np.isnan(r["diag"]) or r["p8"] < 0 else "%.3f" % (1e3 * r["diag"]), r["never"],
                 "`%s`" % r["s"]["command"]]
 
     head = ["spacing (mm)", "support (mm)", "particles", "steps", "wall (s)", "p8 (ms)",
@@ -366,9 +371,11 @@ def study(R, build, threads, quick, figdir, plt, table):
              "compare the diagonal from (0, 0, 0) to p8 (41 points) with the finest grid.\n")
     L.append(table(["spacing (mm)", "nodes", "steps", "wall (s)", "p8 (ms)", "diagonal L2 (ms)",
                     "diagonal max (ms)", "command"], g_rows) + "\n")
-    go = fit_order([h[0] for _, h, _ in grids[:-1]], [abs(p - gp8[-1]) for p in gp8[:-1]])
-    L.append("Observed order of the grid's p8 against its finest value: %s.\n" %
-             ("%.2f" % go if go is not None else "not available"))
+    if len(gp8) >= 3:
+        go = order_of_three([h[0] for _, h, _ in grids[:3]], gp8[:3])
+        L.append("Observed order of the grid's p8 over its three coarsest spacings: %s; the two "
+                 "finest differ by %.3f ms.\n" % ("%.2f" % go if go is not None else "not monotone",
+                                                  abs(gp8[-1] - gp8[-2])))
     L.append("## SPH against the finest grid (%.3g mm)\n" % (href[0] * 1e3))
     L.append("L2 and max: every particle's activation time against the reference interpolated "
              "(trilinearly) at its position; diagonal: along the diagonal as above. The support "
@@ -382,7 +389,9 @@ def study(R, build, threads, quick, figdir, plt, table):
              " and ".join("%.3g mm" % (d * 1e3) for d in ks_dx))
     L.append(table(head, [fmt(r) for r in ks]) + "\n")
     L.append("## The Hessian operator\n")
-    L.append("`ep.operator=hessian` (the thesis' form) on the same lattices, support 3 spacings.\n")
+    L.append("`ep.operator=hessian` (the thesis' form) on the same lattices, support 3 spacings, "
+             "with the Mueller viscosity kernel (the thesis' choice: its Laplacian is positive) "
+             "and with Wendland C2, whose second derivative changes sign.\n")
     L.append(table(head, [fmt(r) for r in hs]) + "\n")
     L.append("## Random clouds\n")
     L.append("The same runs on uniform random clouds (`geometry.fill=random`, Shepard volumes, "
