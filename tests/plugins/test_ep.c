@@ -10,15 +10,16 @@
 #include "session/session.h"
 #include "testutil.h"
 
-/* Error of the operator on v = X.H X / 2 + g.X against D : H (constant fibres f) on a box at
-   spacing dx, support radius R, over the particles further than 2R from the faces (whose
-   neighbours all have complete neighbourhoods); returns max |err| / (|D| |H|). */
-static double quadratic_error(const char *fill, double dx, double R, const char *kernel,
-                              const char *op, const double fib[3], const char *extra, double *l2) {
+/* Error of the operator on v = X.H X / 2 + g.X against D : H (constant fibres f) on a cube of
+   `cells` spacings dx, support radius R, over the particles further than `margin` R from the
+   faces; returns max |err| / (|D| |H|). */
+static double quadratic_error_in(const char *fill, double dx, int cells, double margin, double R,
+                                 const char *kernel, const char *op, const double fib[3],
+                                 const char *extra, double *l2) {
   double fn = sqrt(fib[0] * fib[0] + fib[1] * fib[1] + fib[2] * fib[2]);
   const double f[3] = {fib[0] / fn, fib[1] / fn, fib[2] / fn};
   const double hd[3] = {2e6, -1e6, 3e6}, ho[3] = {0.5e6, 1e6, -0.7e6}; /* 1/m^2 */
-  const double d_f = 1e-4, ar = 0.16, edge = 4e-3;
+  const double d_f = 1e-4, ar = 0.16, edge = cells * dx;
   char yaml[2048];
   snprintf(yaml, sizeof yaml,
            "geometry: {plugin: geometry/box, size: [%g, %g, %g], spacing: %g, fill: %s, seed: 3}\n"
@@ -49,7 +50,8 @@ static double quadratic_error(const char *fill, double dx, double R, const char 
   for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
     const double *x = X + 3 * i;
     int inside = 1;
-    for (int a = 0; a < 3; a++) inside &= x[a] > 2 * R * 1.0001 && x[a] < edge - 2 * R * 1.0001;
+    for (int a = 0; a < 3; a++)
+      inside &= x[a] > margin * R * 1.0001 && x[a] < edge - margin * R * 1.0001;
     if (!inside) continue;
     double e = fabs(L[i] - DH) / scale;
     worst = fmax(worst, e);
@@ -60,6 +62,13 @@ static double quadratic_error(const char *fill, double dx, double R, const char 
   tu_done(&r);
   if (l2) *l2 = sqrt(sum2 / n_in);
   return worst;
+}
+
+/* As above on a cube of 16 spacings, over the particles further than 2R from the faces (whose
+   neighbours all have complete neighbourhoods). */
+static double quadratic_error(const char *fill, double dx, double R, const char *kernel,
+                              const char *op, const double fib[3], const char *extra, double *l2) {
+  return quadratic_error_in(fill, dx, 16, 2, R, kernel, op, fib, extra, l2);
 }
 
 /* ---- The operator ------------------------------------------------------------------- */
@@ -89,22 +98,26 @@ START_TEST(quadratic_on_lattice) {
 END_TEST
 
 /* Fibres turning along x: D varies, div D = d_f (1 - ar) k (-sin 2kx, cos 2kx, 0). The error
-   is the kernel's smoothing of the varying D: second order in the spacing at a fixed R / dx. */
+   is the kernel's smoothing of the varying D: second order in the spacing at a fixed R / dx.
+   The box is 15 spacings around (1.5, 1.5, 1.5) mm, and the error is taken over the window
+   [1.3, 1.7]^3 mm, further than 2R from its faces at both spacings tested. */
 static double twisted_error(const char *op, double dx, double ratio) {
-  const double d_f = 1e-4, ar = 0.16, k = 2 * TU_PI / 8e-3, edge = 3e-3, R = ratio * dx;
+  const double d_f = 1e-4, ar = 0.16, k = 2 * TU_PI / 8e-3, edge = 15 * dx, R = ratio * dx;
+  const double lo = 1.5e-3 - edge / 2;
   const double g[3] = {100, -50, 30};
   const double hd[3] = {2e6, -1e6, 3e6}, ho[3] = {0.5e6, 1e6, -0.7e6};
   char yaml[2048];
   snprintf(yaml, sizeof yaml,
-           "geometry: {plugin: geometry/box, size: [%g, %g, %g], spacing: %.17g}\n"
+           "geometry: {plugin: geometry/box, origin: [%.17g, %.17g, %.17g], size: [%g, %g, %g], "
+           "spacing: %.17g}\n"
            "fibres: {plugin: test/fibre_twist, k: %.17g}\n"
            "sph: {kernel: wendland_c2, support_radius: %.17g}\n"
            "init: {plugin: test/ep_initial, gradient: [%g, %g, %g], hess_diag: [%g, %g, %g], "
            "hess_off: [%g, %g, %g]}\n"
            "ep: {plugin: ep/mitchell_schaeffer, operator: %s, d_f: %g, ar: %g}\n"
            "output: {fields: [diffusion]}\n",
-           edge, edge, edge, dx, k, R, g[0], g[1], g[2], hd[0], hd[1], hd[2], ho[0], ho[1], ho[2],
-           op, d_f, ar);
+           lo, lo, lo, edge, edge, edge, dx, k, R, g[0], g[1], g[2], hd[0], hd[1], hd[2], ho[0],
+           ho[1], ho[2], op, d_f, ar);
   tu_run r = tu_scene(yaml, NULL, 0);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   double H[3][3] = {{hd[0], ho[0], ho[2]}, {ho[0], hd[1], ho[1]}, {ho[2], ho[1], hd[2]}};
@@ -113,8 +126,9 @@ static double twisted_error(const char *op, double dx, double ratio) {
   for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
     const double *x = X + 3 * i;
     int inside = 1;
-    for (int a = 0; a < 3; a++) inside &= x[a] > 2 * R * 1.0001 && x[a] < edge - 2 * R * 1.0001;
+    for (int a = 0; a < 3; a++) inside &= x[a] > 1.3e-3 && x[a] < 1.7e-3;
     if (!inside) continue;
+    ck_assert(x[0] - lo > 2 * R && lo + edge - x[0] > 2 * R);
     double f[3] = {cos(k * x[0]), sin(k * x[0]), 0}, grad[3], exact = 0;
     for (int a = 0; a < 3; a++) {
       grad[a] = g[a];
@@ -138,9 +152,12 @@ START_TEST(quadratic_on_random_cloud) {
   const double dir[3] = {1, 2, 3};
   const char *ops[2] = {"pair", "hessian"};
   for (int o = 0; o < 2; o++) {
-    double e = quadratic_error("random", 0.25e-3, 0.75e-3, "wendland_c2", ops[o], dir,
-                               ", correction: weights", NULL);
-    double et = quadratic_error("random", 0.25e-3, 0.75e-3, "wendland_c2", ops[o], dir, NULL, NULL);
+    /* The weights are exact at every particle with a complete neighbourhood: further than R
+       from the faces is enough. */
+    double e = quadratic_error_in("random", 0.25e-3, 12, 1, 0.75e-3, "wendland_c2", ops[o], dir,
+                                  ", correction: weights", NULL);
+    double et = quadratic_error_in("random", 0.25e-3, 12, 1, 0.75e-3, "wendland_c2", ops[o], dir,
+                                   NULL, NULL);
     fprintf(stderr, "%s random: weights %.3e, tensor %.3e\n", ops[o], e, et);
     ck_assert_msg(e < 1e-6, "%s, weights: relative error %g", ops[o], e);
     ck_assert_msg(et > 0.1, "%s, tensor: relative error %g", ops[o], et);
@@ -349,15 +366,16 @@ START_TEST(stiff_tau_in) {
 }
 END_TEST
 
-/* ar = 0.01: the transverse diffusivity is 1% of the fibre one. The run stays bounded and
-   the planar wave along the fibres is unaffected; across them it is 10x slower. */
+/* ar = 0.01: the transverse diffusivity is 1% of the fibre one (a quarter of the weights
+   become negative). The run stays bounded and the planar wave along the fibres crosses the
+   bar. */
 START_TEST(tiny_anisotropy_ratio) {
   char yaml[2048];
   snprintf(yaml, sizeof yaml,
            "%stime: {end: 15 ms}\n"
            "ep:\n  plugin: ep/mitchell_schaeffer\n  ar: 0.01\n"
            "  stimuli: [{shape: set, set: x0}]\n",
-           bar);
+           coarse_bar);
   tu_run r = tu_scene(yaml, NULL, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   double lo, hi, far = far_activation(&r, &lo, &hi);
@@ -411,8 +429,8 @@ END_TEST
 START_TEST(zero_conductivity_region) {
   const char *sheet =
       "time: {end: 40 ms}\n"
-      "geometry: {plugin: geometry/box, size: [6 mm, 6 mm, 0.4 mm], spacing: 0.1 mm}\n"
-      "sph: {kernel: wendland_c2, support_radius: 0.3 mm}\n"
+      "geometry: {plugin: geometry/box, size: [6 mm, 6 mm, 0.4 mm], spacing: 0.2 mm}\n"
+      "sph: {kernel: wendland_c2, support_radius: 0.6 mm}\n"
       "ep:\n  plugin: ep/mitchell_schaeffer\n  ar: 1\n"
       "  stimuli: [{shape: set, set: x0}]\n"
       "%s";
@@ -429,7 +447,7 @@ START_TEST(zero_conductivity_region) {
   ck_assert_msg(t_open > 0, "no activation without the wall");
   tu_done(&r);
   snprintf(yaml, sizeof yaml, sheet,
-           "  regions: [{shape: box, min: [2.9 mm, -1 mm, -1 mm], max: [3.1 mm, 4.5 mm, 1 mm], "
+           "  regions: [{shape: box, min: [2.5 mm, -1 mm, -1 mm], max: [3.5 mm, 4.5 mm, 1 mm], "
            "scale: 0}]\n");
   r = tu_scene(yaml, NULL, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
@@ -437,7 +455,7 @@ START_TEST(zero_conductivity_region) {
   ta = tu_field(r.s, "activation_time");
   int inside = 0;
   for (csph_index i = 0; i < r.s->reg.n_owned; i++)
-    if (X[3 * i] > 2.9e-3 && X[3 * i] < 3.1e-3 && X[3 * i + 1] < 4.5e-3) {
+    if (X[3 * i] > 2.5e-3 - 1e-9 && X[3 * i] < 3.5e-3 + 1e-9 && X[3 * i + 1] < 4.5e-3) {
       inside++;
       ck_assert_msg(ta[i] == -1, "a particle of the scar activated at %g s", ta[i]);
     }

@@ -190,7 +190,7 @@ typedef struct state {
   ms_matrix m;
   zone *stim;
   int n_stim;
-  double dt_diffusion, dt_reaction, v_bound;
+  double dt_diffusion, dt_reaction;
   int64_t reactivations;
   double first_reactivation;
   double last_pulse; /* start of the latest pulse so far; -INFINITY before the first */
@@ -415,7 +415,6 @@ static int init(csph_ctx *ctx, void *st) {
       if (fabs(step) < 1e-12 * v_s) break;
     }
   }
-  s->v_bound = v_s;
   s->dt_reaction = 2.0 / ((3 * v_s * v_s - 2 * v_s) / c->tau_in + 1.0 / c->tau_out);
   api->log(ctx, CSPH_LOG_INFO,
            "operator %s, kernel %s: %lld pairs (%.1f per particle, %.1f%% negative weights, "

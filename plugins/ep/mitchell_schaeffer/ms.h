@@ -21,7 +21,9 @@
  *           term: in the continuum limit sum_j V_j (D_j - D_i)/2 : Hess W_ij (v_j - v_i)
  *           tends to div(D) . grad v.
  * In both V_i a_ij is symmetric in i, j, so sum_i V_i (L v)_i = 0 to round-off (no flux
- * leaves the body: the natural no-flux boundary of SPH).
+ * leaves the body: the natural no-flux boundary of SPH). The corrections that make them exact
+ * for quadratic fields (`correction: tensor` on lattices, `weights` on any cloud) keep that
+ * symmetry; operator.c describes them.
  *
  * Stability (the same rule as everywhere in cardiosph: a limit is either sub-stepped by the
  * plug-in or the kernel refuses a step above it, with the number):
