@@ -19,23 +19,36 @@
 
 #include "ms.h"
 
-#define ZONE_DOC_SHAPE                                                                             \
-  "set: the tag set `set`; sphere: `centre`, `radius`; box: `min`, `max`; apex: the particles "    \
-  "within `radius` of the one furthest along -`axis`."
+/* The entries that place a zone (shared by the regions and the stimuli); `set_doc` names what
+   the tag set is for. */
+#define ZONE_PARAMS(set_doc)                                                                       \
+  {"shape",                                                                                        \
+   CSPH_P_CHOICE,                                                                                  \
+   offsetof(ms_zone, shape),                                                                       \
+   "set",                                                                                          \
+   NULL,                                                                                           \
+   0,                                                                                              \
+   0,                                                                                              \
+   "set|sphere|box|apex",                                                                          \
+   "set: the tag set `set`; sphere: `centre`, `radius`; box: `min`, `max`; apex: the particles "   \
+   "within `radius` of the one furthest along -`axis`."},                                          \
+      {"set", CSPH_P_STRING, offsetof(ms_zone, set), NULL, NULL, 0, 0, NULL, set_doc},             \
+      {"centre", CSPH_P_VEC3, offsetof(ms_zone, centre), "[0, 0, 0]", "m", 0,                      \
+       0,        NULL,        "Centre of the sphere."},                                            \
+      {"radius", CSPH_P_REAL, offsetof(ms_zone, radius),                                           \
+       "0 m",    "m",         0,                                                                   \
+       INFINITY, NULL,        "Radius of the sphere (shapes sphere and apex)."},                   \
+      {"min", CSPH_P_VEC3, offsetof(ms_zone, lo), "[0, 0, 0]", "m", 0,                             \
+       0,     NULL,        "Box: lower corner."},                                                  \
+      {"max", CSPH_P_VEC3, offsetof(ms_zone, hi), "[0, 0, 0]", "m", 0,                             \
+       0,     NULL,        "Box: upper corner."},                                                  \
+  {                                                                                                \
+    "axis", CSPH_P_VEC3, offsetof(ms_zone, axis), "[0, 0, 1]", NULL, 0, 0, NULL,                   \
+        "Apex: the long axis, pointing from the apex to the base."                                 \
+  }
 
 static const csph_param region_params[] = {
-    {"shape", CSPH_P_CHOICE, offsetof(ms_zone, shape), "set", NULL, 0, 0, "set|sphere|box|apex",
-     ZONE_DOC_SHAPE},
-    {"set", CSPH_P_STRING, offsetof(ms_zone, set), NULL, NULL, 0, 0, NULL,
-     "Tag set of the region (shape: set)."},
-    {"centre", CSPH_P_VEC3, offsetof(ms_zone, centre), "[0, 0, 0]", "m", 0, 0, NULL,
-     "Centre of the sphere."},
-    {"radius", CSPH_P_REAL, offsetof(ms_zone, radius), "0 m", "m", 0, INFINITY, NULL,
-     "Radius of the sphere (shapes sphere and apex)."},
-    {"min", CSPH_P_VEC3, offsetof(ms_zone, lo), "[0, 0, 0]", "m", 0, 0, NULL, "Box: lower corner."},
-    {"max", CSPH_P_VEC3, offsetof(ms_zone, hi), "[0, 0, 0]", "m", 0, 0, NULL, "Box: upper corner."},
-    {"axis", CSPH_P_VEC3, offsetof(ms_zone, axis), "[0, 0, 1]", NULL, 0, 0, NULL,
-     "Apex: the long axis, pointing from the apex to the base."},
+    ZONE_PARAMS("Tag set of the region (shape: set)."),
     {"scale", CSPH_P_REAL, offsetof(ms_zone, scale), NULL, NULL, 0, 1e6, NULL,
      "Conductivity factor inside the region (0: a scar that conducts nothing). A later region "
      "overrides an earlier one where they overlap.",
@@ -48,18 +61,7 @@ static const csph_param region_params[] = {
 };
 
 static const csph_param stimulus_params[] = {
-    {"shape", CSPH_P_CHOICE, offsetof(ms_zone, shape), "set", NULL, 0, 0, "set|sphere|box|apex",
-     ZONE_DOC_SHAPE},
-    {"set", CSPH_P_STRING, offsetof(ms_zone, set), NULL, NULL, 0, 0, NULL,
-     "Tag set stimulated (shape: set)."},
-    {"centre", CSPH_P_VEC3, offsetof(ms_zone, centre), "[0, 0, 0]", "m", 0, 0, NULL,
-     "Centre of the sphere."},
-    {"radius", CSPH_P_REAL, offsetof(ms_zone, radius), "0 m", "m", 0, INFINITY, NULL,
-     "Radius of the sphere (shapes sphere and apex)."},
-    {"min", CSPH_P_VEC3, offsetof(ms_zone, lo), "[0, 0, 0]", "m", 0, 0, NULL, "Box: lower corner."},
-    {"max", CSPH_P_VEC3, offsetof(ms_zone, hi), "[0, 0, 0]", "m", 0, 0, NULL, "Box: upper corner."},
-    {"axis", CSPH_P_VEC3, offsetof(ms_zone, axis), "[0, 0, 1]", NULL, 0, 0, NULL,
-     "Apex: the long axis, pointing from the apex to the base."},
+    ZONE_PARAMS("Tag set stimulated (shape: set)."),
     {"amplitude", CSPH_P_REAL, offsetof(ms_zone, amplitude), "5 1/ms", "1/s", 0, INFINITY, NULL,
      "Stimulus current J_stim (dimensionless potential per time)."},
     {"duration", CSPH_P_REAL, offsetof(ms_zone, duration), "2 ms", "s", 0, INFINITY, NULL,
