@@ -98,7 +98,7 @@ install(TARGETS cardiosph cardiosph_plugin EXPORT cardiosphTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS cardiosph_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(FILES kernel/include/cardiosph/plugin.h kernel/include/cardiosph/cardiosph.h
+install(FILES kernel/include/cardiosph/plugin.h kernel/include/cardiosph/plugin_util.h kernel/include/cardiosph/cardiosph.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cardiosph)
 install(EXPORT cardiosphTargets NAMESPACE cardiosph:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cardiosph)
 include(CMakePackageConfigHelpers)

@@ -23,6 +23,7 @@ run: build
 test: test-release test-sanitize
 
 test-release: build
+	@tools/install-deps.sh --verify
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 
 test-sanitize: deps

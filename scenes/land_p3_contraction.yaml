@@ -3,7 +3,7 @@
 # pressure of 15 kPa and an active tension Ta = 60 kPa along the fibres (S = Ta f0 (x) f0),
 # both ramped together; the base fixed in all directions. Solved to its static state.
 scene: land_p3_contraction
-time: {end: 10 s}              # a bound: the solver stops at equilibrium
+time: {end: 1 s, dt: 1 s}      # one quasi-static step: the static state of the full load
 output: {fields: [X, x, J]}
 geometry: {plugin: geometry/land_ellipsoid, resolution: 1 mm}
 fibres: {plugin: geometry/fibres_land_p3}
@@ -14,14 +14,14 @@ mech:
   law: {plugin: guccione, C: 2 kPa, bf: 8, bt: 2, bfs: 4, poisson_ratio: 0.495}
   pressure: 15 kPa
   pressure_set: endo
-  ramp: 20 ms
+  ramp: 1 s                    # the load at the step's end is the full load
   tolerance: 1e-6
   viscosity_alpha: 0.1         # damps the high-frequency ringing that stalls the relaxation;
                                # it vanishes with v, so the static state is the same
-  cavity: endo
-  cavity_lid: base
-active: {plugin: mech/active_stress, tension: 60 kPa, ramp: 20 ms}
+active: {plugin: mech/active_stress, tension: 60 kPa, ramp: 1 s}
 base: {plugin: bc/fixed, set: base}
+# The cavity: volume and flow as the global fields lv.volume and lv.flow (metrics lv.volume).
+lv: {plugin: mech/cavity, wall: endo, lid: base}
 # The benchmark's long-axis lines (v = 0, apex to base) at the endocardium, midwall and
 # epicardium: metrics strains.<line>.<k>.{s, x, y, z, e_circ, e_long, e_trans}.
 strains:

@@ -96,7 +96,8 @@ set_tests_properties(out_of_tree_plugin PROPERTIES LABELS integration TIMEOUT 30
   ENVIRONMENT "OMP_WAIT_POLICY=passive")
 
 # The verification script (make verify) on tiny resolutions: that it runs and writes its
-# report. Skipped where python3-numpy or python3-matplotlib is missing.
+# report. `make test` installs python3-numpy and python3-matplotlib; a bare ctest without them
+# skips it.
 add_test(NAME verify_quick
   COMMAND /bin/sh -c "/usr/bin/python3 -c 'import numpy, matplotlib' 2>/dev/null || exit 77; \
 /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/verify/verify.py --quick --build ${CMAKE_BINARY_DIR} \

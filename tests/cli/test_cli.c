@@ -38,7 +38,7 @@ static int cli(const char *args, char **out) {
 START_TEST(version_and_usage) {
   char *out;
   ck_assert_int_eq(cli("version", &out), 0);
-  ck_assert_ptr_nonnull(strstr(out, "(plug-in ABI 1)"));
+  ck_assert_ptr_nonnull(strstr(out, "(plug-in ABI 2)"));
   free(out);
   ck_assert_int_eq(cli("", &out), 1);
   ck_assert_ptr_nonnull(strstr(out, "usage: cardiosph"));

@@ -1,5 +1,6 @@
 /*
- * An out-of-tree constitutive law, built against the installed <cardiosph/plugin.h> only:
+ * An out-of-tree constitutive law, built against the installed <cardiosph/plugin.h> and
+ * <cardiosph/plugin_util.h> (its 3x3 algebra) only:
  * compressible Mooney-Rivlin,
  *   psi = c1 (I1 - 3 - 2 ln J) + c2 (I2 - 3 - 4 ln J) + kappa/2 (J - 1)^2,
  *   P   = 2 c1 (F - F^-T) + 2 c2 (I1 F - F C - 2 F^-T) + kappa (J - 1) J F^-T.
@@ -8,6 +9,7 @@
 #include <stddef.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
 typedef struct cfg {
   double c1, c2, kappa;
@@ -21,18 +23,6 @@ static const csph_param params[] = {
     {NULL},
 };
 
-static void cofactor(const double *a, double *c) { /* det(a) a^-T */
-  c[0] = a[4] * a[8] - a[5] * a[7];
-  c[1] = a[5] * a[6] - a[3] * a[8];
-  c[2] = a[3] * a[7] - a[4] * a[6];
-  c[3] = a[2] * a[7] - a[1] * a[8];
-  c[4] = a[0] * a[8] - a[2] * a[6];
-  c[5] = a[1] * a[6] - a[0] * a[7];
-  c[6] = a[1] * a[5] - a[2] * a[4];
-  c[7] = a[2] * a[3] - a[0] * a[5];
-  c[8] = a[0] * a[4] - a[1] * a[3];
-}
-
 static int stress(const void *config, size_t n, const double *F, const double *frame, double *P,
                   double *psi, size_t *bad) {
   (void)frame;
@@ -41,7 +31,7 @@ static int stress(const void *config, size_t n, const double *F, const double *f
   for (size_t i = 0; i < n; i++) {
     const double *f = F + 9 * i;
     double cof[9], C[9], FC[9];
-    cofactor(f, cof);
+    csph_m3_cof(f, cof);
     double J = f[0] * cof[0] + f[1] * cof[1] + f[2] * cof[2];
     if (!(J > 0)) {
       *bad = i;

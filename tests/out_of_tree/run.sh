@@ -23,7 +23,8 @@ awk -v v="$total" 'BEGIN { d = v - 2.4e-8; exit !(d < 1e-20 && d > -1e-20) }' ||
 env -u CARDIOSPH_PLUGIN_PATH "$work/prefix/bin/cardiosph" run "$src/tests/out_of_tree/law_scene.yaml" \
   --plugin-dir "$work/oot/plugins" --out "$work/law" --quiet
 if ! grep -q '"plugin": "mech/law_mooney_rivlin"' "$work/law/summary.json" ||
-  ! grep -q '"stopped": "mech: static equilibrium' "$work/law/summary.json"; then
+  ! grep -q '"status": "ok"' "$work/law/summary.json" ||
+  ! awk '/"mech.residual"/ { gsub(/[,"]/, "", $2); exit !($2 + 0 < 1e-5) }' "$work/law/summary.json"; then
   echo "the out-of-tree law did not run to equilibrium:"
   cat "$work/law/summary.json"
   exit 1

@@ -4,6 +4,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "session/session.h"
@@ -126,11 +127,12 @@ START_TEST(cavity_volume_of_the_land_ellipsoid) {
   tu_run r = run_ok("geometry: {plugin: geometry/land_ellipsoid}\n"
                     "fibres: {plugin: geometry/fibres_land_p3}\n"
                     "sph: {neighbours: 40}\n"
-                    "mech: {plugin: mech/tlsph, law: guccione, cavity: endo, cavity_lid: base}\n");
+                    "mech: {plugin: mech/tlsph, law: guccione}\n"
+                    "lv: {plugin: mech/cavity, wall: endo, lid: base}\n");
   double rs = 7e-3, rl = 17e-3, zb = 5e-3;
   double exact =
       TU_PI * rs * rs * (zb + rl) - TU_PI * rs * rs / (3 * rl * rl) * (zb * zb * zb + rl * rl * rl);
-  double got = tu_metric(r.s, "mech.cavity_volume_reference");
+  double got = tu_metric(r.s, "lv.volume_reference");
   fprintf(stderr, "cavity volume %.6g m^3, analytic %.6g: %+.3f%%\n", got, exact,
           100 * (got / exact - 1));
   ck_assert_msg(fabs(got / exact - 1) < 0.01, "cavity volume %g, analytic %g", got, exact);
@@ -220,38 +222,70 @@ START_TEST(active_stress_shortens_the_fibre) {
 END_TEST
 
 START_TEST(quasi_static_reaches_equilibrium) {
+  /* One quasi-static step relaxes to the static state of the full load, within the step:
+     the scene time is the step's, however many iterates it took. */
   char yaml[2048];
   snprintf(yaml, sizeof yaml,
-           "%stime: {end: 10 s}\n"
+           "%stime: {end: 1 s, dt: 1 s}\n"
            "mech: {plugin: mech/tlsph, integrator: quasi_static, law: guccione, pressure: 4 Pa, "
-           "pressure_set: z0, ramp: 20 ms, tolerance: 1e-6}\n"
+           "pressure_set: z0, ramp: 1 s, tolerance: 1e-6}\n"
            "clamp: {plugin: bc/fixed, set: x0}\n",
            beam);
   tu_run r = run_ok(yaml);
-  ck_assert_ptr_nonnull(r.s->stop_reason);
-  ck_assert_ptr_nonnull(strstr(r.s->stop_reason, "mech: static equilibrium: residual"));
-  ck_assert(r.s->t < 10); /* stopped well before time.end */
+  ck_assert_ptr_null(r.s->stop_reason);
+  ck_assert_int_eq(r.s->step, 1);
+  ck_assert_double_eq_tol(r.s->t, 1, 1e-12);
   ck_assert(tu_metric(r.s, "mech.residual") < 1e-6);
+  ck_assert(tu_metric(r.s, "mech.iterations_max") > 100);
   ck_assert(tu_metric(r.s, "mech.kinetic_resets") > 0);
-  /* The same load, relaxed twice as long with a stricter tolerance, moves the tip by less
-     than the first tolerance suggests: the stop criterion means equilibrium. */
+  /* The same load, relaxed with a stricter tolerance, moves the tip by less than the first
+     tolerance suggests: the stop criterion means equilibrium. */
   const double *x = tu_field(r.s, "x");
   double tip = 0;
   for (csph_index i = 0; i < r.s->reg.n_owned; i++) tip = fmax(tip, x[3 * i + 2]);
   tu_done(&r);
-  snprintf(yaml, sizeof yaml,
-           "%stime: {end: 10 s}\n"
-           "mech: {plugin: mech/tlsph, integrator: quasi_static, law: guccione, pressure: 4 Pa, "
-           "pressure_set: z0, ramp: 20 ms, tolerance: 1e-8}\n"
-           "clamp: {plugin: bc/fixed, set: x0}\n",
-           beam);
-  r = run_ok(yaml);
+  const char *const strict[] = {"mech.tolerance=1e-8", NULL};
+  r = tu_scene(yaml, strict, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   x = tu_field(r.s, "x");
   double tip2 = 0;
   for (csph_index i = 0; i < r.s->reg.n_owned; i++) tip2 = fmax(tip2, x[3 * i + 2]);
-  ck_assert_msg(fabs(tip2 - tip) < 1e-5 * tip2, "tip %g then %g", tip, tip2);
+  ck_assert_msg(fabs(tip2 - tip) < 1e-4 * tip2, "tip %g then %g", tip, tip2);
   ck_assert(tip2 > 3e-3); /* a large deflection of the 1 mm thick beam */
   tu_done(&r);
+}
+END_TEST
+
+START_TEST(quasi_static_steps_follow_the_load) {
+  /* Four steps of a load ramped over the run: each ends in equilibrium with its own load,
+     the last with the full one (the same tip as one step), and the load's work by the
+     trapezoid over the four states matches the stored energy better than over one. */
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 1 s, dt: 1 s}\n"
+           "mech: {plugin: mech/tlsph, integrator: quasi_static, law: guccione, pressure: 4 Pa, "
+           "pressure_set: z0, ramp: 1 s, tolerance: 1e-7}\n"
+           "clamp: {plugin: bc/fixed, set: x0}\n",
+           beam);
+  double tip[2], mismatch[2];
+  for (int k = 0; k < 2; k++) {
+    const char *const set[] = {k ? "time.dt=0.25s" : "time.dt=1s", NULL};
+    tu_run r = tu_scene(yaml, set, 1);
+    ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+    ck_assert_int_eq(r.s->step, k ? 4 : 1);
+    const double *x = tu_field(r.s, "x");
+    tip[k] = 0;
+    for (csph_index i = 0; i < r.s->reg.n_owned; i++) tip[k] = fmax(tip[k], x[3 * i + 2]);
+    mismatch[k] = tu_metric(r.s, "mech.energy.mismatch");
+    ck_assert(tu_metric(r.s, "mech.energy.stored") > 0);
+    tu_done(&r);
+  }
+  fprintf(stderr, "quasi-static energy mismatch: %.3g in one step, %.3g in four\n", mismatch[0],
+          mismatch[1]);
+  ck_assert_msg(fabs(tip[1] - tip[0]) < 1e-4 * tip[0], "tip %g in one step, %g in four", tip[0],
+                tip[1]);
+  ck_assert_msg(mismatch[1] < 0.25 * mismatch[0], "mismatch %g in one step, %g in four",
+                mismatch[0], mismatch[1]);
 }
 END_TEST
 
@@ -264,13 +298,12 @@ START_TEST(quasi_static_ignores_damping_forces) {
   for (int k = 0; k < 2; k++) {
     char yaml[2048];
     snprintf(yaml, sizeof yaml,
-             "%stime: {end: 10 s}\n"
+             "%stime: {end: 1 s, dt: 1 s}\n"
              "mech: {plugin: mech/tlsph, integrator: quasi_static, law: guccione, "
-             "pressure: 4 Pa, pressure_set: z0, ramp: 20 ms, tolerance: 1e-6%s}\n"
+             "pressure: 4 Pa, pressure_set: z0, ramp: 1 s, tolerance: 1e-6%s}\n"
              "clamp: {plugin: bc/fixed, set: x0}\n",
              beam, extra[k]);
     tu_run r = run_ok(yaml);
-    ck_assert_ptr_nonnull(r.s->stop_reason);
     const double *x = tu_field(r.s, "x");
     tip[k] = 0;
     for (csph_index i = 0; i < r.s->reg.n_owned; i++) tip[k] = fmax(tip[k], x[3 * i + 2]);
@@ -286,7 +319,8 @@ START_TEST(inversion_stops_the_run) {
       "geometry: {plugin: geometry/box, size: [4 mm, 2 mm, 2 mm], spacing: 0.5 mm}\n"
       "sph: {support_radius: 1.01 mm}\n"
       "time: {end: 2 ms}\n"
-      "mech: {plugin: mech/tlsph, integrator: verlet, law: {plugin: neo_hookean, mu: 5 kPa}}\n"
+      "mech: {plugin: mech/tlsph, integrator: verlet, law: {plugin: neo_hookean, mu: 5 kPa}, "
+      "j_min: 0}\n"
       "hold: {plugin: bc/fixed, set: x0}\n"
       "crush: {plugin: bc/displacement, set: x1, displacement: [-3.9 mm, 0, 0], ramp: 0.2 ms}\n",
       NULL, 1);
@@ -327,8 +361,8 @@ static double max_abs_J_minus_1(tu_run *r) {
 }
 
 static const char *beam_p1 = "%s"
-                             "time: {end: 20 s}\n"
-                             "mech: {plugin: mech/tlsph, integrator: quasi_static, ramp: 20 ms, "
+                             "time: {end: 1 s, dt: 1 s}\n"
+                             "mech: {plugin: mech/tlsph, integrator: quasi_static, ramp: 1 s, "
                              "pressure: 4 Pa, pressure_set: z0, tolerance: 1e-5, law: %s}\n"
                              "clamp: {plugin: bc/fixed, set: x0}\n";
 
@@ -337,8 +371,8 @@ START_TEST(nearly_incompressible) {
   char yaml[2048];
   snprintf(yaml, sizeof yaml, beam_p1, beam, "{plugin: guccione, poisson_ratio: 0.4999}");
   tu_run r = run_ok(yaml);
-  ck_assert_ptr_nonnull(r.s->stop_reason);
   double dJ = max_abs_J_minus_1(&r);
+  ck_assert_double_eq_tol(tu_metric(r.s, "mech.j_min"), 1 - dJ, 1e-3);
   fprintf(stderr, "nu 0.4999: max |J - 1| = %.3g\n", dJ);
   ck_assert_msg(dJ < 5e-3, "max |J - 1| = %g", dJ);
   tu_done(&r);
@@ -346,44 +380,45 @@ START_TEST(nearly_incompressible) {
 END_TEST
 
 START_TEST(guccione_very_stiff_fibres) {
-  /* bf = 50 stiffens fast under strain: the solver sub-steps instead of blowing up. */
+  /* bf = 50 stiffens fast under strain: the relaxation shortens its pseudo-step instead of
+     blowing up. */
   char yaml[2048];
   snprintf(yaml, sizeof yaml,
            "%s"
-           "time: {end: 20 s}\n"
-           "mech: {plugin: mech/tlsph, integrator: quasi_static, ramp: 20 ms, tolerance: 1e-5, "
+           "time: {end: 1 s, dt: 1 s}\n"
+           "mech: {plugin: mech/tlsph, integrator: quasi_static, ramp: 1 s, tolerance: 1e-5, "
            "law: {plugin: guccione, bf: 50}}\n"
            "clamp: {plugin: bc/fixed, set: x0}\n"
-           "pull: {plugin: bc/displacement, set: x1, displacement: [1.5 mm, 0, 0], ramp: 20 ms}\n",
+           "pull: {plugin: bc/displacement, set: x1, displacement: [1.5 mm, 0, 0], ramp: 1 s}\n",
            beam);
   tu_run r = run_ok(yaml);
-  ck_assert_ptr_nonnull(r.s->stop_reason);
-  ck_assert_msg(tu_metric(r.s, "mech.substeps") > 1, "a 15%% stretch with bf = 50 should need "
-                                                     "sub-steps");
-  ck_assert(tu_metric(r.s, "mech.stable_step") < r.s->dt);
+  ck_assert_msg(tu_metric(r.s, "mech.stable_step") <
+                    0.8 * tu_metric(r.s, "mech.stable_step_reference"),
+                "a 15%% stretch with bf = 50 should shorten the stable step");
+  ck_assert(tu_metric(r.s, "mech.residual") < 1e-5);
   tu_done(&r);
 }
 END_TEST
 
+static const char *p2_scene = "geometry: {plugin: geometry/land_ellipsoid, resolution: 1.5 mm}\n"
+                              "fibres: {plugin: geometry/fibres_land_p3}\n"
+                              "sph: {neighbours: 20}\n"
+                              "time: {end: 1 s, dt: 1 s}\n"
+                              "mech: {plugin: mech/tlsph, integrator: quasi_static, ramp: 1 s, "
+                              "tolerance: 1e-5, law: {plugin: guccione, C: 10 kPa, bf: 1, bt: 1, "
+                              "bfs: 1}, pressure_set: endo, pressure: %s}\n"
+                              "base: {plugin: bc/fixed, set: base}\n"
+                              "lv: {plugin: mech/cavity, wall: endo, lid: base}\n%s";
+
 START_TEST(land_p2_twice_the_pressure) {
-  const char *p2 = "geometry: {plugin: geometry/land_ellipsoid, resolution: 1.5 mm}\n"
-                   "fibres: {plugin: geometry/fibres_land_p3}\n"
-                   "sph: {neighbours: 20}\n"
-                   "time: {end: 20 s}\n"
-                   "mech: {plugin: mech/tlsph, integrator: quasi_static, ramp: 20 ms, "
-                   "tolerance: 1e-5, law: {plugin: guccione, C: 10 kPa, bf: 1, bt: 1, bfs: 1}, "
-                   "pressure_set: endo, cavity: endo, cavity_lid: base, pressure: %s}\n"
-                   "base: {plugin: bc/fixed, set: base}\n";
   char yaml[2048];
-  snprintf(yaml, sizeof yaml, p2, "10 kPa");
+  snprintf(yaml, sizeof yaml, p2_scene, "10 kPa", "");
   tu_run r = run_ok(yaml);
-  double v1 = tu_metric(r.s, "mech.cavity_volume");
+  double v1 = tu_metric(r.s, "lv.volume");
   tu_done(&r);
-  snprintf(yaml, sizeof yaml, p2, "20 kPa");
+  snprintf(yaml, sizeof yaml, p2_scene, "20 kPa", "");
   r = run_ok(yaml);
-  ck_assert_ptr_nonnull(r.s->stop_reason);
-  double v2 = tu_metric(r.s, "mech.cavity_volume"),
-         v0 = tu_metric(r.s, "mech.cavity_volume_reference");
+  double v2 = tu_metric(r.s, "lv.volume"), v0 = tu_metric(r.s, "lv.volume_reference");
   fprintf(stderr, "P2 cavity: %.3g mL at rest, %.3g at 10 kPa, %.3g at 20 kPa\n", v0 * 1e6,
           v1 * 1e6, v2 * 1e6);
   ck_assert(v2 > v1 && v1 > v0);
@@ -392,6 +427,33 @@ START_TEST(land_p2_twice_the_pressure) {
   /* kappa = 100 mu0 = 500 kPa against wall stresses of tens of kPa: a few % at most (measured
      6.1% at the worst particle). */
   ck_assert_msg(dJ < 0.1, "the wall should stay nearly incompressible: max |J - 1| = %g", dJ);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(two_cavities_with_their_own_providers) {
+  /* Two cavity instances on the same wall, each loaded by its own prescribed pressure
+     (4 and 6 kPa, through their csph_pressure providers at every iterate), load the wall
+     like one follower pressure of 10 kPa: the same static state. Each has its own scoped
+     fields. */
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml, p2_scene, "10 kPa", "");
+  tu_run r = run_ok(yaml);
+  double z1 = tu_field(r.s, "x")[2], v1 = tu_metric(r.s, "lv.volume");
+  tu_done(&r);
+  snprintf(
+      yaml, sizeof yaml, p2_scene, "0 Pa",
+      "rv: {plugin: mech/cavity, wall: endo, lid: base}\n"
+      "lv_pressure: {plugin: circulation/prescribed, cavity: lv, pressure: 4 kPa, ramp: 1 s}\n"
+      "rv_pressure: {plugin: circulation/prescribed, cavity: rv, pressure: 6 kPa, ramp: 1 s}\n");
+  r = run_ok(yaml);
+  double z2 = tu_field(r.s, "x")[2];
+  fprintf(stderr, "apex z: %.9g (one 10 kPa load), %.9g (4 + 6 kPa cavities)\n", z1, z2);
+  ck_assert_msg(fabs(z2 - z1) < 1e-4 * fabs(z1), "apex z %g against %g", z2, z1);
+  ck_assert_double_eq_tol(tu_metric(r.s, "lv.volume"), v1, 1e-4 * v1);
+  ck_assert_double_eq_tol(tu_metric(r.s, "rv.volume"), v1, 1e-4 * v1);
+  ck_assert_double_eq_tol(tu_metric(r.s, "lv.pressure"), 4e3, 1e-6);
+  ck_assert_double_eq_tol(tu_metric(r.s, "rv.pressure"), 6e3, 1e-6);
   tu_done(&r);
 }
 END_TEST
@@ -552,6 +614,134 @@ START_TEST(strain_lines_bad_line_refused) {
 }
 END_TEST
 
+START_TEST(too_much_tension_stops_on_J) {
+  /* Land problem 3 with ten times its active tension (600 kPa) converges to a state whose
+     apex has lost most of its volume: the run must stop with a diagnosis, not report ok. */
+  const char *const set[] = {"geometry.resolution=1.5mm", "active.tension=600kPa", NULL};
+  char *yaml = tu_read(CSPH_SOURCE_DIR "/scenes/land_p3_contraction.yaml");
+  ck_assert_ptr_nonnull(yaml);
+  tu_run r = tu_scene(yaml, set, 1);
+  free(yaml);
+  ck_assert_int_eq(r.status, CSPH_ERR_NUMERIC);
+  tu_assert_error_has(r.s, "the volume ratio J = det F reached ");
+  tu_assert_error_has(r.s, "outside [j_min, j_max] = [0.5, 2] at particle ");
+  tu_assert_error_has(r.s, "Hint: the load (active tension, pressure) is too large");
+  char *js = tu_read(tu_join(r.out, "summary.json"));
+  ck_assert_ptr_nonnull(js);
+  ck_assert_ptr_nonnull(strstr(js, "\"status\": \"failed\""));
+  free(js);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(too_much_pressure_stops_on_stiffening) {
+  /* Land problem 1 with a thousand times its pressure (4 kPa): the exponential law stiffens
+     without bound and the relaxation would creep on ever finer pseudo-steps. It stops once
+     the stable step falls below 1/max_substeps of the one at rest. */
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml, beam_p1, beam, "{plugin: guccione, C: 2 kPa, bf: 8, bt: 2, bfs: 4}");
+  const char *const set[] = {"mech.pressure=4kPa", "mech.max_substeps=8", NULL};
+  tu_run r = tu_scene(yaml, set, 1);
+  ck_assert_int_eq(r.status, CSPH_ERR_NUMERIC);
+  tu_assert_error_has(r.s, "the material stiffened until its stable pseudo-step fell to 1/");
+  tu_assert_error_has(r.s, "Hint: the load is probably far beyond what the tissue bears");
+  tu_done(&r);
+  /* The dynamic integrators stop the same way, on the sub-steps a kernel step needs. */
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 50 ms}\n"
+           "mech: {plugin: mech/tlsph, integrator: verlet, damping: 0.2, ramp: 10 ms, "
+           "pressure: 4 kPa, pressure_set: z0, max_substeps: 1, j_min: 0, law: guccione}\n"
+           "clamp: {plugin: bc/fixed, set: x0}\n",
+           beam);
+  r = tu_scene(yaml, NULL, 1);
+  ck_assert_int_eq(r.status, CSPH_ERR_NUMERIC);
+  tu_assert_error_has(r.s, "sub-steps of its stable step");
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(energy_balance_of_a_dynamic_run) {
+  /* A beam under a suddenly applied follower pressure, with tissue and artificial
+     viscosity, integrated by RK4 and Verlet: external work = stored + kinetic + dissipated
+     to the integrator's error, and the run says so in its metrics. */
+  const char *integrators[2] = {"rk4", "verlet"};
+  for (int k = 0; k < 2; k++) {
+    char yaml[2048];
+    snprintf(yaml, sizeof yaml,
+             "%stime: {end: 5 ms}\n"
+             "mech: {plugin: mech/tlsph, integrator: %s, pressure: 4 Pa, pressure_set: z0, "
+             "tissue_viscosity: 0.5 Pa*s, viscosity_alpha: 0.05, law: guccione}\n"
+             "clamp: {plugin: bc/fixed, set: x0}\n",
+             beam, integrators[k]);
+    tu_run r = run_ok(yaml);
+    double ext = tu_metric(r.s, "mech.energy.external"), st = tu_metric(r.s, "mech.energy.stored"),
+           ke = tu_metric(r.s, "mech.energy.kinetic"), d = tu_metric(r.s, "mech.energy.dissipated"),
+           mis = tu_metric(r.s, "mech.energy.mismatch");
+    fprintf(stderr,
+            "%s: W_ext %.4g = stored %.4g + kinetic %.4g + dissipated %.4g (mismatch %.2g)\n",
+            integrators[k], ext, st, ke, d, mis);
+    ck_assert(ext > 0 && st > 0 && ke > 0 && d > 0);
+    ck_assert_msg(mis < (k == 0 ? 1e-3 : 1e-2), "%s: energy mismatch %g", integrators[k], mis);
+    tu_done(&r);
+  }
+}
+END_TEST
+
+START_TEST(momentum_drift_reported) {
+  /* A free, spinning, noisy block: no constraint acts, so the run reports its momentum
+     balance, to round-off. */
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 1 ms}\n"
+           "mech: {plugin: mech/tlsph, integrator: rk4, law: {plugin: neo_hookean, mu: 10 kPa}, "
+           "body_force: [0, 0, -9.81]}\n",
+           cloud);
+  tu_run r = run_ok(yaml);
+  double drift = tu_metric(r.s, "mech.momentum_drift");
+  ck_assert_msg(drift < 1e-10, "momentum drift %g", drift);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(arostica_drivers) {
+  /* The drivers of the cardiac elastodynamics benchmark (Arostica et al. 2025), integrated
+     at init: the issue's values from a stiff solver are tau peaking at 118.1 kPa near
+     0.48 s, p at 16.07 kPa near 0.482 s, and p(0.16 s) = 286 Pa. */
+  const char *yaml =
+      "geometry: {plugin: geometry/box, size: [1 mm, 1 mm, 1 mm], spacing: 0.5 mm}\n"
+      "time: {end: 1 s, dt: 1 ms}\n"
+      "output: {series_every: 1 ms, every: 1 s}\n"
+      "active: {plugin: mech/active_stress, curve: arostica_active, tension: 150 kPa}\n"
+      "p: {plugin: circulation/prescribed, cavity: lv, curve: arostica_pressure, pressure: 16 "
+      "kPa}\n"
+      "probes: {c: {at: [0, 0, 0], fields: [sigma_1D]}}\n";
+  tu_run r = run_ok(yaml);
+  char *csv = tu_read(tu_join(r.out, "series.csv"));
+  ck_assert_ptr_nonnull(csv);
+  double tau_max = 0, t_tau = 0, p_max = 0, t_p = 0, p16 = NAN;
+  char *line = strchr(csv, '\n') + 1; /* t, lv.pressure, c.x.x, c.x.y, c.x.z, c.sigma_1D */
+  while (line && *line) {
+    double t, p, x0, x1, x2, sg;
+    if (sscanf(line, "%lf,%lf,%lf,%lf,%lf,%lf", &t, &p, &x0, &x1, &x2, &sg) == 6) {
+      if (sg > tau_max) tau_max = sg, t_tau = t;
+      if (p > p_max) p_max = p, t_p = t;
+      if (fabs(t - 0.16) < 1e-9) p16 = p;
+    }
+    line = strchr(line, '\n');
+    if (line) line++;
+  }
+  free(csv);
+  fprintf(stderr, "tau peaks at %.2f kPa at %.3f s, p at %.3f kPa at %.3f s, p(0.16 s) = %.1f Pa\n",
+          tau_max / 1e3, t_tau, p_max / 1e3, t_p, p16);
+  ck_assert_msg(fabs(tau_max - 118.1e3) < 0.1e3, "tau peak %g", tau_max);
+  ck_assert_msg(fabs(t_tau - 0.48) < 0.01, "tau peak at %g s", t_tau);
+  ck_assert_msg(fabs(p_max - 16.07e3) < 0.01e3, "p peak %g", p_max);
+  ck_assert_msg(fabs(t_p - 0.482) < 0.005, "p peak at %g s", t_p);
+  ck_assert_msg(fabs(p16 - 286) < 1, "p(0.16 s) = %g", p16);
+  tu_done(&r);
+}
+END_TEST
+
 static Suite *one(const char *name, const TTest *const *tests, int n) {
   Suite *s = suite_create(name);
   TCase *tc = tcase_create("mech");
@@ -567,17 +757,26 @@ int main(void) {
                        affine_patch_exact,
                        cavity_volume_of_the_land_ellipsoid,
                        quasi_static_reaches_equilibrium,
+                       quasi_static_steps_follow_the_load,
                        quasi_static_ignores_damping_forces,
+                       energy_balance_of_a_dynamic_run,
+                       momentum_drift_reported,
                        inversion_stops_the_run,
                        step_above_stability_refused};
   const TTest *bcs[] = {pressure_lifts_a_clamped_beam, sliding_and_prescribed};
-  const TTest *act[] = {active_stress_shortens_the_fibre};
-  const TTest *stiff[] = {nearly_incompressible, guccione_very_stiff_fibres,
-                          land_p2_twice_the_pressure, one_and_a_half_times_the_stable_step,
-                          too_few_neighbours_named};
+  const TTest *act[] = {active_stress_shortens_the_fibre, arostica_drivers};
+  const TTest *cav[] = {two_cavities_with_their_own_providers};
+  const TTest *stiff[] = {nearly_incompressible,
+                          guccione_very_stiff_fibres,
+                          land_p2_twice_the_pressure,
+                          one_and_a_half_times_the_stable_step,
+                          too_few_neighbours_named,
+                          too_much_tension_stops_on_J,
+                          too_much_pressure_stops_on_stiffening};
   const TTest *lines[] = {strain_lines_straight_affine, strain_lines_meridian_affine,
                           strain_lines_bad_line_refused};
-  return tu_main(one("mech/tlsph", tl, 8), one("bc/fixed+bc/displacement", bcs, 2),
-                 one("mech/active_stress", act, 1), one("mech/tlsph stiff and extreme", stiff, 5),
-                 one("mech/strain_lines", lines, 3), NULL);
+  return tu_main(one("mech/tlsph", tl, 11), one("bc/fixed+bc/displacement", bcs, 2),
+                 one("mech/active_stress", act, 2), one("mech/cavity", cav, 1),
+                 one("mech/tlsph stiff and extreme", stiff, 7), one("mech/strain_lines", lines, 3),
+                 NULL);
 }

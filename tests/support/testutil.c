@@ -35,6 +35,12 @@ const char *tu_write(const char *name, const char *text) {
   return p;
 }
 
+const char *tu_join(const char *folder, const char *name) {
+  static char buf[4096];
+  snprintf(buf, sizeof buf, "%s/%s", folder, name);
+  return buf;
+}
+
 char *tu_read(const char *path) {
   FILE *f = fopen(path, "rb");
   if (f == NULL) return NULL;

@@ -16,6 +16,8 @@ const char *tu_tmpdir(void);
 const char *tu_write(const char *name, const char *text);
 /* Reads a whole file (malloc'ed, NUL-terminated), or NULL. */
 char *tu_read(const char *path);
+/* dir/name in a static buffer (valid until the next call). */
+const char *tu_join(const char *folder, const char *name);
 
 typedef struct tu_run {
   csph_session *s;

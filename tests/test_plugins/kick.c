@@ -59,8 +59,10 @@ static int init(csph_ctx *ctx, void *st) {
   return CSPH_OK;
 }
 
-static int constrain(void *st, double t, double *x, double *v, double *a) {
-  (void)t;
+static int constrain(csph_ctx *ctx, void *st, const csph_mech_stage *stage, double *x, double *v,
+                     double *a) {
+  (void)ctx;
+  (void)stage;
   (void)a;
   state *s = st;
   if (s->done || x == NULL || v == NULL) return CSPH_OK;
@@ -106,7 +108,7 @@ static int finalize(csph_ctx *ctx, void *st) {
 
 static void destroy(void *st) { free(st); }
 
-static const csph_bc_fn fn = {NULL, constrain};
+static const csph_bc_fn fn = {NULL, constrain, NULL};
 
 static const csph_plugin desc = {
     .abi_version = CSPH_ABI_VERSION,

@@ -174,7 +174,7 @@ def study_p1(R, divisions, plot_path):
     rows = []
     for (d, s), zi in zip(runs, z):
         err = abs(zi - P1_REFERENCE_MM) / P1_REFERENCE_MM
-        rows.append((d, s["particles"], s["steps"], "%.1f" % s["wall_seconds"], "%.4f" % zi,
+        rows.append((d, s["particles"], steps_of(s), "%.1f" % s["wall_seconds"], "%.4f" % zi,
                      "%.2f" % (100 * err), "`%s`" % s["command"]))
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     wall = [s["wall_seconds"] for _, s in runs]
@@ -217,11 +217,11 @@ def study_ellipsoid(R, scene, layers, plot_path, title):
     q = {
         "endo apex z (mm)": [z_of(s, "endo_apex") for _, s in runs],
         "epi apex z (mm)": [z_of(s, "epi_apex") for _, s in runs],
-        "cavity volume (mL)": [s["metrics"]["mech.cavity_volume"] * 1e6 for _, s in runs],
+        "cavity volume (mL)": [s["metrics"]["lv.volume"] * 1e6 for _, s in runs],
     }
     rows = []
     for k, (res, s) in enumerate(runs):
-        rows.append(["%.3g" % res, s["particles"], s["steps"], "%.1f" % s["wall_seconds"]] +
+        rows.append(["%.3g" % res, s["particles"], steps_of(s), "%.1f" % s["wall_seconds"]] +
                     ["%.4f" % q[name][k] for name in q] + ["`%s`" % s["command"]])
     fig, ax = plt.subplots(figsize=(6, 4.5))
     wall = [s["wall_seconds"] for _, s in runs]
@@ -242,6 +242,11 @@ def study_ellipsoid(R, scene, layers, plot_path, title):
 
 # ---- kernel and integrator --------------------------------------------------------------
 
+def steps_of(s):
+    """Integrator steps: a quasi-static run's relaxation iterates, else the kernel's steps."""
+    return s["metrics"].get("mech.iterations_max", s["steps"])
+
+
 def study_methods(R, divisions, dynamic_end, plot_path):
     """P1 with each kernel (quasi-static) and each integrator (Wendland C2)."""
     cases = []
@@ -250,7 +255,8 @@ def study_methods(R, divisions, dynamic_end, plot_path):
             cases.append(("kernel " + kern, d, ["sph.kernel=" + kern, "geometry.divisions=%d" % d]))
     for integ in ["verlet", "rk4"]:
         for d in divisions:
-            dyn = ["mech.damping=%.4g" % (dynamic_end[1] / d), "time.end=%s" % dynamic_end[0]]
+            dyn = ["mech.damping=%.4g" % (dynamic_end[1] / d), "time.end=%s" % dynamic_end[0],
+                   "time.dt=0", "mech.ramp=20ms"]
             cases.append(("integrator " + integ, d,
                           ["mech.integrator=" + integ, "geometry.divisions=%d" % d] + dyn))
     rows, series = [], {}
@@ -258,7 +264,7 @@ def study_methods(R, divisions, dynamic_end, plot_path):
         s = R.run(P1, sets)
         z = p1_tip(s)
         err = abs(z - P1_REFERENCE_MM) / P1_REFERENCE_MM
-        rows.append((label, d, s["particles"], s["steps"], "%.1f" % s["wall_seconds"],
+        rows.append((label, d, s["particles"], steps_of(s), "%.1f" % s["wall_seconds"],
                      "%.4f" % z, "%.2f" % (100 * err), "`%s`" % s["command"]))
         series.setdefault(label, []).append((s["wall_seconds"], err))
     fig, ax = plt.subplots(figsize=(6, 4.5))

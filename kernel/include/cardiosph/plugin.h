@@ -25,7 +25,7 @@
 extern "C" {
 #endif
 
-#define CSPH_ABI_VERSION 1u
+#define CSPH_ABI_VERSION 2u
 
 /* Local particle index: owned particles come first, then ghost copies (later, MPI). */
 typedef int32_t csph_index;
@@ -126,6 +126,9 @@ typedef struct csph_list {
 /* A sub-plug-in chosen by a parameter (e.g. `law: guccione` loads mech/law_guccione). */
 typedef struct csph_sub csph_sub;
 
+/* An instance's handle to the kernel, handed to every hook (defined at the end). */
+typedef struct csph_ctx csph_ctx;
+
 /* ------------------------------------------------------------------------------------ */
 /* Fields: named typed arrays in the kernel's registry. Components of one particle are   */
 /* contiguous (vec3: 3 doubles; mat3: 9 doubles, row-major). Pointers are stable from    */
@@ -153,6 +156,11 @@ enum {
   CSPH_FF_OPTIONAL = 1u << 0
 };
 
+/* A field's name may hold templates that the kernel expands per instance: `{instance}` is
+   the instance's scene name, `{key}` the value of its string parameter `key`. A cavity `lv`
+   provides `{instance}.volume`, that is `lv.volume`; a pressure curve with `cavity: lv`
+   provides `{cavity}.pressure`. An optional field whose parameter is absent is not
+   declared. api->field takes the template or the expanded name. */
 typedef struct csph_field_spec {
   const char *name;
   csph_elem elem;
@@ -278,20 +286,56 @@ typedef struct csph_law_fn {
                  double *mu);
 } csph_law_fn;
 
-/* Typed interface of a boundary condition (kind CSPH_KIND_BC), iface "csph_bc". A BC is a
-   scene instance; the mechanics plug-in finds it with api->instances and calls it at every
-   integrator stage. A BC keeps its own ctx (from create) to report errors. */
+/* The state of one integrator stage, handed by a mechanics plug-in to the boundary
+   conditions and cavities it applies. Arrays have 3 (x, v) or 9 (F) doubles per particle,
+   indexed by local index; F and J are NULL in `constrain` (the stage's x is not final yet). */
+typedef struct csph_mech_stage {
+  const char *mech; /* the mechanics instance's name in the scene */
+  double t;         /* the stage's time (s) */
+  double dt;        /* the kernel step in progress (s); 0 outside a step (init) */
+  csph_index n;     /* particles the mechanics advances (owned) */
+  const double *X;  /* reference positions (m) */
+  const double *x;  /* the stage's positions (m) */
+  const double *v;  /* the stage's velocities (m/s) */
+  const double *F;  /* deformation gradients, row-major; NULL in constrain */
+  int quasi_static; /* 1: x is an iterate of a static solve at the fixed time t, v is a
+                       pseudo-velocity, and dt the scene step the solve spans */
+} csph_mech_stage;
+
+/* Typed interface of a boundary condition or load (kind CSPH_KIND_BC, or a cavity), iface
+   "csph_bc". It is a scene instance; the mechanics finds it with api->instances and calls it
+   at every integrator stage (every RK4 stage, every relaxation iterate). `ctx` is the BC's
+   own context, for errors and its own fields. Any hook may be NULL. */
 #define CSPH_BC_IFACE "csph_bc"
-#define CSPH_BC_IFACE_VERSION 1u
+#define CSPH_BC_IFACE_VERSION 2u
 
 typedef struct csph_bc_fn {
-  /* Adds external forces (N, 3 per particle) at time t, for the stage's positions x and
-     velocities v. May be NULL. */
-  int (*forces)(void *state, double t, const double *x, const double *v, double *f);
-  /* Imposes the constraints on the stage's state at time t: sets x and v of the particles it
-     holds, and zeroes their accelerations a (a may be NULL). May be NULL. */
-  int (*constrain)(void *state, double t, double *x, double *v, double *a);
+  /* Adds its external forces (N, 3 per particle) for the stage into f. */
+  int (*forces)(csph_ctx *ctx, void *state, const csph_mech_stage *st, double *f);
+  /* Imposes its constraints on the stage's state: sets x and v of the particles it holds,
+     and zeroes their accelerations a along the held directions (a may be NULL; x and v are
+     the stage's arrays, writable here). */
+  int (*constrain)(csph_ctx *ctx, void *state, const csph_mech_stage *st, double *x, double *v,
+                   double *a);
+  /* After each completed kernel step, with the final state: publish fields and metrics
+     that must belong to that state. */
+  int (*commit)(csph_ctx *ctx, void *state, const csph_mech_stage *st);
 } csph_bc_fn;
+
+/* Typed interface of a cavity-pressure provider (a circulation model, a prescribed curve),
+   iface "csph_pressure". The provider of `<cavity>.pressure` implements it; the cavity asks
+   it at every integrator stage for the pressure at the stage's time, volume and flow, with
+   the derivatives a stiff coupling needs (isovolumic phases: dp/dV or dp/dQ large). */
+#define CSPH_PRESSURE_IFACE "csph_pressure"
+#define CSPH_PRESSURE_IFACE_VERSION 1u
+
+typedef struct csph_pressure_fn {
+  /* p (Pa) on cavity `cavity` (its instance name) at time t, for volume V (m^3) and flow
+     Q = dV/dt (m^3/s); dpdV (Pa/m^3) and dpdQ (Pa s/m^3) may be NULL. It must not change
+     the provider's state: the provider advances in its own step hook. */
+  int (*pressure)(csph_ctx *ctx, void *state, const char *cavity, double t, double V, double Q,
+                  double *p, double *dpdV, double *dpdQ);
+} csph_pressure_fn;
 
 /* ------------------------------------------------------------------------------------ */
 /* The descriptor.                                                                       */
@@ -313,8 +357,6 @@ enum {
   /* The plug-in sub-steps internally: its stable_dt is advice, never a refusal. */
   CSPH_PLUGIN_SUBSTEPS = 1u << 0
 };
-
-typedef struct csph_ctx csph_ctx;
 
 typedef struct csph_plugin {
   uint32_t abi_version; /* CSPH_ABI_VERSION: must stay the first member */
@@ -367,9 +409,13 @@ typedef struct csph_sub_view {
 typedef struct csph_instance_view {
   const char *name;   /* the instance's name in the scene */
   const char *plugin; /* its plug-in */
-  const void *iface;  /* its typed table, version checked */
+  const void *iface;  /* its typed table, version checked; NULL from `provider` when the
+                         instance does not implement the interface asked for */
   void *state;        /* its state after create */
+  csph_ctx *ctx;      /* its context, to hand to its interface's functions */
 } csph_instance_view;
+
+enum { CSPH_SUM = 1, CSPH_MIN = 2, CSPH_MAX = 3 };
 
 typedef struct csph_api {
   uint32_t abi_version;
@@ -424,6 +470,23 @@ typedef struct csph_api {
      steady state): outputs, finalize and summary as at time.end. `reason` goes into
      summary.json. Call it from step. */
   int (*stop)(csph_ctx *ctx, const char *reason);
+
+  /* Combines, in place, n partial values computed over this process's owned particles
+     into their totals over all processes (CSPH_SUM, CSPH_MIN or CSPH_MAX). Every sum over
+     particles that a plug-in reports or acts on (volumes, energies, residuals) goes
+     through it, so that a domain decomposition changes nothing in the plug-ins. In a
+     single-process run the partial values are the totals. */
+  int (*reduce)(csph_ctx *ctx, int op, double *values, int n);
+
+  /* The instance providing `field` (which the caller must declare), and its typed table
+     when it implements `iface` at `version` (out->iface NULL when it implements another
+     interface or none). out->name is NULL when the field has no provider. Call it from
+     init or later. */
+  int (*provider)(csph_ctx *ctx, const char *field, const char *iface, uint32_t version,
+                  csph_instance_view *out);
+
+  /* The calling instance itself: its scene name, plug-in, state (NULL in create) and ctx. */
+  int (*self)(csph_ctx *ctx, csph_instance_view *out);
 } csph_api;
 
 /* Handed to every hook. The kernel's private part follows `api`; never copy a ctx. */

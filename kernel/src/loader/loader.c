@@ -116,12 +116,38 @@ int csk_loader_is_path(const char *ref) {
          (n > 3 && strcmp(ref + n - 3, ".so") == 0);
 }
 
-static int check_fields(const csph_field_spec *t, const char *what, const char *file, csk_err *e) {
+/* A field name with its templates ({instance}, {key} of a string parameter) replaced by a
+   letter must be a valid name. */
+static int valid_field_name(const char *name, const csph_param *params) {
+  char buf[256];
+  size_t n = 0;
+  for (const char *p = name; *p && n + 2 < sizeof buf; p++) {
+    if (*p != '{') {
+      buf[n++] = *p;
+      continue;
+    }
+    const char *close = strchr(p, '}');
+    if (close == NULL || close == p + 1) return 0;
+    size_t klen = (size_t)(close - p - 1);
+    int known = klen == 8 && strncmp(p + 1, "instance", 8) == 0;
+    for (const csph_param *q = params; !known && q && q->name; q++)
+      known =
+          q->type == CSPH_P_STRING && strlen(q->name) == klen && strncmp(q->name, p + 1, klen) == 0;
+    if (!known) return 0;
+    buf[n++] = 'k';
+    p = close;
+  }
+  buf[n] = '\0';
+  return n > 0 && csk_valid_name(buf);
+}
+
+static int check_fields(const csph_field_spec *t, const csph_param *params, const char *what,
+                        const char *file, csk_err *e) {
   for (const csph_field_spec *f = t; f && f->name; f++) {
-    if (!csk_valid_name(f->name))
+    if (!valid_field_name(f->name, params))
       return csk_err_set(e, CSPH_ERR_ABI,
                          "plug-in file '%s': %s field name '%s' must use letters, digits, '_', "
-                         "'-' or '.'",
+                         "'-' or '.', and templates {instance} or {key} of a string parameter",
                          file, what, f->name);
     if (f->elem < CSPH_SCALAR || f->elem > CSPH_FLAG8)
       return csk_err_set(e, CSPH_ERR_ABI,
@@ -166,8 +192,8 @@ int csk_loader_check_desc(const csph_plugin *d, const char *file, csk_err *e) {
   if ((d->iface == NULL) != (d->iface_name == NULL))
     return csk_err_set(e, CSPH_ERR_ABI,
                        "plug-in %s (%s): iface and iface_name must be set together", d->name, file);
-  CSK_TRY(e, check_fields(d->provides, "provided", file, e));
-  CSK_TRY(e, check_fields(d->requires, "required", file, e));
+  CSK_TRY(e, check_fields(d->provides, d->params, "provided", file, e));
+  CSK_TRY(e, check_fields(d->requires, d->params, "required", file, e));
   for (const csph_param *p = d->params; p && p->name; p++)
     if (strcmp(p->name, "plugin") == 0 || strcmp(p->name, "dt") == 0)
       return csk_err_set(e, CSPH_ERR_ABI,

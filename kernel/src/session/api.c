@@ -119,10 +119,50 @@ static int api_particles(csph_ctx *ctx, csph_particles *out) {
   return CSPH_OK;
 }
 
+int csk_field_name_expand(const csk_inst *in, const char *name, char *buf, size_t size,
+                          const char **missing, size_t *missing_len) {
+  size_t len = 0;
+  for (const char *p = name; *p;) {
+    const char *add = p;
+    size_t n = 1;
+    if (*p == '{') {
+      const char *close = strchr(p, '}');
+      if (close == NULL) return -2;
+      const char *key = p + 1;
+      size_t klen = (size_t)(close - key);
+      add = NULL;
+      if (klen == 8 && strncmp(key, "instance", 8) == 0) add = in->name;
+      for (const csph_param *q = in->desc->params; add == NULL && q && q->name; q++)
+        if (q->type == CSPH_P_STRING && strlen(q->name) == klen && strncmp(q->name, key, klen) == 0)
+          add = *(const char *const *)(const void *)((const char *)in->config + q->offset);
+      if (add == NULL || add[0] == '\0') {
+        *missing = key;
+        *missing_len = klen;
+        return -1;
+      }
+      n = strlen(add);
+      p = close + 1;
+    } else {
+      p++;
+    }
+    if (len + n + 1 > size) return -2;
+    memcpy(buf + len, add, n);
+    len += n;
+  }
+  buf[len] = '\0';
+  return 0;
+}
+
 static int api_field(csph_ctx *ctx, const char *name, int access, csph_view *out) {
   csk_inst *in = csk_inst_of(ctx);
   csph_session *s = in->s;
   memset(out, 0, sizeof *out);
+  char expanded[256];
+  const char *missing;
+  size_t mlen;
+  if (strchr(name, '{') &&
+      csk_field_name_expand(in, name, expanded, sizeof expanded, &missing, &mlen) == 0)
+    name = expanded;
   csk_field *f = csk_reg_find(&s->reg, name);
   const csk_decl *d = f ? csk_reg_decl_of(f, in) : NULL;
   if (d == NULL)
@@ -285,7 +325,8 @@ static int api_instances(csph_ctx *ctx, const char *iface, uint32_t version,
       return csk_inst_error(in, CSPH_ERR_ABI,
                             "%s implements %s version %u, but version %u is needed: rebuild it",
                             q->label, iface, (unsigned)d->iface_version, (unsigned)version);
-    if (count < max && out) out[count] = (csph_instance_view){q->name, d->name, d->iface, q->state};
+    if (count < max && out)
+      out[count] = (csph_instance_view){q->name, d->name, d->iface, q->state, (csph_ctx *)&q->ctx};
     count++;
   }
   *n = count;
@@ -297,6 +338,52 @@ static int api_stop(csph_ctx *ctx, const char *reason) {
   if (in->phase != CSK_PHASE_STEP)
     return csk_inst_error(in, CSPH_ERR_INTERNAL, "stop() is for the step hook");
   in->s->stop_reason = csk_arena_printf(&in->s->arena, "%s: %s", in->name, reason ? reason : "");
+  return CSPH_OK;
+}
+
+static int api_reduce(csph_ctx *ctx, int op, double *values, int n) {
+  if (op != CSPH_SUM && op != CSPH_MIN && op != CSPH_MAX)
+    return csk_inst_error(csk_inst_of(ctx), CSPH_ERR_INTERNAL, "reduce: unknown operation %d", op);
+  if (n < 0 || (n > 0 && values == NULL))
+    return csk_inst_error(csk_inst_of(ctx), CSPH_ERR_INTERNAL, "reduce: %d values at %p", n,
+                          (void *)values);
+  /* One process owns every particle: the partial values are already the totals. A domain
+     decomposition combines them across ranks here. */
+  return CSPH_OK;
+}
+
+static int api_provider(csph_ctx *ctx, const char *field, const char *iface, uint32_t version,
+                        csph_instance_view *out) {
+  csk_inst *in = csk_inst_of(ctx);
+  csph_session *s = in->s;
+  memset(out, 0, sizeof *out);
+  char expanded[256];
+  const char *missing;
+  size_t mlen;
+  if (strchr(field, '{') &&
+      csk_field_name_expand(in, field, expanded, sizeof expanded, &missing, &mlen) == 0)
+    field = expanded;
+  csk_field *f = csk_reg_find(&s->reg, field);
+  if (f == NULL || csk_reg_decl_of(f, in) == NULL)
+    return csk_inst_error(in, CSPH_ERR_INTERNAL,
+                          "asked for the provider of field '%s', which it does not declare", field);
+  if (f->provider == NULL) return CSPH_OK;
+  csk_inst *p = f->provider->owner;
+  while (p->parent) p = p->parent;
+  const csph_plugin *d = p->desc;
+  *out = (csph_instance_view){p->name, d->name, NULL, p->state, &p->ctx};
+  if (d->iface_name == NULL || iface == NULL || strcmp(d->iface_name, iface) != 0) return CSPH_OK;
+  if (d->iface_version != version)
+    return csk_inst_error(in, CSPH_ERR_ABI,
+                          "%s implements %s version %u, but version %u is needed: rebuild it",
+                          p->label, iface, (unsigned)d->iface_version, (unsigned)version);
+  out->iface = d->iface;
+  return CSPH_OK;
+}
+
+static int api_self(csph_ctx *ctx, csph_instance_view *out) {
+  csk_inst *in = csk_inst_of(ctx);
+  *out = (csph_instance_view){in->name, in->desc->name, in->desc->iface, in->state, ctx};
   return CSPH_OK;
 }
 
@@ -318,4 +405,7 @@ const csph_api csk_api_table = {
     .clock = api_clock,
     .instances = api_instances,
     .stop = api_stop,
+    .reduce = api_reduce,
+    .provider = api_provider,
+    .self = api_self,
 };

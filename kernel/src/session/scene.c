@@ -284,6 +284,42 @@ static void collect_hints(void *user, const char *field, csk_buf *out) {
   csk_arena_free(&a);
 }
 
+/* The field table of an instance with its name templates expanded (the plug-in's own
+   table when it has none). An optional field whose parameter is absent is left out. */
+static int expand_fields(csph_session *s, const csk_inst *in, const csph_field_spec *table,
+                         const csph_field_spec **out) {
+  *out = table;
+  int n = 0, templated = 0;
+  for (const csph_field_spec *f = table; f && f->name; f++, n++)
+    templated |= strchr(f->name, '{') != NULL;
+  if (!templated) return CSPH_OK;
+  csph_field_spec *copy = csk_arena_alloc(&s->arena, sizeof *copy * (size_t)(n + 1));
+  if (copy == NULL) return csk_err_set(&s->err, CSPH_ERR_NOMEM, "out of memory");
+  int k = 0;
+  for (const csph_field_spec *f = table; f->name; f++) {
+    char buf[256];
+    const char *missing = NULL;
+    size_t mlen = 0;
+    int rc = csk_field_name_expand(in, f->name, buf, sizeof buf, &missing, &mlen);
+    if (rc == -1 && (f->flags & CSPH_FF_OPTIONAL)) continue;
+    if (rc == -1)
+      return mark_error(s, in->section,
+                        "%s: field '%s' is named after the parameter '%.*s', which has no "
+                        "value: set %s.%.*s",
+                        in->label, f->name, (int)mlen, missing, in->name, (int)mlen, missing);
+    if (rc != 0 || !csk_valid_name(buf))
+      return mark_error(s, in->section, "%s: field '%s' expands to an invalid name '%s'", in->label,
+                        f->name, buf);
+    copy[k] = *f;
+    copy[k].name = csk_arena_strdup(&s->arena, buf);
+    if (copy[k].name == NULL) return csk_err_set(&s->err, CSPH_ERR_NOMEM, "out of memory");
+    k++;
+  }
+  memset(&copy[k], 0, sizeof copy[k]);
+  *out = copy;
+  return CSPH_OK;
+}
+
 static char *dir_of(csk_arena *a, const char *path) {
   const char *slash = strrchr(path, '/');
   if (slash == NULL) return csk_arena_strdup(a, ".");
@@ -361,8 +397,11 @@ int csk_scene_load(csph_session *s, const char *path) {
   /* Fields. */
   for (int i = 0; i < s->n_inst; i++) {
     csk_inst *in = s->inst[i];
-    CSK_TRY(&s->err, csk_reg_declare(&s->reg, in, in->label, in->desc->provides, 1, &s->err));
-    CSK_TRY(&s->err, csk_reg_declare(&s->reg, in, in->label, in->desc->requires, 0, &s->err));
+    const csph_field_spec *prov, *req;
+    CSK_TRY(&s->err, expand_fields(s, in, in->desc->provides, &prov));
+    CSK_TRY(&s->err, expand_fields(s, in, in->desc->requires, &req));
+    CSK_TRY(&s->err, csk_reg_declare(&s->reg, in, in->label, prov, 1, &s->err));
+    CSK_TRY(&s->err, csk_reg_declare(&s->reg, in, in->label, req, 0, &s->err));
   }
   const csk_ynode *outn = csk_ymap_get(s->root, "output");
   const csk_ynode *fields_node = csk_ymap_get(outn, "fields");

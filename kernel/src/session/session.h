@@ -138,6 +138,11 @@ struct csph_session {
 
 /* api.c */
 extern const csph_api csk_api_table;
+/* Expands the templates of a field name for an instance (plugin.h: `{instance}`, `{key}`)
+   into buf. Returns 0, or -1 naming in *missing (a static part of `name`, `missing_len`
+   bytes) the parameter that has no string value, or -2 when buf is too small. */
+int csk_field_name_expand(const csk_inst *in, const char *name, char *buf, size_t size,
+                          const char **missing, size_t *missing_len);
 csk_inst *csk_inst_of(csph_ctx *ctx);
 /* Records an error on the session, prefixed with the instance and, when running, the
    simulated time and step. */

@@ -47,7 +47,10 @@ static int init(csph_ctx *ctx, void *st) {
   return bc_select(ctx, &s->c.sel, &s->held);
 }
 
-static int constrain(void *st, double t, double *x, double *v, double *a) {
+static int constrain(csph_ctx *ctx, void *st, const csph_mech_stage *stage, double *x, double *v,
+                     double *a) {
+  (void)ctx;
+  double t = stage->t;
   const state *s = st;
   double f = 1, df = 0;
   if (s->c.ramp > 0 && t < s->c.ramp) {
@@ -69,7 +72,7 @@ static void destroy(void *st) {
   free(s);
 }
 
-static const csph_bc_fn fn = {NULL, constrain};
+static const csph_bc_fn fn = {NULL, constrain, NULL};
 
 static const csph_plugin desc = {
     .abi_version = CSPH_ABI_VERSION,

@@ -43,8 +43,10 @@ static int init(csph_ctx *ctx, void *st) {
   return bc_select(ctx, &s->c.sel, &s->held);
 }
 
-static int constrain(void *st, double t, double *x, double *v, double *a) {
-  (void)t;
+static int constrain(csph_ctx *ctx, void *st, const csph_mech_stage *stage, double *x, double *v,
+                     double *a) {
+  (void)ctx;
+  (void)stage;
   const double zero[3] = {0, 0, 0};
   bc_impose(&((state *)st)->held, zero, zero, x, v, a);
   return CSPH_OK;
@@ -60,7 +62,7 @@ static void destroy(void *st) {
   free(s);
 }
 
-static const csph_bc_fn fn = {NULL, constrain};
+static const csph_bc_fn fn = {NULL, constrain, NULL};
 
 static const csph_plugin desc = {
     .abi_version = CSPH_ABI_VERSION,

@@ -285,13 +285,6 @@ static int zone_resolve(state *s, const ms_zone *z, const char *what, int k, csp
   return CSPH_OK;
 }
 
-static double *view(csph_ctx *ctx, const char *name, int write, int *rc) {
-  csph_view v;
-  int r = ctx->api->field(ctx, name, write ? CSPH_READ | CSPH_WRITE : CSPH_READ, &v);
-  if (r != CSPH_OK) *rc = r;
-  return v.data;
-}
-
 static void write_vm(state *s) {
   if (s->vm == NULL) return;
   double a = s->c.v_rest, b = s->c.v_peak - s->c.v_rest;
@@ -307,18 +300,18 @@ static int init(csph_ctx *ctx, void *st) {
   CSPH_TRY(api->particles(ctx, &parts));
   s->n = parts.n_owned;
   int rc = CSPH_OK;
-  s->X = view(ctx, "X", 0, &rc);
-  s->V = view(ctx, "volume", 0, &rc);
-  s->fibre = view(ctx, "fibre", 0, &rc);
-  const double *v_init = view(ctx, "v_initial", 0, &rc);
-  s->v = view(ctx, "ep_v", 1, &rc);
-  s->w = view(ctx, "ep_w", 1, &rc);
-  s->vm = view(ctx, "V_m", 1, &rc);
-  s->t_act = view(ctx, "activation_time", 1, &rc);
-  s->t_rep = view(ctx, "repolarisation_time", 1, &rc);
-  s->apd = view(ctx, "apd", 1, &rc);
-  s->diff = view(ctx, "diffusion", 1, &rc);
-  s->scale_field = view(ctx, "conductivity_scale", 1, &rc);
+  s->X = csph_field_data(ctx, "X", 0, &rc);
+  s->V = csph_field_data(ctx, "volume", 0, &rc);
+  s->fibre = csph_field_data(ctx, "fibre", 0, &rc);
+  const double *v_init = csph_field_data(ctx, "v_initial", 0, &rc);
+  s->v = csph_field_data(ctx, "ep_v", 1, &rc);
+  s->w = csph_field_data(ctx, "ep_w", 1, &rc);
+  s->vm = csph_field_data(ctx, "V_m", 1, &rc);
+  s->t_act = csph_field_data(ctx, "activation_time", 1, &rc);
+  s->t_rep = csph_field_data(ctx, "repolarisation_time", 1, &rc);
+  s->apd = csph_field_data(ctx, "apd", 1, &rc);
+  s->diff = csph_field_data(ctx, "diffusion", 1, &rc);
+  s->scale_field = csph_field_data(ctx, "conductivity_scale", 1, &rc);
   csph_view cv;
   rc = rc ? rc : api->field(ctx, "activations", CSPH_READ | CSPH_WRITE, &cv);
   if (rc != CSPH_OK) return rc;

@@ -42,6 +42,7 @@
 #include <stdint.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
 enum { MS_PAIR = 0, MS_HESSIAN = 1 };
 enum { MS_SPLIT = 0, MS_EULER = 1 };

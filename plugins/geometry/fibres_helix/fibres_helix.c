@@ -15,8 +15,8 @@
 #include <stdlib.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
-#define PI 3.14159265358979323846
 
 typedef struct cfg {
   double endo_angle, epi_angle;
@@ -30,9 +30,9 @@ typedef struct cfg {
 #define PLUGIN_NAME "geometry/fibres_helix"
 #define PLUGIN_SUMMARY "Rule-based helix fibres, angle linear in the transmural coordinate"
 static const csph_param params[] = {
-    {"endo_angle", CSPH_P_REAL, offsetof(cfg, endo_angle), "60 deg", "rad", -PI, PI, NULL,
+    {"endo_angle", CSPH_P_REAL, offsetof(cfg, endo_angle), "60 deg", "rad", -CSPH_PI, CSPH_PI, NULL,
      "Helix angle at the endocardium (t = 0), from e_circ towards e_long."},
-    {"epi_angle", CSPH_P_REAL, offsetof(cfg, epi_angle), "-60 deg", "rad", -PI, PI, NULL,
+    {"epi_angle", CSPH_P_REAL, offsetof(cfg, epi_angle), "-60 deg", "rad", -CSPH_PI, CSPH_PI, NULL,
      "Helix angle at the epicardium (t = 1)."},
     {NULL},
 };
@@ -59,8 +59,8 @@ static int create(csph_ctx *ctx, const void *config, void **state) {
   if (c == NULL) return CSPH_ERR_NOMEM;
 #ifdef LAND_P3
   (void)config;
-  c->endo_angle = PI / 2;
-  c->epi_angle = -PI / 2;
+  c->endo_angle = CSPH_PI / 2;
+  c->epi_angle = -CSPH_PI / 2;
 #else
   *c = *(const cfg *)config;
 #endif

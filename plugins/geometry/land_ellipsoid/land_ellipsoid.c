@@ -26,10 +26,10 @@
 #include <string.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
 #include "../common/geo.h"
 
-#define PI 3.14159265358979323846
 
 typedef struct cfg {
   double scale, endo_short, endo_long, epi_short, epi_long, base_z, resolution;
@@ -91,14 +91,14 @@ static double umax_of(const shape *s, double t) { return -acos(s->zb / rl_of(s, 
 
 /* Volume of the spheroid (x^2+y^2)/a^2 + z^2/c^2 <= 1 below z = zb. */
 static double cap_volume(double a, double c, double zb) {
-  return PI * a * a / (c * c) * (c * c * zb - zb * zb * zb / 3 + 2 * c * c * c / 3);
+  return CSPH_PI * a * a / (c * c) * (c * c * zb - zb * zb * zb / 3 + 2 * c * c * c / 3);
 }
 
 /* Area of that spheroid's surface below z = zb: 2 pi (a/c) int sqrt(c^2 - e2 z^2) dz. */
 static double cap_area(double a, double c, double zb) {
   double e2 = 1 - a * a / (c * c);
   double lo = -c, hi = zb, F;
-  if (fabs(e2) < 1e-12) return 2 * PI * a * (zb + c);
+  if (fabs(e2) < 1e-12) return 2 * CSPH_PI * a * (zb + c);
   if (e2 > 0) {
     double e = sqrt(e2);
 #define PRIM(z) (0.5 * ((z)*sqrt(c * c - e2 * (z) * (z)) + c * c / e * asin(e * (z) / c)))
@@ -110,7 +110,7 @@ static double cap_area(double a, double c, double zb) {
     F = PRIM(hi) - PRIM(lo);
 #undef PRIM
   }
-  return 2 * PI * (a / c) * F;
+  return 2 * CSPH_PI * (a / c) * F;
 }
 
 static double base_rho2(const shape *s, double t) {
@@ -134,8 +134,8 @@ static double speed(const shape *s, double t, double u) {
 
 static void arc_build(arc *a, const shape *s, double t) {
   a->t = t;
-  a->u0 = -PI;
-  a->du = (umax_of(s, t) + PI) / ARC_SAMPLES;
+  a->u0 = -CSPH_PI;
+  a->du = (umax_of(s, t) + CSPH_PI) / ARC_SAMPLES;
   a->cum[0] = 0;
   double prev = speed(s, t, a->u0);
   for (int k = 1; k <= ARC_SAMPLES; k++) {
@@ -227,7 +227,7 @@ static int fill_lattice(state *st, double res) {
       double sj = j * ds, sa = fmax(0, sj - ds / 2), sb = fmin(1, sj + ds / 2);
       double u = arc_u(&a[0], sj);
       double rho = rs_of(s, t) * fabs(sin(u));
-      int n = j == 0 ? 1 : (int)fmax(3, round(2 * PI * rho / res));
+      int n = j == 0 ? 1 : (int)fmax(3, round(2 * CSPH_PI * rho / res));
       /* Volume of the ring's cell: 2 pi int int |J_uvt| du/ds ds dt, du/ds = L / |x_u|. */
       double ring = 0;
       for (int gt = 0; gt < 4; gt++) {
@@ -239,7 +239,7 @@ static int fill_lattice(state *st, double res) {
               gauss_w[gt] * gauss_w[gs] * jac_uvt(s, at->t, uq) * at->length / speed(s, at->t, uq);
         }
       }
-      ring *= 2 * PI * 0.25 * (tb - ta) * (sb - sa);
+      ring *= 2 * CSPH_PI * 0.25 * (tb - ta) * (sb - sa);
       /* Surface area of the ring's cell on t = 0 or t = 1: 2 pi L rs int |sin u| ds. */
       double surf = 0;
       if (l == 0 || l == Nt) {
@@ -247,12 +247,12 @@ static int fill_lattice(state *st, double res) {
           double sq = 0.5 * (sa + sb) + 0.5 * (sb - sa) * gauss_x[gs];
           surf += gauss_w[gs] * fabs(sin(arc_u(&a[0], sq)));
         }
-        surf *= 2 * PI * a[0].length * rs_of(s, t) * 0.5 * (sb - sa);
+        surf *= 2 * CSPH_PI * a[0].length * rs_of(s, t) * 0.5 * (sb - sa);
       }
-      double base = PI * (base_rho2(s, tb) - base_rho2(s, ta)); /* annulus of the slab */
+      double base = CSPH_PI * (base_rho2(s, tb) - base_rho2(s, ta)); /* annulus of the slab */
       for (int k = 0; k < n; k++) {
-        double v = n == 1 ? 0 : -PI + (k + 0.5 + 0.5 * (j % 2)) * 2 * PI / n;
-        if (v >= PI) v -= 2 * PI;
+        double v = n == 1 ? 0 : -CSPH_PI + (k + 0.5 + 0.5 * (j % 2)) * 2 * CSPH_PI / n;
+        if (v >= CSPH_PI) v -= 2 * CSPH_PI;
         double x[3], nrm[3];
         point(s, t, u, v, x);
         csph_index i = geo_push(c, x, ring / n);
@@ -323,8 +323,8 @@ static int fill_random(state *st, double res, uint64_t seed) {
     double t = solve_t(s, rho2, x[2]);
     double cz = x[2] / rl_of(s, t);
     double u = -acos(cz > 1 ? 1 : cz < -1 ? -1 : cz);
-    double v = atan2(x[1], x[0]) - PI;
-    if (v < -PI) v += 2 * PI;
+    double v = atan2(x[1], x[0]) - CSPH_PI;
+    if (v < -CSPH_PI) v += 2 * CSPH_PI;
     uvt[3 * i] = u;
     uvt[3 * i + 1] = v;
     uvt[3 * i + 2] = t;
@@ -395,7 +395,7 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
   st->exact_volume = cap_volume(s->rs1, s->rl1, s->zb) - st->exact_cavity;
   st->exact_area[0] = cap_area(s->rs0, s->rl0, s->zb);
   st->exact_area[1] = cap_area(s->rs1, s->rl1, s->zb);
-  st->exact_area[2] = PI * (base_rho2(s, 1) - base_rho2(s, 0));
+  st->exact_area[2] = CSPH_PI * (base_rho2(s, 1) - base_rho2(s, 0));
   st->cloud.has = GEO_TRANSMURAL | GEO_FRAME;
   int rc = c->fill == FILL_RANDOM ? fill_random(st, c->resolution, (uint64_t)c->seed)
                                   : fill_lattice(st, c->resolution);

@@ -4,13 +4,13 @@
  *                    { 0.25 (2 - q)^3           for 1 <= q < 2
  */
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
-#define PI 3.14159265358979323846
 
 static void eval(size_t n, const double *r, const double *h, double *w, double *dwdr,
                  double *d2wdr2) {
   for (size_t k = 0; k < n; k++) {
-    double hk = h[k], q = r[k] / hk, s = 1.0 / (PI * hk * hk * hk);
+    double hk = h[k], q = r[k] / hk, s = 1.0 / (CSPH_PI * hk * hk * hk);
     double W = 0, dW = 0, d2W = 0; /* derivatives with respect to q */
     if (q < 1) {
       W = 1 - 1.5 * q * q + 0.75 * q * q * q;

@@ -6,12 +6,12 @@
 #include <math.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
-#define PI 3.14159265358979323846
 
 static void eval(size_t n, const double *r, const double *h, double *w, double *dwdr,
                  double *d2wdr2) {
-  const double norm = 1.0 / (pow(PI, 1.5) * (erf(3.0) - 6.0 * exp(-9.0) / sqrt(PI)));
+  const double norm = 1.0 / (pow(CSPH_PI, 1.5) * (erf(3.0) - 6.0 * exp(-9.0) / sqrt(CSPH_PI)));
   for (size_t k = 0; k < n; k++) {
     double hk = h[k], q = r[k] / hk;
     double W = q < 3 ? norm / (hk * hk * hk) * exp(-q * q) : 0;

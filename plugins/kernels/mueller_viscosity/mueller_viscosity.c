@@ -7,13 +7,13 @@
 #include <math.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
-#define PI 3.14159265358979323846
 
 static void eval(size_t n, const double *r, const double *h, double *w, double *dwdr,
                  double *d2wdr2) {
   for (size_t k = 0; k < n; k++) {
-    double hk = h[k], q = r[k] / hk, s = 15.0 / (2.0 * PI * hk * hk * hk);
+    double hk = h[k], q = r[k] / hk, s = 15.0 / (2.0 * CSPH_PI * hk * hk * hk);
     double W = 0, dW = 0, d2W = 0; /* with respect to q */
     if (q <= 0) {
       W = INFINITY;

@@ -4,13 +4,13 @@
  * The thesis used it for mechanics.
  */
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
-#define PI 3.14159265358979323846
 
 static void eval(size_t n, const double *r, const double *h, double *w, double *dwdr,
                  double *d2wdr2) {
   for (size_t k = 0; k < n; k++) {
-    double hk = h[k], q = r[k] / hk, s = 21.0 / (2.0 * PI * hk * hk * hk);
+    double hk = h[k], q = r[k] / hk, s = 21.0 / (2.0 * CSPH_PI * hk * hk * hk);
     double u = q < 1 ? 1 - q : 0;
     if (w) w[k] = s * u * u * u * u * (1 + 4 * q);
     if (dwdr) dwdr[k] = -20.0 * s / hk * q * u * u * u; /* -105/(pi h^4) q (1-q)^3 */

@@ -1,6 +1,6 @@
 /*
- * Inline helpers shared by the constitutive-law plug-ins (header only, no state): 3x3
- * row-major algebra, the volumetric penalty, the isochoric split, and the bulk modulus from
+ * Inline helpers shared by the constitutive-law plug-ins (header only, no state), on top of
+ * <cardiosph/plugin_util.h> (3x3 algebra): the volumetric penalty, the isochoric split, and the bulk modulus from
  * an equivalent Poisson ratio. SI units.
  */
 #ifndef CSPH_LAW_UTIL_H
@@ -9,42 +9,13 @@
 #include <math.h>
 #include <string.h>
 
+#include <cardiosph/plugin_util.h>
+
 typedef struct law_vol {
   double kappa;  /* bulk modulus (Pa) */
   int log_form;  /* U = kappa/4 (J^2 - 1 - 2 ln J); else U = kappa/2 (J - 1)^2 */
   int isochoric; /* the deviatoric energy takes C_bar = J^(-2/3) C */
 } law_vol;
-
-static inline void m3_mul(const double *a, const double *b, double *c) {
-  for (int i = 0; i < 3; i++)
-    for (int j = 0; j < 3; j++)
-      c[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
-}
-
-/* c = a^T b */
-static inline void m3_tmul(const double *a, const double *b, double *c) {
-  for (int i = 0; i < 3; i++)
-    for (int j = 0; j < 3; j++)
-      c[3 * i + j] = a[i] * b[j] + a[3 + i] * b[3 + j] + a[6 + i] * b[6 + j];
-}
-
-static inline double m3_det(const double *a) {
-  return a[0] * (a[4] * a[8] - a[5] * a[7]) - a[1] * (a[3] * a[8] - a[5] * a[6]) +
-         a[2] * (a[3] * a[7] - a[4] * a[6]);
-}
-
-/* Cofactor matrix cof(a) = det(a) a^-T. */
-static inline void m3_cof(const double *a, double *c) {
-  c[0] = a[4] * a[8] - a[5] * a[7];
-  c[1] = a[5] * a[6] - a[3] * a[8];
-  c[2] = a[3] * a[7] - a[4] * a[6];
-  c[3] = a[2] * a[7] - a[1] * a[8];
-  c[4] = a[0] * a[8] - a[2] * a[6];
-  c[5] = a[1] * a[6] - a[0] * a[7];
-  c[6] = a[1] * a[5] - a[2] * a[4];
-  c[7] = a[2] * a[3] - a[0] * a[5];
-  c[8] = a[0] * a[4] - a[1] * a[3];
-}
 
 /* Volumetric energy U(J) and dU/dJ; J > 0 for the log form. */
 static inline double law_vol_energy(const law_vol *v, double J, double *dU) {
@@ -58,7 +29,7 @@ static inline double law_vol_energy(const law_vol *v, double J, double *dU) {
 
 /* The strain measure a law works with: C = F^T F, or C_bar = J^(-2/3) C when isochoric. */
 static inline void law_right_cauchy_green(const law_vol *v, const double *F, double J, double *C) {
-  m3_tmul(F, F, C);
+  csph_m3_tmul(F, F, C);
   if (v->isochoric) {
     double s = pow(J, -2.0 / 3.0);
     for (int k = 0; k < 9; k++) C[k] *= s;
@@ -74,9 +45,9 @@ static inline void law_first_piola(const law_vol *v, const double *F, double J, 
   memcpy(S, Sbar, sizeof S);
   if (v->isochoric) {
     double C[9], cof[9], Ci[9];
-    m3_tmul(F, F, C);
-    m3_cof(F, cof); /* C^-1 = F^-1 F^-T = cof^T cof / J^2 */
-    m3_tmul(cof, cof, Ci);
+    csph_m3_tmul(F, F, C);
+    csph_m3_cof(F, cof); /* C^-1 = F^-1 F^-T = cof^T cof / J^2 */
+    csph_m3_tmul(cof, cof, Ci);
     for (int k = 0; k < 9; k++) Ci[k] /= J * J;
     double sc = 0;
     for (int k = 0; k < 9; k++) sc += Sbar[k] * C[k];
@@ -85,8 +56,8 @@ static inline void law_first_piola(const law_vol *v, const double *F, double J, 
   }
   double dU, cof[9];
   law_vol_energy(v, J, &dU);
-  m3_cof(F, cof);
-  m3_mul(F, S, P);
+  csph_m3_cof(F, cof);
+  csph_m3_mul(F, S, P);
   for (int k = 0; k < 9; k++) P[k] += dU * cof[k];
 }
 
@@ -104,13 +75,13 @@ static inline void law_to_fibres(const double *M, const double *A, double *Af) {
     for (int j = 0; j < 3; j++)
       T[3 * i + j] =
           A[3 * i] * M[3 * j] + A[3 * i + 1] * M[3 * j + 1] + A[3 * i + 2] * M[3 * j + 2];
-  m3_mul(M, T, Af);
+  csph_m3_mul(M, T, Af);
 }
 
 static inline void law_from_fibres(const double *M, const double *Af, double *A) {
   double T[9];
-  m3_mul(Af, M, T);
-  m3_tmul(M, T, A);
+  csph_m3_mul(Af, M, T);
+  csph_m3_tmul(M, T, A);
 }
 
 /* The volumetric parameters every law has, as scene values (see LAW_VOL_PARAMS). */

@@ -58,7 +58,7 @@ static int stress(const void *config, size_t n, const double *F, const double *f
   const double B[9] = {c->bf, c->bfs, c->bfs, c->bfs, c->bt, c->bt, c->bfs, c->bt, c->bt};
   for (size_t i = 0; i < n; i++) {
     const double *Fi = F + 9 * i, *M = frame + 9 * i;
-    double J = m3_det(Fi);
+    double J = csph_m3_det(Fi);
     if (!(J > 0)) {
       *bad = i;
       return CSPH_ERR_NUMERIC;
@@ -84,7 +84,7 @@ static int stress(const void *config, size_t n, const double *F, const double *f
       for (int b = 0; b < 3; b++)
         G[3 * a + b] =
             Fi[3 * a] * M[3 * b] + Fi[3 * a + 1] * M[3 * b + 1] + Fi[3 * a + 2] * M[3 * b + 2];
-    m3_tmul(G, G, Ef);
+    csph_m3_tmul(G, G, Ef);
     double Q = 0;
     for (int k = 0; k < 9; k++) {
       Ef[k] = 0.5 * (Ef[k] - (k % 4 == 0));
@@ -92,10 +92,10 @@ static int stress(const void *config, size_t n, const double *F, const double *f
     }
     double s = c->C * exp(Q);
     for (int k = 0; k < 9; k++) Ef[k] *= s * B[k]; /* now S_f */
-    m3_mul(G, Ef, T);
+    csph_m3_mul(G, Ef, T);
     double *Pi = P + 9 * i, cof[9], dU;
-    m3_mul(T, M, Pi);
-    m3_cof(Fi, cof);
+    csph_m3_mul(T, M, Pi);
+    csph_m3_cof(Fi, cof);
     double U = law_vol_energy(&v, J, &dU);
     for (int k = 0; k < 9; k++) Pi[k] += dU * cof[k];
     if (psi) psi[i] = 0.5 * c->C * (s / c->C - 1) + U;
@@ -110,7 +110,7 @@ static void moduli(const void *config, const double *F, const double *frame, dou
   double bmax = fmax(c->bf, fmax(c->bt, c->bfs)), grow = 1, J = 1;
   if (F) {
     double Cg[9], BE[9];
-    J = m3_det(F);
+    J = csph_m3_det(F);
     law_right_cauchy_green(&v, F, J > 0 ? J : 1, Cg);
     double Q = fibre_strain(c, frame, Cg, BE);
     grow = exp(Q) * (1 + 2 * Q); /* d/dE of exp(Q) B E grows like this */

@@ -62,14 +62,14 @@ static int stress(const void *config, size_t n, const double *F, const double *f
   full.isochoric = 0;
   for (size_t i = 0; i < n; i++) {
     const double *Fi = F + 9 * i, *f = frame + 9 * i, *s = f + 3;
-    double J = m3_det(Fi);
+    double J = csph_m3_det(Fi);
     if (!(J > 0)) {
       *bad = i;
       return CSPH_ERR_NUMERIC;
     }
     double Cb[9], C[9], Sbar[9], Sani[9], Pi[9], Pa[9];
     law_right_cauchy_green(&iso, Fi, J, Cb);
-    m3_tmul(Fi, Fi, C);
+    csph_m3_tmul(Fi, Fi, C);
     double I1b = Cb[0] + Cb[4] + Cb[8];
     double ei = exp(c->b * (I1b - 3));
     for (int k = 0; k < 9; k++) Sbar[k] = c->a * ei * (k % 4 == 0);
@@ -84,7 +84,7 @@ static int stress(const void *config, size_t n, const double *F, const double *f
     for (int a = 0; a < 3; a++)
       for (int b = 0; b < 3; b++)
         Sani[3 * a + b] = wf * f[a] * f[b] + ws * s[a] * s[b] + wfs * (f[a] * s[b] + s[a] * f[b]);
-    m3_mul(Fi, Sani, Pa);
+    csph_m3_mul(Fi, Sani, Pa);
     for (int k = 0; k < 9; k++) P[9 * i + k] = Pi[k] + Pa[k];
     if (psi) {
       double dU;
@@ -103,8 +103,8 @@ static void moduli(const void *config, const double *F, const double *frame, dou
   double J = 1, grow = 1;
   if (F) {
     double C[9];
-    J = m3_det(F);
-    m3_tmul(F, F, C);
+    J = csph_m3_det(F);
+    csph_m3_tmul(F, F, C);
     double I4 = fmax(dot_c(C, frame, frame), dot_c(C, frame + 3, frame + 3)) - 1;
     grow = I4 > 0 ? exp(fmax(c->bf, c->bs) * I4 * I4) * (1 + 4 * fmax(c->bf, c->bs) * I4 * I4) : 1;
   }

@@ -28,7 +28,7 @@ static int stress(const void *config, size_t n, const double *F, const double *f
   law_vol v = law_vol_from(&c->vol, c->mu);
   for (size_t i = 0; i < n; i++) {
     const double *Fi = F + 9 * i;
-    double J = m3_det(Fi);
+    double J = csph_m3_det(Fi);
     if (!(J > 0)) {
       *bad = i;
       return CSPH_ERR_NUMERIC;
@@ -39,7 +39,7 @@ static int stress(const void *config, size_t n, const double *F, const double *f
     law_first_piola(&v, Fi, J, Sbar, P + 9 * i);
     if (!v.isochoric) { /* the -mu ln J term: -mu F^-T = -(mu / J) cof F */
       double cof[9];
-      m3_cof(Fi, cof);
+      csph_m3_cof(Fi, cof);
       for (int k = 0; k < 9; k++) P[9 * i + k] -= c->mu / J * cof[k];
     }
     if (psi) {
@@ -55,7 +55,7 @@ static void moduli(const void *config, const double *F, const double *frame, dou
   (void)frame;
   const cfg *c = config;
   law_vol v = law_vol_from(&c->vol, c->mu);
-  double J = F ? m3_det(F) : 1;
+  double J = F ? csph_m3_det(F) : 1;
   *mu = c->mu;
   *kappa = law_vol_tangent(&v, J > 0 ? J : 1);
 }

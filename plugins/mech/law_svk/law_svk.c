@@ -36,14 +36,14 @@ static int stress(const void *config, size_t n, const double *F, const double *f
   for (size_t i = 0; i < n; i++) {
     const double *Fi = F + 9 * i;
     double C[9], E[9], S[9];
-    m3_tmul(Fi, Fi, C);
+    csph_m3_tmul(Fi, Fi, C);
     for (int k = 0; k < 9; k++) E[k] = 0.5 * (C[k] - (k % 4 == 0));
     double tr = E[0] + E[4] + E[8], ee = 0;
     for (int k = 0; k < 9; k++) {
       S[k] = lambda * tr * (k % 4 == 0) + 2 * mu * E[k];
       ee += E[k] * E[k];
     }
-    m3_mul(Fi, S, P + 9 * i);
+    csph_m3_mul(Fi, S, P + 9 * i);
     if (psi) psi[i] = 0.5 * lambda * tr * tr + mu * ee;
   }
   return CSPH_OK;
@@ -57,7 +57,7 @@ static void moduli(const void *config, const double *F, const double *frame, dou
   double grow = 1;
   if (F) { /* the tangent grows with the stretch: scale by the largest of |F| squared */
     double C[9];
-    m3_tmul(F, F, C);
+    csph_m3_tmul(F, F, C);
     grow = fmax(1, fmax(C[0], fmax(C[4], C[8])));
   }
   *mu = m * grow;

@@ -24,8 +24,8 @@
 #include <stdlib.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
-#define PI 3.14159265358979323846
 
 typedef struct line_cfg {
   const char *name;
@@ -45,7 +45,7 @@ static const csph_param line_params[] = {
      "Meridian: the ellipsoid's short radius, long radius, and 0."},
     {"base_z", CSPH_P_REAL, offsetof(line_cfg, base_z), "5 mm", "m", 0, 0, NULL,
      "Meridian: it ends at the plane z = base_z."},
-    {"v", CSPH_P_REAL, offsetof(line_cfg, v), "0", NULL, -PI, PI, NULL,
+    {"v", CSPH_P_REAL, offsetof(line_cfg, v), "0", NULL, -CSPH_PI, CSPH_PI, NULL,
      "Meridian: its circumferential angle v (radians)."},
     {"points", CSPH_P_INT, offsetof(line_cfg, points), "11", NULL, 2, 10000, NULL,
      "Points on the line, equally spaced in its parameter."},
@@ -119,7 +119,7 @@ static void line_point(const line_cfg *l, int64_t k, double q[3], double *s, dou
     return;
   }
   double a = l->ellipsoid[0], b = l->ellipsoid[1];
-  double u0 = -PI, u1 = -acos(l->base_z / b), u = u0 + f * (u1 - u0);
+  double u0 = -CSPH_PI, u1 = -acos(l->base_z / b), u = u0 + f * (u1 - u0);
   q[0] = a * sin(u) * cos(l->v);
   q[1] = a * sin(u) * sin(l->v);
   q[2] = b * cos(u);

@@ -1,4 +1,13 @@
-/* Deformation gradients, stresses and forces of the TL-SPH solver; see tlsph.h. */
+/*
+ * Deformation gradients, stresses and the force terms of the TL-SPH solver; see tlsph.h.
+ *
+ * A stage's forces go into three buckets: internal (stress, hourglass control), velocity-
+ * dependent (artificial viscosity, damping) and external (follower pressure, body force,
+ * boundary conditions, cavities). Each term is a short function over the particles; the
+ * ones a scene uses are picked once (tl_terms_setup), so no loop branches on them. The
+ * buckets give the static residual (internal + external, under the constraints) and the
+ * powers of the energy balance.
+ */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -12,58 +21,74 @@ double tl_load_factor(const tl_state *s, double t) {
   return f < 0 ? 0 : f > 1 ? 1 : f;
 }
 
-int tl_constrain(tl_state *s, double t, double *x, double *v, double *a) {
+csph_mech_stage tl_stage(const tl_state *s, double t, double dt, const double *x, const double *v,
+                         int with_F) {
+  csph_mech_stage st = {s->name,
+                        t,
+                        dt,
+                        s->n,
+                        s->fd.X,
+                        x,
+                        v,
+                        with_F ? s->fd.F : NULL,
+                        s->cfg.integrator == TL_QUASI_STATIC};
+  return st;
+}
+
+int tl_constrain(tl_state *s, double t, double dt, double *x, double *v, double *a) {
+  csph_mech_stage st = tl_stage(s, t, dt, x, v, 0);
   for (int b = 0; b < s->n_bc; b++) {
     const csph_bc_fn *fn = s->bc[b].iface;
-    if (fn->constrain) CSPH_TRY(fn->constrain(s->bc[b].state, t, x, v, a));
+    if (fn->constrain) CSPH_TRY(fn->constrain(s->bc[b].ctx, s->bc[b].state, &st, x, v, a));
   }
   return CSPH_OK;
 }
 
-/* F_i = [sum_j (x_j - x_i) (x) V_j gradW_ij] L_i^T, and J, e_fibre where asked for. */
-static void deformation(tl_state *s, const double *x) {
-  const csph_neighbours *nb = s->nb;
-  const double *L = s->L, *vg = s->vg;
+/* F_i = [sum_j (x_j - x_i) (x) V_j gradW_ij] L_i^T, and dF/dt from v the same way. */
+void tl_deformation(tl_state *s, const double *x, const double *v) {
+  const csph_neighbours *nb = s->nbr.nb;
+  const double *L = s->nbr.L, *vg = s->nbr.vg;
+  double *Fdot = s->want_rate ? s->w.Fdot : NULL;
 #pragma omp parallel for schedule(static)
   for (csph_index i = 0; i < s->n; i++) {
-    double G[9] = {0};
-    const double *xi = x + 3 * i;
+    double G[9] = {0}, H[9] = {0};
+    const double *xi = x + 3 * i, *vi = v + 3 * i;
     for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
       const double *xj = x + 3 * nb->j[p], *g = vg + 3 * p;
       double d0 = xj[0] - xi[0], d1 = xj[1] - xi[1], d2 = xj[2] - xi[2];
       G[0] += d0 * g[0], G[1] += d0 * g[1], G[2] += d0 * g[2];
       G[3] += d1 * g[0], G[4] += d1 * g[1], G[5] += d1 * g[2];
       G[6] += d2 * g[0], G[7] += d2 * g[1], G[8] += d2 * g[2];
+      if (Fdot) {
+        const double *vj = v + 3 * nb->j[p];
+        double e0 = vj[0] - vi[0], e1 = vj[1] - vi[1], e2 = vj[2] - vi[2];
+        H[0] += e0 * g[0], H[1] += e0 * g[1], H[2] += e0 * g[2];
+        H[3] += e1 * g[0], H[4] += e1 * g[1], H[5] += e1 * g[2];
+        H[6] += e2 * g[0], H[7] += e2 * g[1], H[8] += e2 * g[2];
+      }
     }
     const double *Li = L + 9 * i;
-    double *Fi = s->F + 9 * i;
-    for (int a = 0; a < 3; a++)
-      for (int b = 0; b < 3; b++)
-        Fi[3 * a + b] =
-            G[3 * a] * Li[3 * b] + G[3 * a + 1] * Li[3 * b + 1] + G[3 * a + 2] * Li[3 * b + 2];
-    if (s->J) s->J[i] = m3_det(Fi);
-    if (s->efib && s->fibre) {
-      const double *f = s->fibre + 3 * i;
-      double Ff[3] = {Fi[0] * f[0] + Fi[1] * f[1] + Fi[2] * f[2],
-                      Fi[3] * f[0] + Fi[4] * f[1] + Fi[5] * f[2],
-                      Fi[6] * f[0] + Fi[7] * f[1] + Fi[8] * f[2]};
-      s->efib[i] = 0.5 * (Ff[0] * Ff[0] + Ff[1] * Ff[1] + Ff[2] * Ff[2] - 1);
-    }
+    csph_m3_mult(G, Li, s->fd.F + 9 * i);
+    if (Fdot) csph_m3_mult(H, Li, Fdot + 9 * i);
   }
 }
 
-/* P_i from the law (in chunks, one call each), plus the active stress F (sigma f0 (x) f0);
-   then A_i = P_i L_i. */
-static int stresses(tl_state *s) {
+/* ---- internal forces ------------------------------------------------------------------ */
+
+/* P_i from the law (in chunks, one call each) times the material scale, plus the tissue
+   viscosity F (eta dE/dt) and the active stress F (sigma f0 (x) f0); then A_i = P_i L_i.
+   The viscous and active powers are -sum V S : dE/dt of their stresses. */
+static int stresses(tl_state *s, tl_power *pw) {
   enum { CHUNK = 256 };
   csph_index n = s->n, bad = n;
   int rc = CSPH_OK;
+  const tl_fields *fd = &s->fd;
 #pragma omp parallel for schedule(static)
   for (csph_index c0 = 0; c0 < n; c0 += CHUNK) {
     size_t m = (size_t)(n - c0 < CHUNK ? n - c0 : CHUNK), where = 0;
-    const double *frame = s->frame ? s->frame + 9 * (size_t)c0 : NULL;
-    int r = s->law->stress(s->law_cfg, m, s->F + 9 * (size_t)c0, frame, s->P + 9 * (size_t)c0, NULL,
-                           &where);
+    const double *frame = s->w.frame ? s->w.frame + 9 * (size_t)c0 : NULL;
+    int r = s->law->stress(s->law_cfg, m, fd->F + 9 * (size_t)c0, frame, s->w.P + 9 * (size_t)c0,
+                           NULL, &where);
     if (r != CSPH_OK) {
 #pragma omp critical
       {
@@ -73,144 +98,274 @@ static int stresses(tl_state *s) {
     }
   }
   if (rc != CSPH_OK) {
-    double J = bad < n ? m3_det(s->F + 9 * (size_t)bad) : NAN;
+    double J = bad < n ? csph_m3_det(fd->F + 9 * (size_t)bad) : NAN;
     return s->ctx->api->fail_at(s->ctx, rc, bad < n ? bad : -1,
                                 "a smaller time step, a slower load ramp (ramp), more damping, "
                                 "or a finer cloud",
                                 "the particle inverted or collapsed: J = det F = %.4g", J);
   }
-#pragma omp parallel for schedule(static)
+  double eta = s->cfg.eta, p_visc = 0, p_act = 0, lambda = s->continued;
+  const double *sig_prev = lambda < 1 ? s->acc.sig_prev : NULL;
+  const double *Fdot = s->want_rate ? s->w.Fdot : NULL;
+#pragma omp parallel for reduction(+ : p_visc, p_act) schedule(static)
   for (csph_index i = 0; i < n; i++) {
-    double *P = s->P + 9 * i;
-    if (s->sigma1d && s->fibre) { /* P += F (sigma f (x) f) = sigma (F f) (x) f */
-      const double *F = s->F + 9 * i, *f = s->fibre + 3 * i;
-      double sg = s->sigma1d[i];
-      for (int a = 0; a < 3; a++) {
-        double Ff = F[3 * a] * f[0] + F[3 * a + 1] * f[1] + F[3 * a + 2] * f[2];
-        for (int b = 0; b < 3; b++) P[3 * a + b] += sg * Ff * f[b];
-      }
+    double *P = s->w.P + 9 * i;
+    const double *F = fd->F + 9 * i;
+    if (fd->scale)
+      for (int k = 0; k < 9; k++) P[k] *= fd->scale[i];
+    double Ed[9] = {0}; /* dE/dt = sym(F^T dF/dt) */
+    if (Fdot) {
+      double T[9];
+      csph_m3_tmul(F, Fdot + 9 * i, T);
+      for (int a = 0; a < 3; a++)
+        for (int b = 0; b < 3; b++) Ed[3 * a + b] = 0.5 * (T[3 * a + b] + T[3 * b + a]);
     }
-    const double *Li = s->L + 9 * i;
-    double *A = s->A + 9 * i;
-    for (int a = 0; a < 3; a++)
-      for (int b = 0; b < 3; b++)
-        A[3 * a + b] = P[3 * a] * Li[b] + P[3 * a + 1] * Li[3 + b] + P[3 * a + 2] * Li[6 + b];
+    if (eta > 0) { /* P += F (eta dE/dt) */
+      double Pv[9];
+      csph_m3_mul(F, Ed, Pv);
+      double ee = 0;
+      for (int k = 0; k < 9; k++) {
+        P[k] += eta * Pv[k];
+        ee += Ed[k] * Ed[k];
+      }
+      p_visc += s->fd.V[i] * eta * ee;
+    }
+    if (fd->sigma1d) { /* P += F (sigma f (x) f) = sigma (F f) (x) f */
+      const double *f = fd->fibre + 3 * i;
+      double sg = fd->sigma1d[i], Ff[3];
+      if (sig_prev) sg = sig_prev[i] + lambda * (sg - sig_prev[i]); /* the continuation */
+      csph_m3_apply(F, f, Ff);
+      for (int a = 0; a < 3; a++)
+        for (int b = 0; b < 3; b++) P[3 * a + b] += sg * Ff[a] * f[b];
+      if (Fdot) p_act -= s->fd.V[i] * sg * csph_m3_quad(Ed, f, f);
+    }
+    csph_m3_mul(P, s->nbr.L + 9 * i, s->w.A + 9 * i);
   }
+  pw->dissipated += p_visc;
+  pw->active += p_act;
   return CSPH_OK;
 }
 
-int tl_accel(tl_state *s, double t, double *x, double *v, double *a) {
-  const csph_neighbours *nb = s->nb;
-  deformation(s, x);
-  CSPH_TRY(stresses(s));
-  const double *A = s->A, *vg = s->vg;
-  const tl_cfg *c = &s->cfg;
-  double factor = tl_load_factor(s, t);
-  double body[3] = {c->body_force[0] * factor, c->body_force[1] * factor,
-                    c->body_force[2] * factor};
-  double cd = c->damping > 0 ? c->damping * sqrt(s->E0 / c->density) : 0; /* over h_i below */
-  int viscous = c->av_alpha > 0 || c->av_beta > 0, hourglass = c->hourglass > 0;
-  double scale2 = 0; /* the residual's scale: internal, body and pressure forces */
-#pragma omp parallel for reduction(+ : scale2) schedule(static)
+/* sum_j (A_i + A_j) V_j gradW_ij V_i = V_i (A_i sum_j V_j gradW_ij + sum_j A_j V_j gradW_ij) */
+static int term_stress(tl_state *s, const csph_mech_stage *st, double *f_int, tl_power *pw) {
+  (void)st;
+  CSPH_TRY(stresses(s, pw));
+  const csph_neighbours *nb = s->nbr.nb;
+  const double *A = s->w.A, *vg = s->nbr.vg;
+#pragma omp parallel for schedule(static)
   for (csph_index i = 0; i < s->n; i++) {
-    /* sum_j (A_i + A_j) V_j gradW_ij = A_i sum_j V_j gradW_ij + sum_j A_j V_j gradW_ij */
-    const double *Ai = A + 9 * i, *gs = s->vg_sum + 3 * i;
+    const double *Ai = A + 9 * i, *gs = s->nbr.vg_sum + 3 * i;
     double f[3];
-    for (int r = 0; r < 3; r++)
-      f[r] = Ai[3 * r] * gs[0] + Ai[3 * r + 1] * gs[1] + Ai[3 * r + 2] * gs[2];
+    csph_m3_apply(Ai, gs, f);
     for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
       const double *Aj = A + 9 * nb->j[p], *g = vg + 3 * p;
       f[0] += Aj[0] * g[0] + Aj[1] * g[1] + Aj[2] * g[2];
       f[1] += Aj[3] * g[0] + Aj[4] * g[1] + Aj[5] * g[2];
       f[2] += Aj[6] * g[0] + Aj[7] * g[1] + Aj[8] * g[2];
     }
-    double Vi = s->V[i];
-    for (int r = 0; r < 3; r++) f[r] *= Vi;
+    double Vi = s->fd.V[i];
+    for (int q = 0; q < 3; q++) f_int[3 * i + q] += Vi * f[q];
+  }
+  return CSPH_OK;
+}
+
+/* Ganzenmueller 2015: penalise the pair error of the linear field. Its work counts as
+   dissipated (it acts on the zero-energy modes only). */
+static int term_hourglass(tl_state *s, const csph_mech_stage *st, double *f_int, tl_power *pw) {
+  const csph_neighbours *nb = s->nbr.nb;
+  const double *x = st->x, *v = st->v, *F = s->fd.F, *X = s->fd.X, *V = s->fd.V;
+  double xi_hg = s->cfg.hourglass, E0 = s->st.E0, power = 0;
+#pragma omp parallel for reduction(+ : power) schedule(static)
+  for (csph_index i = 0; i < s->n; i++) {
+    const double *Fi = F + 9 * i, *Xi = X + 3 * i, *xi = x + 3 * i;
+    double f[3] = {0, 0, 0};
+    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
+      csph_index j = nb->j[p];
+      const double *Fj = F + 9 * j, *Xj = X + 3 * j, *xj = x + 3 * j;
+      double X0[3] = {Xj[0] - Xi[0], Xj[1] - Xi[1], Xj[2] - Xi[2]};
+      double dx[3] = {xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]}, err[3];
+      for (int q = 0; q < 3; q++)
+        err[q] = 0.5 * ((Fi[3 * q] + Fj[3 * q]) * X0[0] + (Fi[3 * q + 1] + Fj[3 * q + 1]) * X0[1] +
+                        (Fi[3 * q + 2] + Fj[3 * q + 2]) * X0[2]) -
+                 dx[q];
+      double r = csph_v3_norm(dx), r0 = nb->r[p];
+      /* delta: the error along the pair, a length (Ganzenmueller's form; it gives N) */
+      double delta = csph_v3_dot(err, dx) / r;
+      double k = -xi_hg * V[i] * V[j] * nb->w[p] * E0 * delta / (r0 * r0 * r);
+      for (int q = 0; q < 3; q++) f[q] += k * dx[q];
+    }
+    for (int q = 0; q < 3; q++) f_int[3 * i + q] += f[q];
+    power += csph_v3_dot(f, v + 3 * i);
+  }
+  pw->dissipated -= power;
+  return CSPH_OK;
+}
+
+/* Monaghan, between approaching pairs, along the current separation. */
+static int term_viscosity(tl_state *s, const csph_mech_stage *st, double *f_int, tl_power *pw) {
+  (void)f_int;
+  (void)pw;
+  const csph_neighbours *nb = s->nbr.nb;
+  const double *x = st->x, *v = st->v, *mass = s->w.mass;
+  const tl_cfg *c = &s->cfg;
+  double *fd = s->w.f_dyn;
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < s->n; i++) {
     const double *xi = x + 3 * i, *vi = v + 3 * i;
-    double fv[3] = {0, 0, 0}; /* velocity-dependent: viscosity and damping */
-    if (viscous) { /* Monaghan, between approaching pairs, along the current separation */
-      for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
-        csph_index j = nb->j[p];
-        const double *xj = x + 3 * j, *vj = v + 3 * j;
-        double dx[3] = {xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]};
-        double vr = (vi[0] - vj[0]) * dx[0] + (vi[1] - vj[1]) * dx[1] + (vi[2] - vj[2]) * dx[2];
-        if (vr >= 0) continue;
-        double r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2], r = sqrt(r2);
-        double hb = 0.5 * (nb->h[i] + nb->h[j]);
-        double phi = hb * vr / (r2 + 0.01 * hb * hb);
-        double Pi = (-c->av_alpha * s->c0 * phi + c->av_beta * phi * phi) / c->density;
-        double k = -s->mass[i] * s->mass[j] * Pi * nb->dwdr[p] / r;
-        for (int q = 0; q < 3; q++) fv[q] += k * dx[q];
-      }
+    double f[3] = {0, 0, 0};
+    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
+      csph_index j = nb->j[p];
+      const double *xj = x + 3 * j, *vj = v + 3 * j;
+      double dx[3] = {xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]};
+      double vr = (vi[0] - vj[0]) * dx[0] + (vi[1] - vj[1]) * dx[1] + (vi[2] - vj[2]) * dx[2];
+      if (vr >= 0) continue;
+      double r2 = csph_v3_dot(dx, dx), r = sqrt(r2);
+      double hb = 0.5 * (nb->h[i] + nb->h[j]);
+      double phi = hb * vr / (r2 + 0.01 * hb * hb);
+      double Pi = (-c->av_alpha * s->st.c0 * phi + c->av_beta * phi * phi) / c->density;
+      double k = -mass[i] * mass[j] * Pi * nb->dwdr[p] / r;
+      for (int q = 0; q < 3; q++) f[q] += k * dx[q];
     }
-    if (hourglass) { /* Ganzenmueller 2015: penalise the pair error of the linear field */
-      const double *Fi = s->F + 9 * i, *Xi = s->X + 3 * i;
-      for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
-        csph_index j = nb->j[p];
-        const double *Fj = s->F + 9 * j, *Xj = s->X + 3 * j, *xj = x + 3 * j;
-        double X0[3] = {Xj[0] - Xi[0], Xj[1] - Xi[1], Xj[2] - Xi[2]};
-        double dx[3] = {xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]}, err[3];
-        for (int q = 0; q < 3; q++)
-          err[q] =
-              0.5 * ((Fi[3 * q] + Fj[3 * q]) * X0[0] + (Fi[3 * q + 1] + Fj[3 * q + 1]) * X0[1] +
-                     (Fi[3 * q + 2] + Fj[3 * q + 2]) * X0[2]) -
-              dx[q];
-        double r = sqrt(dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]), r0 = nb->r[p];
-        /* delta: the error along the pair, a length (Ganzenmueller's form; it gives N) */
-        double delta = (err[0] * dx[0] + err[1] * dx[1] + err[2] * dx[2]) / r;
-        double k = -c->hourglass * Vi * s->V[j] * nb->w[p] * s->E0 * delta / (r0 * r0 * r);
-        for (int q = 0; q < 3; q++) f[q] += k * dx[q];
-      }
-    }
-    double m = s->mass[i];
-    double damp = cd > 0 ? cd / nb->h[i] : 0;
-    for (int q = 0; q < 3; q++) {
-      fv[q] -= m * damp * vi[q];
-      a[3 * i + q] = f[q] + m * body[q] + fv[q];
-      scale2 += f[q] * f[q] + m * body[q] * m * body[q];
-    }
-    if (s->a_dyn)
-      for (int q = 0; q < 3; q++) s->a_dyn[3 * i + q] = fv[q];
+    for (int q = 0; q < 3; q++) fd[3 * i + q] += f[q];
   }
-  /* Follower pressure (Nanson): f = -p J F^-T N A0 = -p cof(F) N A0. */
-  double p = s->cavity_pressure ? *s->cavity_pressure : c->pressure * factor;
-  if (p != 0) {
-    for (csph_index k = 0; k < s->n_press; k++) {
-      csph_index i = s->press_idx[k];
-      double cof[9];
-      m3_cof(s->F + 9 * i, cof);
-      const double *N = s->press_N + 3 * k;
-      for (int q = 0; q < 3; q++) {
-        double fp = -p * s->press_A[k] *
-                    (cof[3 * q] * N[0] + cof[3 * q + 1] * N[1] + cof[3 * q + 2] * N[2]);
-        a[3 * i + q] += fp;
-        scale2 += fp * fp;
-      }
-    }
+  return CSPH_OK;
+}
+
+/* f = -m c_d v, c_d = xi_d sqrt(E / (rho0 h^2)) */
+static int term_damping(tl_state *s, const csph_mech_stage *st, double *f_int, tl_power *pw) {
+  (void)f_int;
+  (void)pw;
+  double cd = s->cfg.damping * sqrt(s->st.E0 / s->cfg.density);
+  double *fd = s->w.f_dyn;
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < s->n; i++) {
+    double k = s->w.mass[i] * cd / s->nbr.nb->h[i];
+    for (int q = 0; q < 3; q++) fd[3 * i + q] -= k * st->v[3 * i + q];
   }
-  for (int b = 0; b < s->n_bc; b++) {
-    const csph_bc_fn *fn = s->bc[b].iface;
-    if (fn->forces) CSPH_TRY(fn->forces(s->bc[b].state, t, x, v, a));
+  return CSPH_OK;
+}
+
+/* Follower pressure (Nanson): f = -p J F^-T N A0 = -p cof(F) N A0. */
+static int term_pressure(tl_state *s, const csph_mech_stage *st, double *f_int, tl_power *pw) {
+  (void)f_int;
+  (void)pw;
+  double p = s->cfg.pressure * tl_load_factor(s, st->t);
+  if (p == 0) return CSPH_OK;
+  for (csph_index k = 0; k < s->n_press; k++) {
+    csph_index i = s->press_idx[k];
+    double cof[9], an[3];
+    csph_m3_cof(s->fd.F + 9 * i, cof);
+    csph_m3_apply(cof, s->press_N + 3 * k, an);
+    for (int q = 0; q < 3; q++) s->w.f_ext[3 * i + q] -= p * s->press_A[k] * an[q];
   }
-  /* The static residual: the net force without its velocity-dependent part, under the
-     same constraints (held components take the prescribed acceleration, 0 once loaded). */
-  double *ar = s->a_dyn ? s->a_dyn : a;
+  return CSPH_OK;
+}
+
+static int term_body(tl_state *s, const csph_mech_stage *st, double *f_int, tl_power *pw) {
+  (void)f_int;
+  (void)pw;
+  double factor = tl_load_factor(s, st->t), b[3];
+  for (int q = 0; q < 3; q++) b[q] = s->cfg.body_force[q] * factor;
 #pragma omp parallel for schedule(static)
   for (csph_index i = 0; i < s->n; i++)
+    for (int q = 0; q < 3; q++) s->w.f_ext[3 * i + q] += s->w.mass[i] * b[q];
+  return CSPH_OK;
+}
+
+/* The scene's boundary conditions and cavities. */
+static int term_bc(tl_state *s, const csph_mech_stage *st, double *f_int, tl_power *pw) {
+  (void)f_int;
+  (void)pw;
+  for (int b = 0; b < s->n_bc; b++) {
+    const csph_bc_fn *fn = s->bc[b].iface;
+    if (fn->forces) CSPH_TRY(fn->forces(s->bc[b].ctx, s->bc[b].state, st, s->w.f_ext));
+  }
+  return CSPH_OK;
+}
+
+static const tl_term T_STRESS = {"stress", term_stress},
+                     T_HOURGLASS = {"hourglass", term_hourglass},
+                     T_VISCOSITY = {"viscosity", term_viscosity},
+                     T_DAMPING = {"damping", term_damping},
+                     T_PRESSURE = {"pressure", term_pressure}, T_BODY = {"body force", term_body},
+                     T_BC = {"boundary conditions", term_bc};
+
+void tl_terms_setup(tl_state *s) {
+  const tl_term **all = s->terms;
+  int n = 0;
+  const tl_cfg *c = &s->cfg;
+  all[n++] = &T_STRESS;
+  if (c->hourglass > 0) all[n++] = &T_HOURGLASS;
+  if (c->av_alpha > 0 || c->av_beta > 0) all[n++] = &T_VISCOSITY;
+  if (c->damping > 0) all[n++] = &T_DAMPING;
+  if (c->pressure != 0 && s->n_press > 0) all[n++] = &T_PRESSURE;
+  if (c->body_force[0] != 0 || c->body_force[1] != 0 || c->body_force[2] != 0) all[n++] = &T_BODY;
+  int bc_forces = 0;
+  for (int b = 0; b < s->n_bc; b++)
+    bc_forces |= ((const csph_bc_fn *)s->bc[b].iface)->forces != NULL;
+  if (bc_forces) all[n++] = &T_BC;
+  s->n_terms = n;
+}
+
+int tl_accel(tl_state *s, double t, double dt, double *x, double *v, double *a) {
+  size_t n3 = 3 * (size_t)s->n;
+  tl_deformation(s, x, v);
+  csph_mech_stage st = tl_stage(s, t, dt, x, v, 1);
+  tl_power pw = {0};
+  double *f_int = a, *f_ext = s->w.f_ext, *f_dyn = s->w.f_dyn;
+  memset(f_int, 0, sizeof *f_int * n3);
+  memset(f_ext, 0, sizeof *f_ext * n3);
+  if (f_dyn) memset(f_dyn, 0, sizeof *f_dyn * n3);
+  for (int k = 0; k < s->n_terms; k++) CSPH_TRY(s->terms[k]->add(s, &st, f_int, &pw));
+
+  /* a = (internal + external + dynamic) / m; the static remainder (internal + external)
+     goes to f_dyn's storage for the residual; the powers and the net external force. */
+  double scale2 = 0, p_ext = 0, p_dyn = 0, fx = 0, fy = 0, fz = 0;
+#pragma omp parallel for reduction(+ : scale2, p_ext, p_dyn, fx, fy, fz) schedule(static)
+  for (csph_index i = 0; i < s->n; i++) {
+    double m = s->w.mass[i];
+    const double *vi = v + 3 * i;
+    double *fi = f_int + 3 * i, *fe = f_ext + 3 * i;
+    scale2 += csph_v3_dot(fi, fi) + csph_v3_dot(fe, fe);
+    p_ext += csph_v3_dot(fe, vi);
+    fx += fe[0], fy += fe[1], fz += fe[2];
     for (int q = 0; q < 3; q++) {
-      if (s->a_dyn) ar[3 * i + q] = (a[3 * i + q] - ar[3 * i + q]) / s->mass[i];
-      a[3 * i + q] /= s->mass[i];
+      double stat = fi[q] + fe[q];
+      if (f_dyn) {
+        double fdq = f_dyn[3 * i + q];
+        p_dyn += fdq * vi[q];
+        f_dyn[3 * i + q] = stat / m;
+        a[3 * i + q] = (stat + fdq) / m;
+      } else {
+        a[3 * i + q] = stat / m;
+      }
     }
-  CSPH_TRY(tl_constrain(s, t, x, v, a));
-  if (s->a_dyn) CSPH_TRY(tl_constrain(s, t, x, v, ar));
+  }
+  double sums[7] = {scale2, p_ext, p_dyn, fx, fy, fz, 0};
+  CSPH_TRY(s->ctx->api->reduce(s->ctx, CSPH_SUM, sums, 6));
+  pw.external += sums[1];
+  pw.dissipated -= sums[2];
+  for (int q = 0; q < 3; q++) pw.force[q] = sums[3 + q];
+  s->power = pw;
+
+  /* The static residual: the net force without its velocity-dependent part, under the
+     same constraints (held components take the prescribed acceleration, 0 once loaded). */
+  CSPH_TRY(tl_constrain(s, t, dt, x, v, a));
+  double *ar = a;
+  if (f_dyn) {
+    ar = f_dyn;
+    CSPH_TRY(tl_constrain(s, t, dt, x, v, ar));
+  }
   double net2 = 0;
 #pragma omp parallel for reduction(+ : net2) schedule(static)
   for (csph_index i = 0; i < s->n; i++) {
-    double m = s->mass[i];
-    for (int q = 0; q < 3; q++) net2 += m * ar[3 * i + q] * m * ar[3 * i + q];
+    double m = s->w.mass[i];
+    net2 += m * m * csph_v3_dot(ar + 3 * i, ar + 3 * i);
   }
-  s->res_net = sqrt(net2);
-  s->res_scale = sqrt(scale2);
+  double r2[2] = {net2, sums[0]};
+  CSPH_TRY(s->ctx->api->reduce(s->ctx, CSPH_SUM, r2, 2));
+  s->st.res_net = sqrt(r2[0]);
+  s->st.res_scale = sqrt(r2[1]);
   return CSPH_OK;
 }
 
@@ -220,11 +375,46 @@ double tl_stable_step(tl_state *s) {
 #pragma omp parallel for reduction(min : worst) schedule(static)
   for (csph_index i = 0; i < s->n; i++) {
     double kappa, mu;
-    s->law->moduli(s->law_cfg, s->F + 9 * i, s->frame ? s->frame + 9 * i : NULL, &kappa, &mu);
-    double sg = s->sigma1d ? fabs(s->sigma1d[i]) : 0; /* active stress stiffens the fibre */
-    double cw = sqrt((kappa + 4 * (mu + sg) / 3) / c->density);
-    double dt = s->spacing[i] / cw;
+    s->law->moduli(s->law_cfg, s->fd.F + 9 * i, s->w.frame ? s->w.frame + 9 * i : NULL, &kappa,
+                   &mu);
+    double k = s->fd.scale ? s->fd.scale[i] : 1;
+    double sg = s->fd.sigma1d ? fabs(s->fd.sigma1d[i]) : 0; /* active stress stiffens the fibre */
+    double cw = sqrt((k * (kappa + 4 * mu / 3) + 4 * sg / 3) / c->density);
+    double dt = s->nbr.spacing[i] / cw;
     if (dt < worst) worst = dt;
   }
+  s->ctx->api->reduce(s->ctx, CSPH_MIN, &worst, 1);
+  /* Tissue viscosity: the explicit diffusion limit of dv/dt ~ (eta / rho) lap v. */
+  if (c->eta > 0) {
+    double hmin = INFINITY;
+    for (csph_index i = 0; i < s->n; i++) hmin = fmin(hmin, s->nbr.spacing[i]);
+    worst = fmin(worst, 0.5 * c->density * hmin * hmin / (3 * c->eta));
+  }
   return c->cfl * worst;
+}
+
+int tl_stored_energy(tl_state *s, double *out) {
+  enum { CHUNK = 256 };
+  csph_index n = s->n;
+  int rc = CSPH_OK;
+  double total = 0;
+#pragma omp parallel for reduction(+ : total) schedule(static)
+  for (csph_index c0 = 0; c0 < n; c0 += CHUNK) {
+    size_t m = (size_t)(n - c0 < CHUNK ? n - c0 : CHUNK), where = 0;
+    const double *frame = s->w.frame ? s->w.frame + 9 * (size_t)c0 : NULL;
+    double *psi = s->w.psi + c0;
+    int r = s->law->stress(s->law_cfg, m, s->fd.F + 9 * (size_t)c0, frame, s->w.P + 9 * (size_t)c0,
+                           psi, &where);
+    if (r != CSPH_OK) {
+#pragma omp critical
+      rc = r;
+      continue;
+    }
+    for (size_t k = 0; k < m; k++)
+      total += s->fd.V[c0 + (csph_index)k] * psi[k] *
+               (s->fd.scale ? s->fd.scale[c0 + (csph_index)k] : 1);
+  }
+  *out = rc == CSPH_OK ? total : NAN;
+  CSPH_TRY(s->ctx->api->reduce(s->ctx, CSPH_SUM, out, 1));
+  return CSPH_OK;
 }

@@ -1,31 +1,46 @@
 /*
- * Time integration of m x'' = f(x, x', t). RK4 (the thesis' choice, four force evaluations
- * per step), velocity Verlet (kick-drift-kick, one evaluation), and a quasi-static solver:
- * Verlet with kinetic damping (dynamic relaxation: all velocities are zeroed each time the
- * kinetic energy passes a peak), which reaches the static state of the current load.
+ * Time integration of m x'' = f(x, x', t): RK4 (the thesis' choice, four force evaluations
+ * per step) and velocity Verlet (kick-drift-kick, one evaluation), with the work of the
+ * external, dissipative and active forces integrated by the same rule as the velocities
+ * (so that the energy balance measures the integrator's error); and the quasi-static solve:
+ * dynamic relaxation (Verlet in pseudo-time with kinetic damping: all velocities are zeroed
+ * each time the kinetic energy passes a peak) at the fixed scene time of the step's end.
  * Boundary conditions are imposed on every stage's state.
  */
+#include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "tlsph.h"
 
-static double kinetic_energy(const tl_state *s) {
+double tl_kinetic_energy(const tl_state *s) {
   double ke = 0;
 #pragma omp parallel for reduction(+ : ke) schedule(static)
   for (csph_index i = 0; i < s->n; i++) {
-    const double *v = s->v + 3 * i;
-    ke += 0.5 * s->mass[i] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    const double *v = s->fd.v + 3 * i;
+    ke += 0.5 * s->w.mass[i] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
   }
+  s->ctx->api->reduce(s->ctx, CSPH_SUM, &ke, 1);
   return ke;
 }
 
-static int rk4(tl_state *s, double t, double h) {
+/* Adds weight * (the last stage's powers and external force) to the run's integrals. */
+static void accumulate(tl_state *s, double weight) {
+  tl_accuracy *a = &s->acc;
+  a->w_external += weight * s->power.external;
+  a->w_dissipated += weight * s->power.dissipated;
+  a->w_active += weight * s->power.active;
+  for (int q = 0; q < 3; q++) a->impulse[q] += weight * s->power.force[q];
+}
+
+static int rk4(tl_state *s, double t, double h, double dt) {
   size_t n3 = 3 * (size_t)s->n;
-  double *x = s->x, *v = s->v, *a = s->a, *x0 = s->x0, *v0 = s->v0, *kx = s->kx, *kv = s->kv,
-         *xs = s->xs, *vs = s->vs;
+  double *x = s->fd.x, *v = s->fd.v, *a = s->w.a, *x0 = s->w.x0, *v0 = s->w.v0, *kx = s->w.kx,
+         *kv = s->w.kv, *xs = s->w.xs, *vs = s->w.vs;
   memcpy(x0, x, sizeof *x * n3);
   memcpy(v0, v, sizeof *v * n3);
-  CSPH_TRY(tl_accel(s, t, x, v, a)); /* k1 = (v, a) */
+  CSPH_TRY(tl_accel(s, t, dt, x, v, a)); /* k1 = (v, a) */
+  accumulate(s, h / 6);
 #pragma omp parallel for schedule(static)
   for (size_t q = 0; q < n3; q++) {
     kx[q] = v[q];
@@ -33,8 +48,9 @@ static int rk4(tl_state *s, double t, double h) {
     xs[q] = x0[q] + 0.5 * h * v[q];
     vs[q] = v0[q] + 0.5 * h * a[q];
   }
-  CSPH_TRY(tl_constrain(s, t + 0.5 * h, xs, vs, NULL));
-  CSPH_TRY(tl_accel(s, t + 0.5 * h, xs, vs, a)); /* k2 = (vs, a) */
+  CSPH_TRY(tl_constrain(s, t + 0.5 * h, dt, xs, vs, NULL));
+  CSPH_TRY(tl_accel(s, t + 0.5 * h, dt, xs, vs, a)); /* k2 = (vs, a) */
+  accumulate(s, h / 3);
 #pragma omp parallel for schedule(static)
   for (size_t q = 0; q < n3; q++) {
     double k2x = vs[q];
@@ -43,8 +59,9 @@ static int rk4(tl_state *s, double t, double h) {
     xs[q] = x0[q] + 0.5 * h * k2x;
     vs[q] = v0[q] + 0.5 * h * a[q];
   }
-  CSPH_TRY(tl_constrain(s, t + 0.5 * h, xs, vs, NULL));
-  CSPH_TRY(tl_accel(s, t + 0.5 * h, xs, vs, a)); /* k3 */
+  CSPH_TRY(tl_constrain(s, t + 0.5 * h, dt, xs, vs, NULL));
+  CSPH_TRY(tl_accel(s, t + 0.5 * h, dt, xs, vs, a)); /* k3 */
+  accumulate(s, h / 3);
 #pragma omp parallel for schedule(static)
   for (size_t q = 0; q < n3; q++) {
     double k3x = vs[q];
@@ -53,43 +70,114 @@ static int rk4(tl_state *s, double t, double h) {
     xs[q] = x0[q] + h * k3x;
     vs[q] = v0[q] + h * a[q];
   }
-  CSPH_TRY(tl_constrain(s, t + h, xs, vs, NULL));
-  CSPH_TRY(tl_accel(s, t + h, xs, vs, a)); /* k4 */
+  CSPH_TRY(tl_constrain(s, t + h, dt, xs, vs, NULL));
+  CSPH_TRY(tl_accel(s, t + h, dt, xs, vs, a)); /* k4 */
+  accumulate(s, h / 6);
 #pragma omp parallel for schedule(static)
   for (size_t q = 0; q < n3; q++) {
     x[q] = x0[q] + h / 6 * (kx[q] + vs[q]);
     v[q] = v0[q] + h / 6 * (kv[q] + a[q]);
   }
-  return tl_constrain(s, t + h, x, v, NULL);
+  return tl_constrain(s, t + h, dt, x, v, NULL);
 }
 
-static int verlet(tl_state *s, double t, double h) {
+/* One kick-drift-kick step; `a` holds the accelerations at (x, v) on entry. */
+static int verlet(tl_state *s, double t_end, double h, double dt) {
   size_t n3 = 3 * (size_t)s->n;
-  double *x = s->x, *v = s->v, *a = s->a;
-  if (s->steps == 0) CSPH_TRY(tl_accel(s, t, x, v, a)); /* later: a from the last step */
+  double *x = s->fd.x, *v = s->fd.v, *a = s->w.a;
 #pragma omp parallel for schedule(static)
   for (size_t q = 0; q < n3; q++) {
     v[q] += 0.5 * h * a[q];
     x[q] += h * v[q];
   }
-  CSPH_TRY(tl_constrain(s, t + h, x, v, NULL));
-  CSPH_TRY(tl_accel(s, t + h, x, v, a));
+  CSPH_TRY(tl_constrain(s, t_end, dt, x, v, NULL));
+  CSPH_TRY(tl_accel(s, t_end, dt, x, v, a));
 #pragma omp parallel for schedule(static)
   for (size_t q = 0; q < n3; q++) v[q] += 0.5 * h * a[q];
-  return tl_constrain(s, t + h, x, v, a);
+  return tl_constrain(s, t_end, dt, x, v, a);
 }
 
 int tl_advance(tl_state *s, double t, double dt) {
-  int rc = s->cfg.integrator == TL_RK4 ? rk4(s, t, dt) : verlet(s, t, dt);
-  if (rc != CSPH_OK) return rc;
-  s->steps++;
-  double ke = kinetic_energy(s);
-  if (s->cfg.integrator == TL_QUASI_STATIC && ke < s->ke_prev) {
-    memset(s->v, 0, sizeof *s->v * 3 * (size_t)s->n); /* kinetic damping: past a peak */
-    s->ke_resets++;
-    ke = 0;
+  int rc;
+  if (s->cfg.integrator == TL_RK4) {
+    rc = rk4(s, t, dt, dt);
+  } else {
+    if (s->st.steps == 0) { /* later: a from the last step */
+      CSPH_TRY(tl_accel(s, t, dt, s->fd.x, s->fd.v, s->w.a));
+    }
+    accumulate(s, dt / 2);
+    rc = verlet(s, t + dt, dt, dt);
+    if (rc == CSPH_OK) accumulate(s, dt / 2);
   }
-  s->ke_prev = ke;
-  if (s->g_kinetic) *s->g_kinetic = ke;
+  if (rc != CSPH_OK) return rc;
+  s->st.steps++;
+  s->st.ke_prev = tl_kinetic_energy(s);
+  return CSPH_OK;
+}
+
+int tl_relax(tl_state *s, double t, double dt) {
+  double t1 = t + dt;
+  size_t n3 = 3 * (size_t)s->n;
+  const tl_cfg *c = &s->cfg;
+  /* The loads move from their values at t to those at t1 over the first `continuation` of
+     pseudo-time (a continuation in the load parameter), then hold while the state relaxes:
+     a sudden load rings, and kinetic damping removes ringing slowly. */
+  double tau = 0, tl = c->continuation > 0 ? t : t1;
+  s->continued = tl == t1 ? 1 : 0; /* the active stress moves with the loads */
+  memset(s->fd.v, 0, sizeof *s->fd.v * n3);
+  CSPH_TRY(tl_constrain(s, tl, dt, s->fd.x, s->fd.v, NULL));
+  CSPH_TRY(tl_accel(s, tl, dt, s->fd.x, s->fd.v, s->w.a));
+  double ke_prev = 0;
+  int64_t it = 0;
+  for (;;) {
+    s->st.residual = s->st.res_scale > 0 ? s->st.res_net / s->st.res_scale : 0;
+    if (tl == t1 && s->st.residual < c->tolerance) break;
+    if (it == c->max_iterations) {
+      char ts[64];
+      snprintf(ts, sizeof ts, "%.6g s", t1);
+      return s->ctx->api->error(
+          s->ctx, CSPH_ERR_NUMERIC,
+          "the quasi-static solve at t = %s did not converge in %lld iterations: the residual "
+          "is %.3g, the tolerance %.3g. Hint: viscosity_alpha: 0.1 against ringing, a longer "
+          "continuation, smaller load increments (a smaller time.dt with the load ramped over "
+          "`ramp`), or a larger max_iterations",
+          ts, (long long)it, s->st.residual, c->tolerance);
+    }
+    /* never above the step at rest: the moduli are estimates, and a softer state's larger
+       estimate is not a safe step */
+    double h = fmin(s->st.dt_limit, s->st.dt_limit0);
+    tau += h;
+    tl = c->continuation > 0 && tau < c->continuation ? t + dt * tau / c->continuation : t1;
+    s->continued = tl == t1 ? 1 : tau / c->continuation;
+    CSPH_TRY(verlet(s, tl, h, dt));
+    it++;
+    s->st.steps++;
+    double ke = tl_kinetic_energy(s);
+    if (ke < ke_prev) { /* kinetic damping: past a peak */
+      memset(s->fd.v, 0, sizeof *s->fd.v * n3);
+      s->st.ke_resets++;
+      ke = 0;
+    }
+    ke_prev = ke;
+    if (it % c->recheck_every == 0) {
+      s->st.dt_limit = tl_stable_step(s);
+      if (s->st.dt_limit * (double)c->max_substeps < s->st.dt_limit0) {
+        char ts[64];
+        snprintf(ts, sizeof ts, "%.6g s", t1);
+        return s->ctx->api->error(
+            s->ctx, CSPH_ERR_NUMERIC,
+            "the quasi-static solve at t = %s: the material stiffened until its stable "
+            "pseudo-step fell to 1/%.0f of the step at rest (max_substeps %lld), after %lld "
+            "iterations at a residual of %.3g. Hint: the load is probably far beyond what "
+            "the tissue bears (an exponential law stiffens without bound); lower it, or ramp "
+            "it over more, smaller steps",
+            ts, s->st.dt_limit0 / s->st.dt_limit, (long long)c->max_substeps, (long long)it,
+            s->st.residual);
+      }
+    }
+  }
+  memset(s->fd.v, 0, sizeof *s->fd.v * n3); /* the static state */
+  if (it > s->st.iterations_max) s->st.iterations_max = it;
+  s->st.ke_prev = 0;
   return CSPH_OK;
 }

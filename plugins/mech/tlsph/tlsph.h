@@ -4,9 +4,12 @@
  *   F_i = sum_j V_j (x_j - x_i) (x) L_i gradW_ij        (corrected gradients, MODEL 1.3)
  *   f_i = V_i sum_j V_j (P_i L_i + P_j L_j) gradW_ij    (variationally consistent: it is
  *         -d/dx_i of sum_k V_k psi(F_k), so linear momentum is conserved to round-off)
- *       + artificial viscosity + hourglass control + damping + follower pressure + body force
- *       + the forces of the scene's boundary conditions,
+ *       + the other force terms (forces.c): artificial viscosity, hourglass control,
+ *         damping, follower pressure, body force, and the scene's boundary conditions and
+ *         cavities (csph_bc instances),
  *   m_i a_i = f_i,  m_i = rho0 V_i.
+ * P is the law's stress (times a per-particle scale when given), plus the tissue viscosity
+ * F (eta dE/dt) and the active stress F (sigma_1D f0 (x) f0).
  */
 #ifndef TLSPH_H
 #define TLSPH_H
@@ -23,78 +26,142 @@ typedef struct tl_cfg {
   double av_alpha, av_beta;
   double hourglass;
   double damping;
+  double eta; /* tissue viscosity (Pa s): S_v = eta dE/dt */
   double pressure;
   const char *pressure_set;
   double ramp;
   double body_force[3];
-  const char *cavity_set, *lid_set;
+  const char *scale_field; /* per-particle material scale, or NULL */
   int64_t recheck_every;
-  double tolerance;
+  double tolerance, continuation;
+  int64_t max_iterations;
+  int64_t max_substeps;
+  double j_band[2]; /* j_min, j_max */
 } tl_cfg;
 
-typedef struct tl_state {
-  csph_ctx *ctx;
-  tl_cfg cfg;
-  const csph_law_fn *law;
-  const void *law_cfg;
-  csph_index n;
-  const double *X, *V;  /* reference positions and volumes */
-  double *x, *v, *F;    /* fields: current position, velocity, deformation gradient */
-  double *J, *u, *efib; /* on-demand fields, may be NULL */
-  const double *fibre, *sheet, *sheet_normal, *sigma1d, *cavity_pressure; /* may be NULL */
-  double *g_volume, *g_flow, *g_kinetic;                                  /* global fields */
-  double *mass, *frame;
-  /* neighbourhood: the kernel's lists, L_i, and V_j gradW_ij per pair */
+/* The registry's fields (pointers stable from init). */
+typedef struct tl_fields {
+  const double *X, *V;                  /* reference positions and volumes */
+  double *x, *v, *F;                    /* current position, velocity, deformation gradient */
+  double *J, *u, *efib, *efib_rate;     /* on demand: NULL when nobody asked */
+  const double *fibre, *sheet, *normal; /* fibre frame, may be NULL */
+  const double *sigma1d, *scale;        /* active stress and material scale, may be NULL */
+  double *kinetic;                      /* global: kinetic energy */
+} tl_fields;
+
+/* The fixed neighbourhood: the kernel's lists, L_i, and V_j gradW_ij per pair. */
+typedef struct tl_nbr {
   const csph_neighbours *nb;
   const double *L;
-  double *vg, *spacing;
-  double *vg_sum; /* sum_j V_j gradW_ij per particle (constant): the force's self term */
-  /* work arrays */
-  double *P, *A, *a, *x0, *v0, *kx, *kv, *xs, *vs;
-  /* with viscosity or damping: their force per particle, then the static remainder (the
-     residual must not count forces that vanish only because v does) */
-  double *a_dyn;
-  /* follower pressure on a set: outward normals and reference areas */
-  csph_index n_press;
-  const csph_index *press_idx;
-  const double *press_N, *press_A;
-  /* cavity: the wall's set and the ordered rim of its lid */
-  csph_index n_cav, n_rim;
-  const csph_index *cav_idx;
-  const double *cav_N, *cav_A;
-  csph_index *rim;
-  double volume0, volume_prev;
-  int volume_known;
-  /* boundary conditions */
-  int n_bc;
-  csph_instance_view *bc;
-  /* moduli and stability */
-  double E0;        /* Young's modulus at rest, for damping and hourglass control */
-  double c0;        /* wave speed at rest */
-  double dt_limit;  /* the stable step from the last estimate */
-  int64_t substeps; /* the most sub-steps a kernel step has needed */
-  int64_t steps;    /* integrator steps (sub-steps included) */
+  double *vg;      /* 3 per pair */
+  double *vg_sum;  /* sum_j V_j gradW_ij per particle (constant): the force's self term */
+  double *spacing; /* nearest neighbour's distance */
+} tl_nbr;
+
+/* Work arrays, 3 (vectors) or 9 (tensors) doubles per particle. */
+typedef struct tl_work {
+  double *mass, *frame; /* m_i; rows f0, s0, n0 for fibre laws (else NULL) */
+  double *P, *A;        /* stress and P_i L_i */
+  double *Fdot;         /* dF/dt, with tissue viscosity or a fibre-strain rate */
+  double *a;            /* accelerations of the stage */
+  double *f_ext;        /* external forces of the stage: pressure, body, BCs, cavities */
+  double *f_dyn;        /* velocity-dependent forces: viscosity, damping (or NULL) */
+  double *x0, *v0, *kx, *kv, *xs, *vs; /* RK4 */
+  double *psi;                         /* strain energy per particle, for the energy balance */
+} tl_work;
+
+/* The stage's power split, for the energy balance (W). */
+typedef struct tl_power {
+  double external, dissipated, active;
+  double force[3]; /* net external force, for the momentum balance */
+} tl_power;
+
+/* What every run reports about its own accuracy. */
+typedef struct tl_accuracy {
+  double j_min, j_max;                       /* J over the committed states of the run */
+  double w_external, w_dissipated, w_active; /* work integrals (J) */
+  double psi0, ke0;                          /* stored and kinetic energy at the first step */
+  double p0[3], impulse[3];                  /* momentum at the first step, external impulse */
+  double momentum_drift, momentum_scale;
+  int momentum_valid;        /* no constraint acts: momentum balance applies */
+  double *f_prev, *x_prev;   /* quasi-static: the last converged load and state */
+  double *e_prev, *sig_prev; /* quasi-static with active stress: e_fibre, sigma_1D */
+  double ke_reset;           /* kinetic energy removed by kinetic damping */
+} tl_accuracy;
+
+/* Moduli and stability. */
+typedef struct tl_stability {
+  double E0;              /* Young's modulus at rest, for damping and hourglass control */
+  double c0;              /* wave speed at rest */
+  double dt_limit;        /* the stable step from the last estimate */
+  double dt_limit0;       /* at rest */
+  int64_t substeps;       /* the most sub-steps a kernel step has needed */
+  int64_t steps;          /* integrator steps (sub-steps and relaxation iterates included) */
+  int64_t iterations_max; /* quasi-static: the most iterates one kernel step needed */
   double ke_prev;
   int64_t ke_resets;
   /* equilibrium: |net force| / (|internal| + |external|), over the free particles */
   double residual;
   double res_net, res_scale;
+} tl_stability;
+
+typedef struct tl_term tl_term;
+
+typedef struct tl_state {
+  csph_ctx *ctx;
+  const char *name; /* the instance's name, for the BCs */
+  tl_cfg cfg;
+  const csph_law_fn *law;
+  const void *law_cfg;
+  csph_index n;
+  tl_fields fd;
+  tl_nbr nbr;
+  tl_work w;
+  /* follower pressure on a set: outward normals and reference areas */
+  csph_index n_press;
+  const csph_index *press_idx;
+  const double *press_N, *press_A;
+  /* boundary conditions and cavities */
+  int n_bc;
+  csph_instance_view *bc;
+  int has_constraints;
+  /* the force terms in use, in order */
+  const tl_term *terms[8];
+  int n_terms;
+  int want_rate;    /* compute dF/dt at every stage */
+  double continued; /* quasi-static: how far the loads moved from the step's start (0-1) */
+  tl_stability st;
+  tl_accuracy acc;
+  tl_power power; /* of the last evaluated stage */
+  int started;
 } tl_state;
+
+/* A force term: adds its forces for the stage (x, v at time t) into the force buckets. */
+struct tl_term {
+  const char *name;
+  int (*add)(tl_state *s, const csph_mech_stage *st, double *f_int, tl_power *pw);
+};
 
 /* forces.c */
 double tl_load_factor(const tl_state *s, double t);
-/* Accelerations a for the state (x, v) at time t, with the boundary conditions applied;
-   fills s->F (and J, efib when asked for). */
-int tl_accel(tl_state *s, double t, double *x, double *v, double *a);
-int tl_constrain(tl_state *s, double t, double *x, double *v, double *a);
+/* Picks the force terms the configuration uses. */
+void tl_terms_setup(tl_state *s);
+/* Accelerations a for the stage (x, v) at time t, with the boundary conditions applied;
+   fills F (and J, e_fibre, dF/dt where asked for) for x, and s->power. */
+int tl_accel(tl_state *s, double t, double dt, double *x, double *v, double *a);
+int tl_constrain(tl_state *s, double t, double dt, double *x, double *v, double *a);
+/* F (and dF/dt, J, e_fibre, its rate when asked for) of the state (x, v). */
+void tl_deformation(tl_state *s, const double *x, const double *v);
 /* The largest stable step at the current deformation. */
 double tl_stable_step(tl_state *s);
-
-/* cavity.c */
-int tl_cavity_setup(tl_state *s);
-double tl_cavity_volume(const tl_state *s, const double *x);
+/* Sum_i V_i psi(F_i) at the current F. */
+int tl_stored_energy(tl_state *s, double *psi);
+csph_mech_stage tl_stage(const tl_state *s, double t, double dt, const double *x, const double *v,
+                         int with_F);
 
 /* integrate.c */
 int tl_advance(tl_state *s, double t, double dt);
+int tl_relax(tl_state *s, double t, double dt);
+double tl_kinetic_energy(const tl_state *s);
 
 #endif

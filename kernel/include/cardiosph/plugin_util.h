@@ -1,0 +1,141 @@
+/*
+ * cardiosph/plugin_util.h -- inline helpers for plug-ins, built only on plugin.h.
+ *
+ * Header only, no state and no kernel symbol: rows for the parameter tables, field views,
+ * and the 3x3 algebra of mechanics (row-major, 9 doubles). Plug-ins in the tree and out of
+ * it include it next to plugin.h; nothing here is part of the ABI, so it may grow freely.
+ */
+#ifndef CARDIOSPH_PLUGIN_UTIL_H
+#define CARDIOSPH_PLUGIN_UTIL_H
+
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include <cardiosph/plugin.h>
+
+#define CSPH_PI 3.14159265358979323846
+
+/* ---- Parameter-table rows ------------------------------------------------------------ */
+/* One row each: the scene key, the config struct and its member, the default as scene text
+   (NULL: required or absent), the SI unit, the range (lo == hi: none), a one-sentence doc.
+   The _F forms take CSPH_PF_* flags. End a table with CSPH_PARAM_END. */
+
+#define CSPH_PARAM_REAL_F(key, type, member, def, unit, lo, hi, doc, flags)                        \
+  { key, CSPH_P_REAL, offsetof(type, member), def, unit, lo, hi, NULL, doc, flags, NULL, 0 }
+#define CSPH_PARAM_REAL(key, type, member, def, unit, lo, hi, doc)                                 \
+  CSPH_PARAM_REAL_F(key, type, member, def, unit, lo, hi, doc, 0)
+#define CSPH_PARAM_INT(key, type, member, def, lo, hi, doc)                                        \
+  { key, CSPH_P_INT, offsetof(type, member), def, NULL, lo, hi, NULL, doc, 0, NULL, 0 }
+#define CSPH_PARAM_BOOL(key, type, member, def, doc)                                               \
+  { key, CSPH_P_BOOL, offsetof(type, member), def, NULL, 0, 0, NULL, doc, 0, NULL, 0 }
+#define CSPH_PARAM_STRING_F(key, type, member, def, doc, flags)                                    \
+  { key, CSPH_P_STRING, offsetof(type, member), def, NULL, 0, 0, NULL, doc, flags, NULL, 0 }
+#define CSPH_PARAM_STRING(key, type, member, def, doc)                                             \
+  CSPH_PARAM_STRING_F(key, type, member, def, doc, 0)
+#define CSPH_PARAM_PATH(key, type, member, doc, flags)                                             \
+  { key, CSPH_P_PATH, offsetof(type, member), NULL, NULL, 0, 0, NULL, doc, flags, NULL, 0 }
+#define CSPH_PARAM_CHOICE(key, type, member, def, choices, doc)                                    \
+  { key, CSPH_P_CHOICE, offsetof(type, member), def, NULL, 0, 0, choices, doc, 0, NULL, 0 }
+#define CSPH_PARAM_VEC3(key, type, member, def, unit, doc)                                         \
+  { key, CSPH_P_VEC3, offsetof(type, member), def, unit, 0, 0, NULL, doc, 0, NULL, 0 }
+#define CSPH_PARAM_END                                                                             \
+  { NULL, CSPH_P_END, 0, NULL, NULL, 0, 0, NULL, NULL, 0, NULL, 0 }
+
+/* ---- Field views ---------------------------------------------------------------------- */
+
+/* The data of a declared field (NULL for an optional one nobody asked for). write: ask
+   for CSPH_READ | CSPH_WRITE. A failure is kept in *rc (the first one wins), so that a
+   plug-in fetches all its fields and checks once. */
+static inline void *csph_field_data(csph_ctx *ctx, const char *name, int write, int *rc) {
+  csph_view v;
+  int r = ctx->api->field(ctx, name, write ? CSPH_READ | CSPH_WRITE : CSPH_READ, &v);
+  if (r != CSPH_OK) {
+    if (*rc == CSPH_OK) *rc = r;
+    return NULL;
+  }
+  return v.data;
+}
+
+/* ---- 3x3 algebra, row-major ----------------------------------------------------------- */
+
+static inline void csph_m3_identity(double *a) {
+  for (int k = 0; k < 9; k++) a[k] = (k % 4 == 0);
+}
+
+/* c = a b */
+static inline void csph_m3_mul(const double *a, const double *b, double *c) {
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++)
+      c[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
+}
+
+/* c = a^T b */
+static inline void csph_m3_tmul(const double *a, const double *b, double *c) {
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++)
+      c[3 * i + j] = a[i] * b[j] + a[3 + i] * b[3 + j] + a[6 + i] * b[6 + j];
+}
+
+/* c = a b^T */
+static inline void csph_m3_mult(const double *a, const double *b, double *c) {
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++)
+      c[3 * i + j] =
+          a[3 * i] * b[3 * j] + a[3 * i + 1] * b[3 * j + 1] + a[3 * i + 2] * b[3 * j + 2];
+}
+
+static inline double csph_m3_det(const double *a) {
+  return a[0] * (a[4] * a[8] - a[5] * a[7]) - a[1] * (a[3] * a[8] - a[5] * a[6]) +
+         a[2] * (a[3] * a[7] - a[4] * a[6]);
+}
+
+/* Cofactor matrix cof(a) = det(a) a^-T. */
+static inline void csph_m3_cof(const double *a, double *c) {
+  c[0] = a[4] * a[8] - a[5] * a[7];
+  c[1] = a[5] * a[6] - a[3] * a[8];
+  c[2] = a[3] * a[7] - a[4] * a[6];
+  c[3] = a[2] * a[7] - a[1] * a[8];
+  c[4] = a[0] * a[8] - a[2] * a[6];
+  c[5] = a[1] * a[6] - a[0] * a[7];
+  c[6] = a[1] * a[5] - a[2] * a[4];
+  c[7] = a[2] * a[3] - a[0] * a[5];
+  c[8] = a[0] * a[4] - a[1] * a[3];
+}
+
+/* Inverse; returns the determinant (the inverse is not written when it is 0). */
+static inline double csph_m3_inv(const double *a, double *inv) {
+  double c[9], d = csph_m3_det(a);
+  if (d == 0) return 0;
+  csph_m3_cof(a, c);
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++) inv[3 * i + j] = c[3 * j + i] / d;
+  return d;
+}
+
+/* y = a x */
+static inline void csph_m3_apply(const double *a, const double *x, double *y) {
+  for (int i = 0; i < 3; i++) y[i] = a[3 * i] * x[0] + a[3 * i + 1] * x[1] + a[3 * i + 2] * x[2];
+}
+
+/* a . (m b) */
+static inline double csph_m3_quad(const double *m, const double *a, const double *b) {
+  double s = 0;
+  for (int i = 0; i < 3; i++)
+    s += a[i] * (m[3 * i] * b[0] + m[3 * i + 1] * b[1] + m[3 * i + 2] * b[2]);
+  return s;
+}
+
+static inline double csph_v3_dot(const double *a, const double *b) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static inline double csph_v3_norm(const double *a) { return sqrt(csph_v3_dot(a, a)); }
+
+static inline void csph_v3_cross(const double *a, const double *b, double *c) {
+  c[0] = a[1] * b[2] - a[2] * b[1];
+  c[1] = a[2] * b[0] - a[0] * b[2];
+  c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+#endif /* CARDIOSPH_PLUGIN_UTIL_H */

@@ -1,0 +1,2 @@
+# Circulation models: providers of cavity pressures (csph_pressure).
+cardiosph_add_plugin(circulation/prescribed SOURCES prescribed/prescribed.c ../common/curve.c)

@@ -1,0 +1,323 @@
+/*
+ * mech/cavity: a lid-closed cavity (an LV, an RV) of the mechanics, as its own scene
+ * instance `<name>` with the global fields `<name>.volume` and `<name>.flow` (dV/dt), and
+ * the follower load of `<name>.pressure` on its wall.
+ *
+ * Volume (MODEL.md 2.4), by the divergence theorem over the wall and the lid:
+ *   V = 1/3 [ sum_{i in wall} x_i . (-J F^-T N_i A0_i)  +  flux of x through the lid ],
+ * with N the wall's outward normals (so -N points out of the cavity). The lid is the fan of
+ * triangles from the centroid of the rim (the wall particles that are also in the lid set,
+ * ordered by angle around the lid's normal) to consecutive rim particles. The flow is the
+ * flux of v through the same surface, Q = dV/dt; in a quasi-static solve, whose velocities
+ * are pseudo-velocities, it is (V - V_last) / dt over the scene step instead.
+ *
+ * Pressure: at every integrator stage the cavity asks the provider of `<name>.pressure` for
+ * p(t, V, Q) through its csph_pressure interface (a circulation model, a prescribed curve),
+ * so that the load follows the stage's volume; a provider without that interface is read
+ * as the field's value after its last step; no provider: no load. The load on the wall is
+ * f_i = -p cof(F_i) N_i A0_i (Nanson).
+ */
+#include <math.h>
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
+
+typedef struct cfg {
+  const char *wall, *lid;
+} cfg;
+
+static const csph_param params[] = {
+    CSPH_PARAM_STRING_F("wall", cfg, wall, NULL,
+                        "Surface set of the cavity's wall (e.g. endo); its normals point out of "
+                        "the tissue, into the cavity.",
+                        CSPH_PF_REQUIRED),
+    CSPH_PARAM_STRING("lid", cfg, lid, NULL,
+                      "Set whose common particles with the wall form the rim of the lid that "
+                      "closes the cavity (e.g. base); absent: the wall is closed."),
+    CSPH_PARAM_END,
+};
+
+static const csph_field_spec provides[] = {
+    {"{instance}.volume", CSPH_SCALAR, CSPH_GLOBAL, "m^3",
+     "Volume of the cavity, of the mechanics' state at the end of each step."},
+    {"{instance}.flow", CSPH_SCALAR, CSPH_GLOBAL, "m^3/s",
+     "dV/dt of the cavity (negative while ejecting), of the same state."},
+    {NULL},
+};
+
+static const csph_field_spec requires[] = {
+    {"X", CSPH_VEC3, CSPH_PER_PARTICLE, "m", "Reference position."},
+    {"{instance}.pressure", CSPH_SCALAR, CSPH_GLOBAL, "Pa",
+     "Pressure in the cavity, from a circulation model or a prescribed curve.", CSPH_FF_OPTIONAL},
+    {NULL},
+};
+
+typedef struct state {
+  cfg c;
+  const char *name;
+  const double *X;
+  csph_index n_wall, n_rim;
+  const csph_index *idx;
+  const double *N, *A;
+  csph_index *rim;
+  double *g_volume, *g_flow;
+  const double *g_pressure;
+  csph_instance_view provider;
+  double volume0, volume_last, v_min, v_max, p_last;
+} state;
+
+typedef struct rim_key {
+  double angle;
+  csph_index i;
+} rim_key;
+
+static int cmp_key(const void *a, const void *b) {
+  double x = ((const rim_key *)a)->angle, y = ((const rim_key *)b)->angle;
+  return (x > y) - (x < y);
+}
+
+static int setup(csph_ctx *ctx, state *s) {
+  const csph_api *api = ctx->api;
+  csph_set wall;
+  CSPH_TRY(api->set_get(ctx, s->c.wall, CSPH_SET_SURFACE, &wall));
+  s->n_wall = wall.n;
+  s->idx = wall.index;
+  s->N = wall.normal;
+  s->A = wall.area;
+  if (s->c.lid == NULL) return CSPH_OK;
+  csph_set lid;
+  CSPH_TRY(api->set_get(ctx, s->c.lid, 0, &lid));
+  /* The rim: members of both sets (both lists are sorted). */
+  rim_key *keys = malloc(sizeof *keys * (size_t)(wall.n ? wall.n : 1));
+  s->rim = malloc(sizeof *s->rim * (size_t)(wall.n ? wall.n : 1));
+  if (!keys || !s->rim) {
+    free(keys);
+    return CSPH_ERR_NOMEM;
+  }
+  csph_index a = 0, b = 0, m = 0;
+  while (a < wall.n && b < lid.n) {
+    if (wall.index[a] < lid.index[b])
+      a++;
+    else if (wall.index[a] > lid.index[b])
+      b++;
+    else {
+      keys[m++].i = wall.index[a];
+      a++;
+      b++;
+    }
+  }
+  if (m < 3) {
+    free(keys);
+    return api->error(
+        ctx, CSPH_ERR_INPUT,
+        "the lid: sets '%s' (wall) and '%s' (lid) share %d particle(s); a rim needs 3 "
+        "or more",
+        s->c.wall, s->c.lid, (int)m);
+  }
+  /* The lid's normal: its set's mean normal if it has normals, else the rim plane's normal
+     oriented away from the wall's centroid. */
+  double c[3] = {0, 0, 0}, nrm[3] = {0, 0, 0};
+  for (csph_index k = 0; k < m; k++)
+    for (int q = 0; q < 3; q++) c[q] += s->X[3 * keys[k].i + q] / m;
+  if (lid.normal) {
+    for (csph_index k = 0; k < lid.n; k++)
+      for (int q = 0; q < 3; q++) nrm[q] += lid.normal[3 * k + q];
+  } else { /* away from the wall's centroid */
+    double w[3] = {0, 0, 0};
+    for (csph_index k = 0; k < wall.n; k++)
+      for (int q = 0; q < 3; q++) w[q] += s->X[3 * wall.index[k] + q] / wall.n;
+    for (int q = 0; q < 3; q++) nrm[q] = c[q] - w[q];
+  }
+  double nn = sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]);
+  for (int q = 0; q < 3; q++) nrm[q] /= nn;
+  double t1[3] = {fabs(nrm[0]) < 0.9 ? 1 : 0, fabs(nrm[0]) < 0.9 ? 0 : 1, 0}, t2[3];
+  double d = t1[0] * nrm[0] + t1[1] * nrm[1] + t1[2] * nrm[2];
+  for (int q = 0; q < 3; q++) t1[q] -= d * nrm[q];
+  double m1 = sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
+  for (int q = 0; q < 3; q++) t1[q] /= m1;
+  t2[0] = nrm[1] * t1[2] - nrm[2] * t1[1];
+  t2[1] = nrm[2] * t1[0] - nrm[0] * t1[2];
+  t2[2] = nrm[0] * t1[1] - nrm[1] * t1[0];
+  for (csph_index k = 0; k < m; k++) {
+    const double *x = s->X + 3 * keys[k].i;
+    double r[3] = {x[0] - c[0], x[1] - c[1], x[2] - c[2]};
+    keys[k].angle = atan2(r[0] * t2[0] + r[1] * t2[1] + r[2] * t2[2],
+                          r[0] * t1[0] + r[1] * t1[1] + r[2] * t1[2]);
+  }
+  qsort(keys, (size_t)m, sizeof *keys, cmp_key); /* counter-clockwise seen from +nrm */
+  for (csph_index k = 0; k < m; k++) s->rim[k] = keys[k].i;
+  s->n_rim = m;
+  free(keys);
+  return CSPH_OK;
+}
+
+/* The flux of a (x for the volume, v for the flow) through the wall and the lid. */
+static double flux(const state *s, const double *a, const double *x, const double *F) {
+  double sum = 0;
+#pragma omp parallel for reduction(+ : sum) schedule(static)
+  for (csph_index k = 0; k < s->n_wall; k++) {
+    csph_index i = s->idx[k];
+    double cof[9], an[3];
+    if (F)
+      csph_m3_cof(F + 9 * i, cof);
+    else
+      csph_m3_identity(cof);
+    csph_m3_apply(cof, s->N + 3 * k, an);
+    sum -= s->A[k] * csph_v3_dot(a + 3 * i, an);
+  }
+  if (s->n_rim >= 3) {
+    double c[3] = {0, 0, 0}, ac[3] = {0, 0, 0};
+    for (csph_index k = 0; k < s->n_rim; k++)
+      for (int q = 0; q < 3; q++) {
+        c[q] += x[3 * s->rim[k] + q] / s->n_rim;
+        ac[q] += a[3 * s->rim[k] + q] / s->n_rim;
+      }
+    for (csph_index k = 0; k < s->n_rim; k++) {
+      csph_index i = s->rim[k], j = s->rim[(k + 1) % s->n_rim];
+      const double *p = x + 3 * i, *q = x + 3 * j;
+      double u[3] = {p[0] - c[0], p[1] - c[1], p[2] - c[2]},
+             w[3] = {q[0] - c[0], q[1] - c[1], q[2] - c[2]}, area[3];
+      csph_v3_cross(u, w, area);
+      double mean[3];
+      for (int r = 0; r < 3; r++) mean[r] = (ac[r] + a[3 * i + r] + a[3 * j + r]) / 3;
+      sum += 0.5 * csph_v3_dot(mean, area);
+    }
+  }
+  return sum;
+}
+
+static int volume_flow(csph_ctx *ctx, const state *s, const csph_mech_stage *st, double *V,
+                       double *Q) {
+  double vq[2] = {flux(s, st->x, st->x, st->F) / 3,
+                  st->quasi_static ? 0 : flux(s, st->v, st->x, st->F)};
+  CSPH_TRY(ctx->api->reduce(ctx, CSPH_SUM, vq, 2));
+  *V = vq[0];
+  *Q = st->quasi_static ? (st->dt > 0 ? (vq[0] - s->volume_last) / st->dt : 0) : vq[1];
+  return CSPH_OK;
+}
+
+static int pressure_at(state *s, double t, double V, double Q, double *p) {
+  *p = 0;
+  if (s->provider.iface) {
+    const csph_pressure_fn *fn = s->provider.iface;
+    return fn->pressure(s->provider.ctx, s->provider.state, s->name, t, V, Q, p, NULL, NULL);
+  }
+  if (s->g_pressure) *p = *s->g_pressure;
+  return CSPH_OK;
+}
+
+static int create(csph_ctx *ctx, const void *config, void **out) {
+  state *s = calloc(1, sizeof *s);
+  if (s == NULL) return CSPH_ERR_NOMEM;
+  *out = s;
+  s->c = *(const cfg *)config;
+  csph_instance_view self;
+  CSPH_TRY(ctx->api->self(ctx, &self));
+  s->name = self.name;
+  return CSPH_OK;
+}
+
+static int init(csph_ctx *ctx, void *st) {
+  state *s = st;
+  int rc = CSPH_OK;
+  s->X = csph_field_data(ctx, "X", 0, &rc);
+  s->g_volume = csph_field_data(ctx, "{instance}.volume", 1, &rc);
+  s->g_flow = csph_field_data(ctx, "{instance}.flow", 1, &rc);
+  s->g_pressure = csph_field_data(ctx, "{instance}.pressure", 0, &rc);
+  if (rc != CSPH_OK) return rc;
+  CSPH_TRY(setup(ctx, s));
+  CSPH_TRY(ctx->api->provider(ctx, "{instance}.pressure", CSPH_PRESSURE_IFACE,
+                              CSPH_PRESSURE_IFACE_VERSION, &s->provider));
+  csph_mech_stage ref = {NULL, 0, 0, 0, s->X, s->X, s->X, NULL, 1};
+  double V, Q;
+  CSPH_TRY(volume_flow(ctx, s, &ref, &V, &Q));
+  s->volume0 = s->volume_last = s->v_min = s->v_max = V;
+  *s->g_volume = V;
+  *s->g_flow = 0;
+  if (!(V > 0))
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "the cavity enclosed by '%s'%s%s has volume %g m^3 at rest: check that "
+                           "the wall's normals point into the cavity (out of the tissue) and "
+                           "that the lid closes it",
+                           s->c.wall, s->c.lid ? " and the lid on " : "", s->c.lid ? s->c.lid : "",
+                           V);
+  return CSPH_OK;
+}
+
+static int forces(csph_ctx *ctx, void *st, const csph_mech_stage *stage, double *f) {
+  state *s = st;
+  double V, Q, p;
+  CSPH_TRY(volume_flow(ctx, s, stage, &V, &Q));
+  CSPH_TRY(pressure_at(s, stage->t, V, Q, &p));
+  if (!isfinite(p))
+    return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
+                           "the pressure provider %s returned %g at V = %g m^3, Q = %g m^3/s",
+                           s->provider.name ? s->provider.name : "(none)", p, V, Q);
+  s->p_last = p;
+  if (p == 0) return CSPH_OK;
+  for (csph_index k = 0; k < s->n_wall; k++) {
+    csph_index i = s->idx[k];
+    double cof[9], an[3];
+    csph_m3_cof(stage->F + 9 * i, cof);
+    csph_m3_apply(cof, s->N + 3 * k, an);
+    for (int q = 0; q < 3; q++) f[3 * i + q] -= p * s->A[k] * an[q];
+  }
+  return CSPH_OK;
+}
+
+static int commit(csph_ctx *ctx, void *st, const csph_mech_stage *stage) {
+  state *s = st;
+  double V, Q;
+  CSPH_TRY(volume_flow(ctx, s, stage, &V, &Q));
+  *s->g_volume = V;
+  *s->g_flow = Q;
+  s->volume_last = V;
+  s->v_min = fmin(s->v_min, V);
+  s->v_max = fmax(s->v_max, V);
+  return CSPH_OK;
+}
+
+static int finalize(csph_ctx *ctx, void *st) {
+  state *s = st;
+  const csph_api *api = ctx->api;
+  CSPH_TRY(api->metric(ctx, "volume", s->volume_last));
+  CSPH_TRY(api->metric(ctx, "volume_reference", s->volume0));
+  CSPH_TRY(api->metric(ctx, "volume_min", s->v_min));
+  CSPH_TRY(api->metric(ctx, "volume_max", s->v_max));
+  CSPH_TRY(api->metric(ctx, "pressure", s->p_last));
+  return CSPH_OK;
+}
+
+static void destroy(void *st) {
+  state *s = st;
+  if (s) free(s->rim);
+  free(s);
+}
+
+static const csph_bc_fn fn = {forces, NULL, commit};
+
+static const csph_plugin desc = {
+    .abi_version = CSPH_ABI_VERSION,
+    .fingerprint = CSPH_FINGERPRINT,
+    .name = "mech/cavity",
+    .kind = CSPH_KIND_BC,
+    .summary = "A lid-closed cavity: volume and flow fields, and the pressure of its provider "
+               "on the wall at every stage",
+    .version = "1.0",
+    .config_size = sizeof(cfg),
+    .params = params,
+    .provides = provides,
+    .requires = requires,
+    .create = create,
+    .init = init,
+    .finalize = finalize,
+    .destroy = destroy,
+    .iface_name = CSPH_BC_IFACE,
+    .iface_version = CSPH_BC_IFACE_VERSION,
+    .iface = &fn,
+};
+
+CSPH_PLUGIN(desc)
