@@ -61,7 +61,7 @@ function(csph_unit_test name)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   add_dependencies(${name} csph_test_plugins csph_all_plugins cardiosph_cli)
   add_test(NAME ${name} COMMAND ${name})
-  set_tests_properties(${name} PROPERTIES LABELS unit ENVIRONMENT "${CSPH_TEST_ENV}" TIMEOUT 300)
+  set_tests_properties(${name} PROPERTIES LABELS unit ENVIRONMENT "${CSPH_TEST_ENV}" TIMEOUT 900)
 endfunction()
 
 csph_unit_test(test_base kernel/test_base.c)

@@ -54,8 +54,8 @@ static const csph_param params[] = {
                     "Body force per unit mass (an acceleration), ramped like the pressure."),
     CSPH_PARAM_STRING("material_scale", tl_cfg, scale_field, NULL,
                       "A per-particle scalar field that multiplies the law's stress and "
-                      "energy (a stiffer scar, a softer region), e.g. from "
-                      "mech/material_regions; absent: 1."),
+                      "energy (a stiffer scar, a softer region), from whichever plug-in provides "
+                      "it; absent: 1."),
     CSPH_PARAM_REAL_F("tolerance", tl_cfg, tolerance, "1e-6", NULL, 0, 1,
                       "quasi_static: each step relaxes until |net static force| / (|internal| "
                       "+ |external|) over the free particles falls below this (viscosity and "
@@ -162,7 +162,7 @@ static int fetch_fields(csph_ctx *ctx, tl_state *s) {
     if (rc == CSPH_OK && f->scale == NULL)
       return ctx->api->error(ctx, CSPH_ERR_INPUT,
                              "material_scale: nothing provides the field '%s' (add a plug-in "
-                             "that does, e.g. mech/material_regions)",
+                             "that does)",
                              s->cfg.scale_field);
   }
   if (rc != CSPH_OK) return rc;
