@@ -4,6 +4,7 @@
  * spin x (x - c) + random velocity (c the centroid). Afterwards it holds nothing, so the
  * motion is free: for conservation, rotation and patch tests of the mechanics.
  */
+#define _POSIX_C_SOURCE 200809L /* rand_r */
 #include <math.h>
 #include <stddef.h>
 #include <stdlib.h>

@@ -1,4 +1,5 @@
 /* Parameter tables; see params.h. */
+#define _POSIX_C_SOURCE 200809L /* strtok_r */
 #include "scene/params.h"
 
 #include <ctype.h>

@@ -1,4 +1,5 @@
 /* YAML tree with source marks; see ydom.h. */
+#define _POSIX_C_SOURCE 200809L /* strtok_r */
 #include "scene/ydom.h"
 
 #include <stdlib.h>
