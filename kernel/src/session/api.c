@@ -153,17 +153,22 @@ int csk_field_name_expand(const csk_inst *in, const char *name, char *buf, size_
   return 0;
 }
 
-static int api_field(csph_ctx *ctx, const char *name, int access, csph_view *out) {
-  csk_inst *in = csk_inst_of(ctx);
-  csph_session *s = in->s;
-  memset(out, 0, sizeof *out);
+/* The field a plug-in names, in the template form of its table or already expanded. */
+static csk_field *field_named(const csk_inst *in, const char *name) {
   char expanded[256];
   const char *missing;
   size_t mlen;
   if (strchr(name, '{') &&
       csk_field_name_expand(in, name, expanded, sizeof expanded, &missing, &mlen) == 0)
     name = expanded;
-  csk_field *f = csk_reg_find(&s->reg, name);
+  return csk_reg_find(&in->s->reg, name);
+}
+
+static int api_field(csph_ctx *ctx, const char *name, int access, csph_view *out) {
+  csk_inst *in = csk_inst_of(ctx);
+  csph_session *s = in->s;
+  memset(out, 0, sizeof *out);
+  csk_field *f = field_named(in, name);
   const csk_decl *d = f ? csk_reg_decl_of(f, in) : NULL;
   if (d == NULL)
     return csk_inst_error(in, CSPH_ERR_INTERNAL,
@@ -355,15 +360,8 @@ static int api_reduce(csph_ctx *ctx, int op, double *values, int n) {
 static int api_provider(csph_ctx *ctx, const char *field, const char *iface, uint32_t version,
                         csph_instance_view *out) {
   csk_inst *in = csk_inst_of(ctx);
-  csph_session *s = in->s;
   memset(out, 0, sizeof *out);
-  char expanded[256];
-  const char *missing;
-  size_t mlen;
-  if (strchr(field, '{') &&
-      csk_field_name_expand(in, field, expanded, sizeof expanded, &missing, &mlen) == 0)
-    field = expanded;
-  csk_field *f = csk_reg_find(&s->reg, field);
+  csk_field *f = field_named(in, field);
   if (f == NULL || csk_reg_decl_of(f, in) == NULL)
     return csk_inst_error(in, CSPH_ERR_INTERNAL,
                           "asked for the provider of field '%s', which it does not declare", field);

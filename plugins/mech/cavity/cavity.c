@@ -199,16 +199,6 @@ static int volume_flow(csph_ctx *ctx, const state *s, const csph_mech_stage *st,
   return CSPH_OK;
 }
 
-static int pressure_at(state *s, double t, double V, double Q, double *p) {
-  *p = 0;
-  if (s->provider.iface) {
-    const csph_pressure_fn *fn = s->provider.iface;
-    return fn->pressure(s->provider.ctx, s->provider.state, s->name, t, V, Q, p, NULL, NULL);
-  }
-  if (s->g_pressure) *p = *s->g_pressure;
-  return CSPH_OK;
-}
-
 static int create(csph_ctx *ctx, const void *config, void **out) {
   state *s = calloc(1, sizeof *s);
   if (s == NULL) return CSPH_ERR_NOMEM;
@@ -231,7 +221,7 @@ static int init(csph_ctx *ctx, void *st) {
   CSPH_TRY(setup(ctx, s));
   CSPH_TRY(ctx->api->provider(ctx, "{instance}.pressure", CSPH_PRESSURE_IFACE,
                               CSPH_PRESSURE_IFACE_VERSION, &s->provider));
-  csph_mech_stage ref = {NULL, 0, 0, 0, s->X, s->X, s->X, NULL, 1};
+  csph_mech_stage ref = {.X = s->X, .x = s->X, .quasi_static = 1}; /* at rest: F = I, Q = 0 */
   double V, Q;
   CSPH_TRY(volume_flow(ctx, s, &ref, &V, &Q));
   s->volume0 = s->volume_last = s->v_min = s->v_max = V;
@@ -249,9 +239,13 @@ static int init(csph_ctx *ctx, void *st) {
 
 static int forces(csph_ctx *ctx, void *st, const csph_mech_stage *stage, double *f) {
   state *s = st;
-  double V, Q, p;
-  CSPH_TRY(volume_flow(ctx, s, stage, &V, &Q));
-  CSPH_TRY(pressure_at(s, stage->t, V, Q, &p));
+  double V = NAN, Q = NAN, p = s->g_pressure ? *s->g_pressure : 0;
+  if (s->provider.iface) { /* p of the stage's own volume and flow */
+    const csph_pressure_fn *fn = s->provider.iface;
+    CSPH_TRY(volume_flow(ctx, s, stage, &V, &Q));
+    CSPH_TRY(
+        fn->pressure(s->provider.ctx, s->provider.state, s->name, stage->t, V, Q, &p, NULL, NULL));
+  }
   if (!isfinite(p))
     return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
                            "the pressure provider %s returned %g at V = %g m^3, Q = %g m^3/s",

@@ -23,15 +23,15 @@ double tl_load_factor(const tl_state *s, double t) {
 
 csph_mech_stage tl_stage(const tl_state *s, double t, double dt, const double *x, const double *v,
                          int with_F) {
-  csph_mech_stage st = {s->name,
-                        t,
-                        dt,
-                        s->n,
-                        s->fd.X,
-                        x,
-                        v,
-                        with_F ? s->fd.F : NULL,
-                        s->cfg.integrator == TL_QUASI_STATIC};
+  csph_mech_stage st = {.mech = s->name,
+                        .t = t,
+                        .dt = dt,
+                        .n = s->n,
+                        .X = s->fd.X,
+                        .x = x,
+                        .v = v,
+                        .F = with_F ? s->fd.F : NULL,
+                        .quasi_static = s->cfg.integrator == TL_QUASI_STATIC};
   return st;
 }
 
@@ -386,8 +386,7 @@ double tl_stable_step(tl_state *s) {
   s->ctx->api->reduce(s->ctx, CSPH_MIN, &worst, 1);
   /* Tissue viscosity: the explicit diffusion limit of dv/dt ~ (eta / rho) lap v. */
   if (c->eta > 0) {
-    double hmin = INFINITY;
-    for (csph_index i = 0; i < s->n; i++) hmin = fmin(hmin, s->nbr.spacing[i]);
+    double hmin = s->nbr.spacing_min;
     worst = fmin(worst, 0.5 * c->density * hmin * hmin / (3 * c->eta));
   }
   return c->cfl * worst;

@@ -133,15 +133,13 @@ int tl_relax(tl_state *s, double t, double dt) {
     s->st.residual = s->st.res_scale > 0 ? s->st.res_net / s->st.res_scale : 0;
     if (tl == t1 && s->st.residual < c->tolerance) break;
     if (it == c->max_iterations) {
-      char ts[64];
-      snprintf(ts, sizeof ts, "%.6g s", t1);
       return s->ctx->api->error(
           s->ctx, CSPH_ERR_NUMERIC,
-          "the quasi-static solve at t = %s did not converge in %lld iterations: the residual "
+          "the quasi-static solve at t = %.6g s did not converge in %lld iterations: the residual "
           "is %.3g, the tolerance %.3g. Hint: viscosity_alpha: 0.1 against ringing, a longer "
           "continuation, smaller load increments (a smaller time.dt with the load ramped over "
           "`ramp`), or a larger max_iterations",
-          ts, (long long)it, s->st.residual, c->tolerance);
+          t1, (long long)it, s->st.residual, c->tolerance);
     }
     /* never above the step at rest: the moduli are estimates, and a softer state's larger
        estimate is not a safe step */
@@ -162,16 +160,14 @@ int tl_relax(tl_state *s, double t, double dt) {
     if (it % c->recheck_every == 0) {
       s->st.dt_limit = tl_stable_step(s);
       if (s->st.dt_limit * (double)c->max_substeps < s->st.dt_limit0) {
-        char ts[64];
-        snprintf(ts, sizeof ts, "%.6g s", t1);
         return s->ctx->api->error(
             s->ctx, CSPH_ERR_NUMERIC,
-            "the quasi-static solve at t = %s: the material stiffened until its stable "
+            "the quasi-static solve at t = %.6g s: the material stiffened until its stable "
             "pseudo-step fell to 1/%.0f of the step at rest (max_substeps %lld), after %lld "
             "iterations at a residual of %.3g. Hint: the load is probably far beyond what "
             "the tissue bears (an exponential law stiffens without bound); lower it, or ramp "
             "it over more, smaller steps",
-            ts, s->st.dt_limit0 / s->st.dt_limit, (long long)c->max_substeps, (long long)it,
+            t1, s->st.dt_limit0 / s->st.dt_limit, (long long)c->max_substeps, (long long)it,
             s->st.residual);
       }
     }

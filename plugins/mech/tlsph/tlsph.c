@@ -236,6 +236,10 @@ static int init(csph_ctx *ctx, void *state) {
     s->nbr.spacing[i] = dmin;
     s->w.mass[i] = s->cfg.density * s->fd.V[i];
   }
+  s->nbr.spacing_min = INFINITY;
+  for (csph_index i = 0; i < s->n; i++)
+    s->nbr.spacing_min = fmin(s->nbr.spacing_min, s->nbr.spacing[i]);
+  CSPH_TRY(api->reduce(ctx, CSPH_MIN, &s->nbr.spacing_min, 1));
 
   /* The fibre frame of fibre laws: rows f0, s0, n0. */
   const csph_law_fn *law = s->law;
@@ -342,7 +346,9 @@ static int start(tl_state *s, double t) {
    J's band; the balances. */
 static int commit(csph_ctx *ctx, tl_state *s, double t, double dt) {
   tl_fields *f = &s->fd;
-  tl_deformation(s, f->x, f->v);
+  /* Verlet and the relaxation end on an evaluation at the final x, so F is current; RK4's
+     last is at stage 4's, and a rate needs the final v. */
+  if (s->cfg.integrator == TL_RK4 || s->want_rate) tl_deformation(s, f->x, f->v);
   double jmin = INFINITY, jmax = -INFINITY, w_act = 0;
   csph_index imin = -1, imax = -1;
   int qs = s->cfg.integrator == TL_QUASI_STATIC;
@@ -447,15 +453,13 @@ static int step(csph_ctx *ctx, void *state, double t, double dt) {
      every recheck_every steps, falls below the kernel's. */
   int64_t sub = dt > s->st.dt_limit ? (int64_t)ceil(dt / s->st.dt_limit) : 1;
   if (sub > s->cfg.max_substeps) {
-    char ts[64];
-    snprintf(ts, sizeof ts, "%.6g s", t);
     return ctx->api->error(
         ctx, CSPH_ERR_NUMERIC,
-        "at t = %s the material stiffened until a step of %.3g s needs %lld sub-steps of its "
+        "at t = %.6g s the material stiffened until a step of %.3g s needs %lld sub-steps of its "
         "stable step %.3g s (max_substeps %lld). Hint: the load is probably far beyond what "
         "the tissue bears (an exponential law stiffens without bound); lower it, or raise "
         "max_substeps if the stiffening is real",
-        ts, dt, (long long)sub, s->st.dt_limit, (long long)s->cfg.max_substeps);
+        t, dt, (long long)sub, s->st.dt_limit, (long long)s->cfg.max_substeps);
   }
   if (sub > 1 && sub > s->st.substeps)
     ctx->api->log(ctx, CSPH_LOG_INFO,

@@ -56,6 +56,7 @@ typedef struct tl_nbr {
   double *vg;      /* 3 per pair */
   double *vg_sum;  /* sum_j V_j gradW_ij per particle (constant): the force's self term */
   double *spacing; /* nearest neighbour's distance */
+  double spacing_min;
 } tl_nbr;
 
 /* Work arrays, 3 (vectors) or 9 (tensors) doubles per particle. */
