@@ -78,6 +78,7 @@ csph_unit_test(test_geometry plugins/test_geometry.c)
 csph_unit_test(test_fibres plugins/test_fibres.c)
 csph_unit_test(test_laws plugins/test_laws.c)
 csph_unit_test(test_tlsph plugins/test_tlsph.c)
+csph_unit_test(test_bc plugins/test_bc.c)
 csph_unit_test(test_ep plugins/test_ep.c)
 csph_unit_test(test_cli cli/test_cli.c)
 

@@ -191,6 +191,33 @@ START_TEST(neo_hookean_uniaxial) {
 }
 END_TEST
 
+START_TEST(ho_tension_switches) {
+  /* The smooth Heaviside switch (steep and gentle) and no switch keep P = d psi/dF, in
+     tension and in compression of the fibre; a very steep smooth switch is the sharp one,
+     and a gentle one is not. */
+  const char *sw[3] = {"{tension_only: smooth}", "{tension_only: smooth, switch_k: 5}",
+                       "{tension_only: none}"};
+  const double Fs[3][9] = {{1.05, 0.02, -0.01, 0.03, 0.97, 0.04, -0.02, 0.01, 1.02},
+                           {1.3, 0.2, -0.1, 0.05, 0.85, 0.15, 0.1, -0.2, 1.1},
+                           {0.8, -0.3, 0.2, 0.25, 1.4, -0.1, 0.0, 0.3, 0.9}};
+  for (int v = 0; v < 3; v++) {
+    law l = load(sw[v]);
+    for (int k = 0; k < 3; k++) check_fd(&l, Fs[k]);
+  }
+  double M[9];
+  frame(M);
+  const char *cmp[3] = {"{tension_only: sharp}", "{tension_only: smooth, switch_k: 1e5}",
+                        "{tension_only: smooth, switch_k: 5}"};
+  double psi[3];
+  for (int v = 0; v < 3; v++) {
+    law l = load(cmp[v]);
+    psi[v] = energy(&l, Fs[2], M);
+  }
+  ck_assert_msg(fabs(psi[1] / psi[0] - 1) < 1e-9, "psi sharp %g, steep smooth %g", psi[0], psi[1]);
+  ck_assert_msg(fabs(psi[2] / psi[0] - 1) > 1e-3, "psi sharp %g, gentle smooth %g", psi[0], psi[2]);
+}
+END_TEST
+
 static void use(const char *name) { current = name; }
 static void use_guccione(void) { use("mech/law_guccione"); }
 static void use_neo(void) { use("mech/law_neo_hookean"); }
@@ -214,7 +241,7 @@ static Suite *law_suite(const char *name, void (*setup)(void), const TTest *extr
 int main(void) {
   return tu_main(law_suite("mech/law_guccione", use_guccione, guccione_fibre_stretch),
                  law_suite("mech/law_neo_hookean", use_neo, neo_hookean_uniaxial),
-                 law_suite("mech/law_holzapfel_ogden", use_ho, NULL),
+                 law_suite("mech/law_holzapfel_ogden", use_ho, ho_tension_switches),
                  law_suite("mech/law_svk", use_svk, NULL),
                  law_suite("mech/law_linear", use_linear, NULL), NULL);
 }

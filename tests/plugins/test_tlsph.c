@@ -742,6 +742,42 @@ START_TEST(arostica_drivers) {
 }
 END_TEST
 
+START_TEST(material_scale_scales_the_law) {
+  /* A uniform material scale of 2 is the same material as C doubled (Guccione's energy, and
+     its penalty through poisson_ratio, are linear in C): the same static state. A region
+     sets its own scale on its particles. */
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml, beam_p1, beam, "{plugin: guccione, C: 4 kPa}");
+  tu_run r = run_ok(yaml);
+  double z1 = tu_field(r.s, "x")[3 * (r.s->reg.n_owned - 1) + 2];
+  tu_done(&r);
+  char scaled[2560];
+  snprintf(yaml, sizeof yaml, beam_p1, beam, "{plugin: guccione, C: 2 kPa}");
+  snprintf(scaled, sizeof scaled,
+           "%sscar: {plugin: mech/material_regions, field: stiffness, value: 2, regions: "
+           "[{set: x0, scale: 2}]}\n",
+           yaml);
+  const char *const set[] = {"mech.material_scale=stiffness", NULL};
+  r = tu_scene(scaled, set, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  double z2 = tu_field(r.s, "x")[3 * (r.s->reg.n_owned - 1) + 2];
+  fprintf(stderr, "tip z %.9g (C = 4 kPa), %.9g (C = 2 kPa, scale 2)\n", z1, z2);
+  ck_assert_msg(fabs(z2 - z1) < 1e-6 * fabs(z1), "tip z %g against %g", z2, z1);
+  const double *k = tu_field(r.s, "stiffness");
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++) ck_assert_double_eq(k[i], 2);
+  tu_done(&r);
+  /* a softer sphere at the clamp: the beam then bends more */
+  const char *const soft[] = {"mech.material_scale=stiffness", "scar.value=1",
+                              "scar.regions.0.scale=0.5", NULL};
+  r = tu_scene(scaled, soft, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  double z3 = tu_field(r.s, "x")[3 * (r.s->reg.n_owned - 1) + 2];
+  ck_assert_double_eq(tu_field(r.s, "stiffness")[0], 0.5);
+  ck_assert_msg(z3 > z2, "a softer clamp region should let the tip rise more (%g, %g)", z3, z2);
+  tu_done(&r);
+}
+END_TEST
+
 static Suite *one(const char *name, const TTest *const *tests, int n) {
   Suite *s = suite_create(name);
   TCase *tc = tcase_create("mech");
@@ -772,11 +808,12 @@ int main(void) {
                           one_and_a_half_times_the_stable_step,
                           too_few_neighbours_named,
                           too_much_tension_stops_on_J,
-                          too_much_pressure_stops_on_stiffening};
+                          too_much_pressure_stops_on_stiffening,
+                          material_scale_scales_the_law};
   const TTest *lines[] = {strain_lines_straight_affine, strain_lines_meridian_affine,
                           strain_lines_bad_line_refused};
   return tu_main(one("mech/tlsph", tl, 11), one("bc/fixed+bc/displacement", bcs, 2),
                  one("mech/active_stress", act, 2), one("mech/cavity", cav, 1),
-                 one("mech/tlsph stiff and extreme", stiff, 7), one("mech/strain_lines", lines, 3),
+                 one("mech/tlsph stiff and extreme", stiff, 8), one("mech/strain_lines", lines, 3),
                  NULL);
 }

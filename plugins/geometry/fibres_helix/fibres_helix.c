@@ -17,7 +17,6 @@
 #include <cardiosph/plugin.h>
 #include <cardiosph/plugin_util.h>
 
-
 typedef struct cfg {
   double endo_angle, epi_angle;
 } cfg;

@@ -30,7 +30,6 @@
 
 #include "../common/geo.h"
 
-
 typedef struct cfg {
   double scale, endo_short, endo_long, epi_short, epi_long, base_z, resolution;
   int fill;

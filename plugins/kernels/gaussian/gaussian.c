@@ -8,7 +8,6 @@
 #include <cardiosph/plugin.h>
 #include <cardiosph/plugin_util.h>
 
-
 static void eval(size_t n, const double *r, const double *h, double *w, double *dwdr,
                  double *d2wdr2) {
   const double norm = 1.0 / (pow(CSPH_PI, 1.5) * (erf(3.0) - 6.0 * exp(-9.0) / sqrt(CSPH_PI)));

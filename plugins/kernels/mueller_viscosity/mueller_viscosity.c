@@ -9,7 +9,6 @@
 #include <cardiosph/plugin.h>
 #include <cardiosph/plugin_util.h>
 
-
 static void eval(size_t n, const double *r, const double *h, double *w, double *dwdr,
                  double *d2wdr2) {
   for (size_t k = 0; k < n; k++) {

@@ -1,9 +1,11 @@
 /*
  * Holzapfel & Ogden 2009, orthotropic myocardium:
  *   psi = a/(2b) (exp(b (I1_bar - 3)) - 1)
- *       + sum_{i=f,s} a_i/(2 b_i) (exp(b_i (I4i - 1)^2) - 1)   (only in tension, I4i > 1)
+ *       + sum_{i=f,s} H(I4i) a_i/(2 b_i) (exp(b_i (I4i - 1)^2) - 1)
  *       + a_fs/(2 b_fs) (exp(b_fs I8fs^2) - 1) + U(J),
- * with I1_bar = J^(-2/3) tr C, I4f = f0.C f0, I4s = s0.C s0, I8fs = f0.C s0. The isotropic
+ * with I1_bar = J^(-2/3) tr C, I4f = f0.C f0, I4s = s0.C s0, I8fs = f0.C s0, and the switch H
+ * that keeps the fibre and sheet terms to tension: sharp (H = 1 for I4 > 1, else 0), smooth
+ * (H = 1 / (1 + exp(-k (I4 - 1))), Arostica et al. 2025: k = 100) or none (H = 1). The isotropic
  * term is always isochoric (so the `isochoric` switch has no effect here). Defaults: the
  * values of Holzapfel & Ogden 2009, Table 1. Reference shear modulus mu0 = a.
  */
@@ -16,8 +18,12 @@
 
 typedef struct cfg {
   double a, b, af, bf, as, bs, afs, bfs;
+  int tension;
+  double k;
   law_vol_cfg vol;
 } cfg;
+
+enum { SWITCH_SHARP = 0, SWITCH_SMOOTH = 1, SWITCH_NONE = 2 };
 
 static const csph_param params[] = {
     {"a", CSPH_P_REAL, offsetof(cfg, a), "0.059 kPa", "Pa", 0, INFINITY, NULL,
@@ -36,6 +42,11 @@ static const csph_param params[] = {
      "Fibre-sheet shear stiffness."},
     {"bfs", CSPH_P_REAL, offsetof(cfg, bfs), "11.436", NULL, 0, 1e3, NULL,
      "Fibre-sheet shear exponent.", CSPH_PF_MIN_OPEN},
+    CSPH_PARAM_CHOICE("tension_only", cfg, tension, "sharp", "sharp|smooth|none",
+                      "The fibre and sheet terms act in tension only: sharp (I4 > 1), smooth "
+                      "(the Heaviside 1 / (1 + exp(-k (I4 - 1)))), or none (always)."),
+    CSPH_PARAM_REAL_F("switch_k", cfg, k, "100", NULL, 0, 1e6, "Steepness k of the smooth switch.",
+                      CSPH_PF_MIN_OPEN),
     LAW_VOL_PARAMS(cfg, vol),
     {NULL},
 };
@@ -52,6 +63,22 @@ static double dot_c(const double *C, const double *a, const double *b) {
   for (int i = 0; i < 3; i++)
     for (int j = 0; j < 3; j++) s += a[i] * C[3 * i + j] * b[j];
   return s;
+}
+
+/* A fibre or sheet term H(I4) a/(2b) (exp(b (I4 - 1)^2) - 1): its energy, and 2 dpsi/dI4. */
+static double fibre_term(const cfg *c, double a, double b, double I4, double *psi) {
+  double d = I4 - 1, e = exp(b * d * d), base = a / (2 * b) * (e - 1), dbase = a * d * e;
+  if (c->tension == SWITCH_NONE) {
+    *psi = base;
+    return 2 * dbase;
+  }
+  if (c->tension == SWITCH_SHARP) {
+    *psi = d > 0 ? base : 0;
+    return d > 0 ? 2 * dbase : 0;
+  }
+  double H = 1 / (1 + exp(-c->k * d)), dH = c->k * H * (1 - H);
+  *psi = H * base;
+  return 2 * (H * dbase + dH * base);
 }
 
 static int stress(const void *config, size_t n, const double *F, const double *frame, double *P,
@@ -75,11 +102,10 @@ static int stress(const void *config, size_t n, const double *F, const double *f
     for (int k = 0; k < 9; k++) Sbar[k] = c->a * ei * (k % 4 == 0);
     law_first_piola(&iso, Fi, J, Sbar, Pi); /* isotropic part and the penalty */
     double I4f = dot_c(C, f, f), I4s = dot_c(C, s, s), I8 = dot_c(C, f, s);
-    double ef = I4f > 1 ? exp(c->bf * (I4f - 1) * (I4f - 1)) : 1;
-    double es = I4s > 1 ? exp(c->bs * (I4s - 1) * (I4s - 1)) : 1;
+    double psi_f, psi_s;
+    double wf = fibre_term(c, c->af, c->bf, I4f, &psi_f); /* 2 dpsi/dI4f */
+    double ws = fibre_term(c, c->as, c->bs, I4s, &psi_s);
     double efs = exp(c->bfs * I8 * I8);
-    double wf = I4f > 1 ? 2 * c->af * (I4f - 1) * ef : 0; /* 2 dpsi/dI4f */
-    double ws = I4s > 1 ? 2 * c->as * (I4s - 1) * es : 0;
     double wfs = c->afs * I8 * efs; /* dpsi/dI8 */
     for (int a = 0; a < 3; a++)
       for (int b = 0; b < 3; b++)
@@ -88,8 +114,7 @@ static int stress(const void *config, size_t n, const double *F, const double *f
     for (int k = 0; k < 9; k++) P[9 * i + k] = Pi[k] + Pa[k];
     if (psi) {
       double dU;
-      psi[i] = c->a / (2 * c->b) * (ei - 1) + c->af / (2 * c->bf) * (ef - 1) +
-               c->as / (2 * c->bs) * (es - 1) + c->afs / (2 * c->bfs) * (efs - 1) +
+      psi[i] = c->a / (2 * c->b) * (ei - 1) + psi_f + psi_s + c->afs / (2 * c->bfs) * (efs - 1) +
                law_vol_energy(&full, J, &dU);
     }
   }

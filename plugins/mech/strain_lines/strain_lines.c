@@ -26,7 +26,6 @@
 #include <cardiosph/plugin.h>
 #include <cardiosph/plugin_util.h>
 
-
 typedef struct line_cfg {
   const char *name;
   double from[3], to[3];

@@ -1,0 +1,262 @@
+/*
+ * bc/pericardium: the thesis' ellipsoid pericardium (Appendix A, MODEL.md section 7) in its
+ * well-posed form. An axis-aligned ellipsoid is fitted to the epicardium (the `set`, less
+ * the `exclude` set, e.g. the base) by algebraic least squares,
+ *   A x^2 + B y^2 + C z^2 + D x + E y + F z = 1,
+ * then scaled about its centre until it holds every particle of the set, times 1 + margin
+ * (or it is given by `center` and `semi_axes`). At every stage a particle of the set that
+ * is outside is put back on the surface (along its normal), and the outward normal
+ * components of its velocity and acceleration are removed: it slides freely along the
+ * ellipsoid and never leaves it.
+ */
+#include <math.h>
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
+
+typedef struct cfg {
+  const char *set, *exclude;
+  double margin;
+  double center[3], semi_axes[3];
+} cfg;
+
+static const csph_param params[] = {
+    CSPH_PARAM_STRING_F("set", cfg, set, NULL,
+                        "The epicardial set held inside the ellipsoid (and fitted by it).",
+                        CSPH_PF_REQUIRED),
+    CSPH_PARAM_STRING("exclude", cfg, exclude, NULL,
+                      "Particles of this set (e.g. base) are neither fitted nor held."),
+    CSPH_PARAM_REAL("margin", cfg, margin, "0.05", NULL, 0, 10,
+                    "The fitted ellipsoid, scaled to hold the whole set, grows by this fraction."),
+    CSPH_PARAM_VEC3("center", cfg, center, "[0, 0, 0]", "m",
+                    "With semi_axes: the ellipsoid's centre instead of a fit."),
+    CSPH_PARAM_VEC3("semi_axes", cfg, semi_axes, "[0, 0, 0]", "m",
+                    "Semi-axes along x, y, z instead of a fit (zeros: fit; the margin still "
+                    "applies)."),
+    CSPH_PARAM_END,
+};
+
+static const csph_field_spec requires[] = {
+    {"X", CSPH_VEC3, CSPH_PER_PARTICLE, "m", "Reference position."},
+    {NULL},
+};
+
+typedef struct state {
+  cfg c;
+  csph_index n;
+  csph_index *idx;
+  double centre[3], axes[3];
+  int64_t projections;
+  int contacts;
+} state;
+
+static int create(csph_ctx *ctx, const void *config, void **out) {
+  (void)ctx;
+  state *s = calloc(1, sizeof *s);
+  if (s == NULL) return CSPH_ERR_NOMEM;
+  s->c = *(const cfg *)config;
+  *out = s;
+  return CSPH_OK;
+}
+
+/* Solves the n x n system M y = b in place (Gaussian elimination with partial pivoting);
+   returns 0 when M is singular. */
+static int solve(int n, double *M, double *b) {
+  for (int k = 0; k < n; k++) {
+    int p = k;
+    for (int r = k + 1; r < n; r++)
+      if (fabs(M[r * n + k]) > fabs(M[p * n + k])) p = r;
+    if (fabs(M[p * n + k]) < 1e-300) return 0;
+    for (int c = 0; c < n; c++) {
+      double t = M[k * n + c];
+      M[k * n + c] = M[p * n + c];
+      M[p * n + c] = t;
+    }
+    double t = b[k];
+    b[k] = b[p];
+    b[p] = t;
+    for (int r = k + 1; r < n; r++) {
+      double f = M[r * n + k] / M[k * n + k];
+      for (int c = k; c < n; c++) M[r * n + c] -= f * M[k * n + c];
+      b[r] -= f * b[k];
+    }
+  }
+  for (int k = n - 1; k >= 0; k--) {
+    for (int c = k + 1; c < n; c++) b[k] -= M[k * n + c] * b[c];
+    b[k] /= M[k * n + k];
+  }
+  return 1;
+}
+
+/* The axis-aligned ellipsoid through the points in the least-squares sense. */
+static int fit(csph_ctx *ctx, state *s, const double *X) {
+  double M[36] = {0}, b[6] = {0};
+  for (csph_index k = 0; k < s->n; k++) {
+    const double *x = X + 3 * s->idx[k];
+    double r[6] = {x[0] * x[0], x[1] * x[1], x[2] * x[2], x[0], x[1], x[2]};
+    for (int i = 0; i < 6; i++) {
+      b[i] += r[i];
+      for (int j = 0; j < 6; j++) M[6 * i + j] += r[i] * r[j];
+    }
+  }
+  CSPH_TRY(ctx->api->reduce(ctx, CSPH_SUM, M, 36));
+  CSPH_TRY(ctx->api->reduce(ctx, CSPH_SUM, b, 6));
+  if (!solve(6, M, b) || !(b[0] > 0 && b[1] > 0 && b[2] > 0))
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "the set '%s' is not ellipsoid-like: the least-squares quadric is not "
+                           "an ellipsoid; give center and semi_axes",
+                           s->c.set);
+  double G = 1;
+  for (int q = 0; q < 3; q++) {
+    s->centre[q] = -b[3 + q] / (2 * b[q]);
+    G += b[q] * s->centre[q] * s->centre[q];
+  }
+  for (int q = 0; q < 3; q++) s->axes[q] = sqrt(G / b[q]);
+  return CSPH_OK;
+}
+
+/* A particle within this of the surface (in the level q) is in contact: a projected one
+   lands on q = 1 only to round-off, and must keep its outward motion removed. */
+#define CONTACT 1e-10
+
+static double level(const state *s, const double *x) {
+  double q = 0;
+  for (int k = 0; k < 3; k++) {
+    double d = (x[k] - s->centre[k]) / s->axes[k];
+    q += d * d;
+  }
+  return q;
+}
+
+static int init(csph_ctx *ctx, void *st) {
+  state *s = st;
+  const csph_api *api = ctx->api;
+  csph_view Xv;
+  CSPH_TRY(api->field(ctx, "X", CSPH_READ, &Xv));
+  const double *X = Xv.data;
+  csph_set set, ex = {0};
+  CSPH_TRY(api->set_get(ctx, s->c.set, 0, &set));
+  if (s->c.exclude) CSPH_TRY(api->set_get(ctx, s->c.exclude, 0, &ex));
+  s->idx = malloc(sizeof *s->idx * (size_t)(set.n ? set.n : 1));
+  if (s->idx == NULL) return CSPH_ERR_NOMEM;
+  csph_index b = 0;
+  for (csph_index a = 0; a < set.n; a++) { /* set minus exclude, both sorted */
+    while (b < ex.n && ex.index[b] < set.index[a]) b++;
+    if (b < ex.n && ex.index[b] == set.index[a]) continue;
+    s->idx[s->n++] = set.index[a];
+  }
+  if (s->n < 9)
+    return api->error(ctx, CSPH_ERR_INPUT, "the set '%s'%s%s leaves %d particle(s): too few",
+                      s->c.set, s->c.exclude ? " less " : "", s->c.exclude ? s->c.exclude : "",
+                      (int)s->n);
+  const double *ax = s->c.semi_axes;
+  if (ax[0] > 0 || ax[1] > 0 || ax[2] > 0) {
+    if (!(ax[0] > 0 && ax[1] > 0 && ax[2] > 0))
+      return api->error(ctx, CSPH_ERR_INPUT, "semi_axes must all be positive, or all zero (fit)");
+    memcpy(s->centre, s->c.center, sizeof s->centre);
+    memcpy(s->axes, ax, sizeof s->axes);
+  } else {
+    CSPH_TRY(fit(ctx, s, X));
+  }
+  double qmax = 0;
+  for (csph_index k = 0; k < s->n; k++) qmax = fmax(qmax, level(s, X + 3 * s->idx[k]));
+  CSPH_TRY(api->reduce(ctx, CSPH_MAX, &qmax, 1));
+  double grow = fmax(sqrt(qmax), 1) * (1 + s->c.margin);
+  for (int q = 0; q < 3; q++) s->axes[q] *= grow;
+  api->log(ctx, CSPH_LOG_INFO,
+           "ellipsoid centre (%.4g, %.4g, %.4g) m, semi-axes (%.4g, %.4g, %.4g) m", s->centre[0],
+           s->centre[1], s->centre[2], s->axes[0], s->axes[1], s->axes[2]);
+  return CSPH_OK;
+}
+
+static int constrain(csph_ctx *ctx, void *st, const csph_mech_stage *stage, double *x, double *v,
+                     double *a) {
+  (void)ctx;
+  (void)stage;
+  state *s = st;
+  for (csph_index k = 0; k < s->n; k++) {
+    csph_index i = s->idx[k];
+    double *xi = x + 3 * i, q = level(s, xi);
+    if (q < 1 - CONTACT) continue; /* inside: free */
+    /* Back onto the surface along its normal: Newton steps on q(x) = 1 along grad q (a
+       radial projection would push particles along the surface as well). */
+    double nrm[3];
+    for (int it = 0; it < 8 && q > 1; it++) {
+      double g2 = 0;
+      for (int d = 0; d < 3; d++) {
+        nrm[d] = 2 * (xi[d] - s->centre[d]) / (s->axes[d] * s->axes[d]);
+        g2 += nrm[d] * nrm[d];
+      }
+      for (int d = 0; d < 3; d++) xi[d] -= (q - 1) * nrm[d] / g2;
+      q = level(s, xi);
+    }
+    for (int d = 0; d < 3; d++) nrm[d] = (xi[d] - s->centre[d]) / (s->axes[d] * s->axes[d]);
+    double nn = csph_v3_norm(nrm);
+    for (int d = 0; d < 3; d++) nrm[d] /= nn;
+    double *w[2] = {v ? v + 3 * i : NULL, a ? a + 3 * i : NULL};
+    for (int m = 0; m < 2; m++) {
+      if (w[m] == NULL) continue;
+      double out = csph_v3_dot(w[m], nrm);
+      if (out > 0)
+        for (int d = 0; d < 3; d++) w[m][d] -= out * nrm[d];
+    }
+    s->projections++;
+  }
+  return CSPH_OK;
+}
+
+static int commit(csph_ctx *ctx, void *st, const csph_mech_stage *stage) {
+  (void)ctx;
+  state *s = st;
+  s->contacts = 0;
+  for (csph_index k = 0; k < s->n; k++)
+    s->contacts += level(s, stage->x + 3 * s->idx[k]) > 1 - CONTACT;
+  return CSPH_OK;
+}
+
+static int finalize(csph_ctx *ctx, void *st) {
+  const state *s = st;
+  const csph_api *api = ctx->api;
+  static const char *cn[3] = {"center.x", "center.y", "center.z"},
+                    *an[3] = {"semi_axis.x", "semi_axis.y", "semi_axis.z"};
+  for (int q = 0; q < 3; q++) {
+    CSPH_TRY(api->metric(ctx, cn[q], s->centre[q]));
+    CSPH_TRY(api->metric(ctx, an[q], s->axes[q]));
+  }
+  CSPH_TRY(api->metric(ctx, "held", (double)s->n));
+  CSPH_TRY(api->metric(ctx, "contacts", (double)s->contacts));
+  return api->metric(ctx, "projections", (double)s->projections);
+}
+
+static void destroy(void *st) {
+  state *s = st;
+  if (s) free(s->idx);
+  free(s);
+}
+
+static const csph_bc_fn fn = {NULL, constrain, commit};
+
+static const csph_plugin desc = {
+    .abi_version = CSPH_ABI_VERSION,
+    .fingerprint = CSPH_FINGERPRINT,
+    .name = "bc/pericardium",
+    .kind = CSPH_KIND_BC,
+    .summary = "Ellipsoid pericardium: epicardial particles slide along a fitted bounding "
+               "ellipsoid and never leave it",
+    .version = "1.0",
+    .config_size = sizeof(cfg),
+    .params = params,
+    .requires = requires,
+    .create = create,
+    .init = init,
+    .finalize = finalize,
+    .destroy = destroy,
+    .iface_name = CSPH_BC_IFACE,
+    .iface_version = CSPH_BC_IFACE_VERSION,
+    .iface = &fn,
+};
+
+CSPH_PLUGIN(desc)

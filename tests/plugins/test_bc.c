@@ -1,0 +1,259 @@
+/* The boundary conditions of plugins/bc: the Robin springs' force balance and their
+   normal-only form, the ellipsoid pericardium under a large inflation, tagged points
+   followed exactly, and the fixed base's normal-only (sliding) variant. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "session/session.h"
+#include "testutil.h"
+
+static tu_run run_ok(const char *yaml) {
+  tu_run r = tu_scene(yaml, NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  return r;
+}
+
+static const char *block = "geometry: {plugin: geometry/box, size: [4 mm, 2 mm, 2 mm], "
+                           "spacing: 0.5 mm}\n"
+                           "sph: {support_radius: 1.01 mm}\n";
+
+START_TEST(robin_springs_balance_the_load) {
+  /* A block hanging on springs at x0 under a body force along -x: in static equilibrium the
+     springs carry the whole weight, sum_i alpha A_i u_i = -M g, whatever the block's own
+     deformation; the normal-only springs (N = -x there) carry it the same way. */
+  const char *comp[2] = {"all", "normal"};
+  for (int k = 0; k < 2; k++) {
+    char yaml[2048];
+    snprintf(yaml, sizeof yaml,
+             "%stime: {end: 1 s, dt: 1 s}\n"
+             "mech: {plugin: mech/tlsph, integrator: quasi_static, ramp: 1 s, tolerance: 1e-9, "
+             "body_force: [-1000 m/s^2, 0, 0], law: {plugin: neo_hookean, mu: 100 kPa}}\n"
+             "spring: {plugin: bc/robin, set: x0, alpha: 1e8 Pa/m, components: %s}\n",
+             block, comp[k]);
+    tu_run r = run_ok(yaml);
+    ck_assert_double_eq_tol(tu_metric(r.s, "spring.area"), 4e-6, 1e-12);
+    const double *x = tu_field(r.s, "x"), *X = tu_field(r.s, "X");
+    const csk_pset *x0 = csk_reg_set_find(&r.s->reg, "x0");
+    double carried = 0;
+    for (csph_index j = 0; j < x0->n; j++) {
+      csph_index i = x0->index[j];
+      carried += 1e8 * x0->area[j] * (x[3 * i] - X[3 * i]);
+    }
+    double weight = -1000 * 1000 * 16e-9; /* rho g V */
+    fprintf(stderr, "robin %s: the springs carry %.6g N of %.6g N\n", comp[k], carried, weight);
+    ck_assert_msg(fabs(carried / weight - 1) < 1e-4, "%s: springs %g N, weight %g N", comp[k],
+                  carried, weight);
+    tu_done(&r);
+  }
+}
+END_TEST
+
+START_TEST(robin_normal_leaves_the_tangent_free) {
+  /* Normal-only springs and dashpots at x0 exert no force along y: a body force along y
+     accelerates the block's momentum exactly as if nothing held it. */
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 2 ms}\n"
+           "mech: {plugin: mech/tlsph, integrator: verlet, body_force: [-5 m/s^2, 7 m/s^2, 0], "
+           "law: {plugin: neo_hookean, mu: 10 kPa}}\n"
+           "spring: {plugin: bc/robin, set: x0, alpha: 1e7 Pa/m, beta: 1e3 Pa*s/m, "
+           "components: normal}\n",
+           block);
+  tu_run r = run_ok(yaml);
+  const double *v = tu_field(r.s, "v"), *V = tu_field(r.s, "volume");
+  double py = 0, vol = 0;
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
+    py += V[i] * v[3 * i + 1];
+    vol += V[i];
+  }
+  double expect = 7 * r.s->t; /* mean v_y = g_y t */
+  ck_assert_msg(fabs(py / vol - expect) < 1e-9 * expect, "mean v_y %g, expected %g", py / vol,
+                expect);
+  /* and the momentum balance the run reports counts the springs as external forces */
+  ck_assert(tu_metric(r.s, "mech.momentum_drift") < 1e-10);
+  tu_done(&r);
+}
+END_TEST
+
+static const char *inflated =
+    "geometry: {plugin: geometry/land_ellipsoid, resolution: 1.5 mm}\n"
+    "fibres: {plugin: geometry/fibres_land_p3}\n"
+    "sph: {neighbours: 20}\n"
+    "time: {end: 1 s, dt: 1 s}\n"
+    "mech: {plugin: mech/tlsph, integrator: quasi_static, ramp: 1 s, tolerance: 1e-5, "
+    "law: {plugin: guccione, C: 10 kPa, bf: 1, bt: 1, bfs: 1}, pressure_set: endo, "
+    "pressure: 10 kPa}\n"
+    "base: {plugin: bc/fixed, set: base}\n%s";
+
+START_TEST(pericardium_holds_a_large_inflation) {
+  /* Land problem 2 (10 kPa) takes the epicardial apex 8 mm past the epicardium's bounding
+     ellipsoid (2% margin): with the pericardium, no epicardial particle leaves it, they
+     press on it, and the apex stays on the axis. */
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml, inflated, "");
+  tu_run r = run_ok(yaml);
+  const double *x = tu_field(r.s, "x");
+  double free_apex = x[2]; /* particle 0: the endocardial apex */
+  tu_done(&r);
+  snprintf(yaml, sizeof yaml, inflated,
+           "peri: {plugin: bc/pericardium, set: epi, exclude: base, margin: 0.02}\n");
+  r = run_ok(yaml);
+  double c[3], a[3];
+  const char *cn[3] = {"peri.center.x", "peri.center.y", "peri.center.z"},
+             *an[3] = {"peri.semi_axis.x", "peri.semi_axis.y", "peri.semi_axis.z"};
+  for (int q = 0; q < 3; q++) {
+    c[q] = tu_metric(r.s, cn[q]);
+    a[q] = tu_metric(r.s, an[q]);
+  }
+  fprintf(stderr, "pericardium: centre (%.3g, %.3g, %.3g) mm, semi-axes (%.4g, %.4g, %.4g) mm\n",
+          c[0] * 1e3, c[1] * 1e3, c[2] * 1e3, a[0] * 1e3, a[1] * 1e3, a[2] * 1e3);
+  /* the epicardium is the ellipsoid rs = 10 mm, rl = 20 mm about the origin */
+  for (int q = 0; q < 3; q++) ck_assert_msg(fabs(c[q]) < 3e-4, "centre %d at %g m", q, c[q]);
+  ck_assert_msg(fabs(a[0] / 10.2e-3 - 1) < 0.03 && fabs(a[1] / 10.2e-3 - 1) < 0.03 &&
+                    fabs(a[2] / 20.4e-3 - 1) < 0.03,
+                "semi-axes %g %g %g", a[0], a[1], a[2]);
+  x = tu_field(r.s, "x");
+  const csk_pset *epi = csk_reg_set_find(&r.s->reg, "epi"),
+                 *base = csk_reg_set_find(&r.s->reg, "base");
+  double worst = 0;
+  for (csph_index k = 0; k < epi->n; k++) {
+    csph_index i = epi->index[k];
+    int in_base = 0;
+    for (csph_index b = 0; b < base->n; b++) in_base |= base->index[b] == i;
+    if (in_base) continue;
+    double q = 0;
+    for (int d = 0; d < 3; d++) q += pow((x[3 * i + d] - c[d]) / a[d], 2);
+    worst = fmax(worst, q);
+  }
+  double contacts = tu_metric(r.s, "peri.contacts");
+  fprintf(stderr,
+          "pericardium: %g particles on the ellipsoid, largest level %.12g; apex z "
+          "%.4g mm free, %.4g mm held\n",
+          contacts, worst, free_apex * 1e3, x[2] * 1e3);
+  ck_assert_msg(worst <= 1 + 1e-12, "a particle left the ellipsoid: level %.15g", worst);
+  ck_assert_msg(contacts >= 10, "the inflation should press particles onto the ellipsoid");
+  ck_assert_msg(x[2] > free_apex, "the pericardium should hold the apex back");
+  ck_assert_msg(fabs(x[0]) < 2e-4 && fabs(x[1]) < 2e-4, "the apex left the axis: (%g, %g) m", x[0],
+                x[1]);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(tagged_points_are_followed) {
+  /* The beam's tip follows a tracked point: piecewise-linear frames are followed exactly at
+     every step; cubic Hermite reproduces a quadratic motion exactly between interior frames. */
+  const char *frames_linear = "point,t,x,y,z\n"
+                              "7, 0, 0.01, 0.0005, 0.001\n"
+                              "7, 0.5, 0.01, 0.0005, 0.0015\n"
+                              "7, 1, 0.01, 0.0005, 0.0025\n";
+  char quad[1024] = "# z = 1 mm + 2 mm (t / s)^2\n";
+  for (int k = 0; k <= 4; k++) {
+    double t = 0.25 * k;
+    char row[128];
+    snprintf(row, sizeof row, "3, %.17g, 0.01, 0.0005, %.17g\n", t, 1e-3 + 2e-3 * t * t);
+    strcat(quad, row);
+  }
+  const char *files[2] = {frames_linear, quad}, *interp[2] = {"linear", "cubic"};
+  for (int k = 0; k < 2; k++) {
+    const char *path = tu_write(k ? "quadratic.csv" : "linear.csv", files[k]);
+    char yaml[2048];
+    snprintf(yaml, sizeof yaml,
+             "geometry: {plugin: geometry/land_beam, divisions: 2}\n"
+             "fibres: {plugin: geometry/fibres_constant}\n"
+             "sph: {kernel: wendland_c2, support_radius: 1.01 mm}\n"
+             "time: {end: 1 s, dt: 0.125 s}\n"
+             "output: {series_every: 0.125 s}\n"
+             "mech: {plugin: mech/tlsph, integrator: quasi_static, tolerance: 1e-5, "
+             "law: guccione}\n"
+             "clamp: {plugin: bc/fixed, set: x0}\n"
+             "track: {plugin: bc/tagged, file: %s, interpolation: %s}\n"
+             "probes: {tip: {at: [10 mm, 0.5 mm, 1 mm], fields: [x]}}\n",
+             path, interp[k]);
+    tu_run r = run_ok(yaml);
+    ck_assert_double_eq(tu_metric(r.s, "track.points"), 1);
+    ck_assert(tu_metric(r.s, "track.max_distance") < 1e-12); /* a particle sits at the tip */
+    char *csv = tu_read(tu_join(r.out, "series.csv"));
+    ck_assert_ptr_nonnull(csv);
+    int rows = 0;
+    for (char *line = strchr(csv, '\n'); line && line[1]; line = strchr(line + 1, '\n')) {
+      double t, ke, xx, xy, xz; /* time, kinetic_energy, tip.x.{x,y,z} */
+      if (sscanf(line + 1, "%lf,%lf,%lf,%lf,%lf", &t, &ke, &xx, &xy, &xz) != 5) continue;
+      double want =
+          k == 0 ? (t <= 0.5 ? 1e-3 + t * 1e-3 : 1.5e-3 + (t - 0.5) * 2e-3) : 1e-3 + 2e-3 * t * t;
+      int interior = k == 0 || (t > 0.25 && t < 0.75); /* where the cubic slopes are exact */
+      if (interior) {
+        ck_assert_msg(fabs(xz - want) < 1e-15, "%s at t = %g: z %.17g, wanted %.17g", interp[k], t,
+                      xz, want);
+        rows++;
+      }
+      ck_assert_double_eq_tol(xx, 0.01, 1e-15);
+    }
+    free(csv);
+    ck_assert_int_ge(rows, k == 0 ? 9 : 3);
+    tu_done(&r);
+  }
+}
+END_TEST
+
+START_TEST(tagged_points_refused) {
+  /* Two points nearest to one particle, and a malformed row, are refused with the file. */
+  const char *two = tu_write("two.csv", "1, 0, 0.01, 0.0005, 0.001\n2, 0, 0.01, 0.0005, 0.00101\n");
+  const char *bad = tu_write("bad.csv", "1, 0, 0.01, 0.0005, 0.001\n1, 0.5, 0.01, oops\n");
+  const char *paths[2] = {two, bad}, *needle[2] = {"share their nearest particle", "bad.csv:2:"};
+  for (int k = 0; k < 2; k++) {
+    char yaml[2048];
+    snprintf(yaml, sizeof yaml,
+             "geometry: {plugin: geometry/land_beam, divisions: 2}\n"
+             "fibres: {plugin: geometry/fibres_constant}\n"
+             "sph: {kernel: wendland_c2, support_radius: 1.01 mm}\n"
+             "time: {end: 1 s, dt: 1 s}\n"
+             "mech: {plugin: mech/tlsph, integrator: quasi_static, law: guccione}\n"
+             "track: {plugin: bc/tagged, file: %s}\n",
+             paths[k]);
+    tu_run r = tu_scene(yaml, NULL, 0);
+    ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+    tu_assert_error_has(r.s, needle[k]);
+    tu_done(&r);
+  }
+}
+END_TEST
+
+START_TEST(fixed_normal_slides) {
+  /* bc/fixed with components: normal holds z0 along its normal only: it slides in x. */
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 3 ms}\n"
+           "mech: {plugin: mech/tlsph, integrator: verlet, law: {plugin: neo_hookean, mu: 5 kPa}, "
+           "body_force: [3 m/s^2, 0, -9 m/s^2], damping: 0.2}\n"
+           "floor: {plugin: bc/fixed, set: z0, components: normal}\n",
+           block);
+  tu_run r = run_ok(yaml);
+  const double *x = tu_field(r.s, "x"), *X = tu_field(r.s, "X");
+  const csk_pset *z0 = csk_reg_set_find(&r.s->reg, "z0");
+  double slid = 0;
+  for (csph_index k = 0; k < z0->n; k++) {
+    csph_index i = z0->index[k];
+    ck_assert_double_eq_tol(x[3 * i + 2], X[3 * i + 2], 1e-18);
+    slid = fmax(slid, fabs(x[3 * i] - X[3 * i]));
+  }
+  ck_assert_msg(slid > 1e-7, "z0 particles should slide in x (max %g)", slid);
+  tu_done(&r);
+}
+END_TEST
+
+int main(void) {
+  Suite *s = suite_create("plugins/bc");
+  TCase *tc = tcase_create("bc");
+  tcase_set_timeout(tc, 600);
+  tcase_add_test(tc, robin_springs_balance_the_load);
+  tcase_add_test(tc, robin_normal_leaves_the_tangent_free);
+  tcase_add_test(tc, pericardium_holds_a_large_inflation);
+  tcase_add_test(tc, tagged_points_are_followed);
+  tcase_add_test(tc, tagged_points_refused);
+  tcase_add_test(tc, fixed_normal_slides);
+  suite_add_tcase(s, tc);
+  return tu_main(s, NULL);
+}
