@@ -6,7 +6,7 @@
 scene: land_p2_inflation
 time: {end: 1 s, dt: 1 s}      # one quasi-static step: the static state of the full load
 output: {fields: [X, x, J]}
-geometry: {plugin: geometry/land_ellipsoid, resolution: 1 mm}
+geometry: {plugin: geometry/land_ellipsoid, resolution: 0.5 mm}  # VERIFICATION.md: its distance to finer runs
 fibres: {plugin: geometry/fibres_land_p3}   # the law needs a frame; it is isotropic here
 sph: {kernel: wendland_c2, neighbours: 20}
 mech:

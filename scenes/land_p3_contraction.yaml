@@ -2,16 +2,19 @@
 # angle 90 deg - 180 deg t), Guccione C = 2 kPa, bf = 8, bt = 2, bfs = 4, an endocardial
 # pressure of 15 kPa and an active tension Ta = 60 kPa along the fibres (S = Ta f0 (x) f0),
 # both ramped together; the base fixed in all directions. Solved to its static state.
+# The benchmark's tissue is incompressible: poisson_ratio 0.4999 (kappa = 5000 mu0) puts the
+# apexes within 0.5% of the limit kappa -> infinity and J in [0.995, 1.002] (VERIFICATION.md,
+# "Problem 3 towards the incompressible limit"); 0.495, the thesis' value, is 4-5% short.
 scene: land_p3_contraction
 time: {end: 1 s, dt: 1 s}      # one quasi-static step: the static state of the full load
 output: {fields: [X, x, J]}
-geometry: {plugin: geometry/land_ellipsoid, resolution: 1 mm}
+geometry: {plugin: geometry/land_ellipsoid, resolution: 0.6 mm}  # VERIFICATION.md: its distance to finer runs
 fibres: {plugin: geometry/fibres_land_p3}
 sph: {kernel: wendland_c2, neighbours: 20}
 mech:
   plugin: mech/tlsph
   integrator: quasi_static
-  law: {plugin: guccione, C: 2 kPa, bf: 8, bt: 2, bfs: 4, poisson_ratio: 0.495}
+  law: {plugin: guccione, C: 2 kPa, bf: 8, bt: 2, bfs: 4, poisson_ratio: 0.4999}
   pressure: 15 kPa
   pressure_set: endo
   ramp: 1 s                    # the load at the step's end is the full load

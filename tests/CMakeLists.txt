@@ -104,6 +104,7 @@ add_test(NAME verify_quick
 /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/verify/verify.py --quick --build ${CMAKE_BINARY_DIR} \
 --docs ${CMAKE_BINARY_DIR}/verify-quick >/dev/null && \
 grep -q 'Problem 3' ${CMAKE_BINARY_DIR}/verify-quick/VERIFICATION.md && \
+grep -q 'cardiac elastodynamics benchmark' ${CMAKE_BINARY_DIR}/verify-quick/VERIFICATION.md && \
 test -s ${CMAKE_BINARY_DIR}/verify-quick/verification/p1_error_vs_time.png")
 set_tests_properties(verify_quick PROPERTIES LABELS integration TIMEOUT 600 SKIP_RETURN_CODE 77
   ENVIRONMENT "CARDIOSPH_PLUGIN_PATH=;OMP_WAIT_POLICY=passive")

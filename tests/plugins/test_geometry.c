@@ -406,6 +406,53 @@ START_TEST(cloud_ply) {
 }
 END_TEST
 
+START_TEST(ellipsoid_angle_base_along_x) {
+  /* The monoventricle of Arostica et al. 2025: 25/90 and 35/97 mm, the base cut at
+     u = -acos(5/17) on the endocardium and -acos(5/20) on the epicardium, long axis x. The
+     cell volumes and surface areas partition the exact wall and surfaces; the particles lie
+     on the turned surfaces (x the long axis, apex at -x); the ruled base faces +x. */
+  tu_run r = tu_scene("g: {plugin: geometry/land_ellipsoid, endo_short: 25 mm, endo_long: 90 mm, "
+                      "epi_short: 35 mm, epi_long: 97 mm, base_angle_endo: -1.2722641 rad, "
+                      "base_angle_epi: -1.3181161 rad, long_axis: x, resolution: 4 mm}\n",
+                      NULL, 1); /* run (no steps): the metrics come from finalize */
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  const double *X = tu_field(r.s, "X"), *V = tu_field(r.s, "volume");
+  csph_index n = r.s->reg.n_owned;
+  double vol = sum(V, n), vexact = tu_metric(r.s, "g.volume_exact");
+  ck_assert_msg(fabs(vol / vexact - 1) < 1e-6, "volume %g, exact %g", vol, vexact);
+  /* The exact wall volume against an independent one: 177.936 mL from a 3000 x 3000 midpoint
+     grid in (x, r) over the wall's definition (inside the epicardium, outside the
+     endocardium, below the cut u <= umax(t) with t solved pointwise), done in numpy. */
+  ck_assert_msg(fabs(vexact / 177.936e-6 - 1) < 1e-4, "wall %g m^3", vexact);
+  const char *names[3] = {"endo", "epi", "base"};
+  double xmin = 0;
+  for (csph_index i = 0; i < n; i++) xmin = fmin(xmin, X[3 * i]);
+  ck_assert_double_eq_tol(xmin, -97e-3, 1e-12); /* the epicardial apex */
+  for (int k = 0; k < 3; k++) {
+    const csk_pset *st = set(&r, names[k]);
+    char key[64];
+    snprintf(key, sizeof key, "g.area_exact.%s", names[k]);
+    double got = sum(st->area, st->n), want = tu_metric(r.s, key);
+    ck_assert_msg(fabs(got / want - 1) < 1e-6, "%s area %g, exact %g", names[k], got, want);
+    for (csph_index q = 0; q < st->n; q++) {
+      const double *nq = st->normal + 3 * q, *x = X + 3 * st->index[q];
+      ck_assert_double_eq_tol(nq[0] * nq[0] + nq[1] * nq[1] + nq[2] * nq[2], 1, 1e-9);
+      if (k == 2) {
+        ck_assert_msg(nq[0] > 0.9, "base normal %g %g %g", nq[0], nq[1], nq[2]);
+        continue;
+      }
+      double a = k ? 35e-3 : 25e-3, c = k ? 97e-3 : 90e-3;
+      double F = (x[1] * x[1] + x[2] * x[2]) / (a * a) + x[0] * x[0] / (c * c);
+      ck_assert_double_eq_tol(F, 1, 1e-12);
+    }
+  }
+  /* the exact endocardial area is that of the cap below its rim */
+  double cap = spheroid_area(25e-3, 90e-3, 90e-3 * 5 / 17);
+  ck_assert_double_eq_tol(tu_metric(r.s, "g.area_exact.endo"), cap, 1e-6 * cap);
+  tu_done(&r);
+}
+END_TEST
+
 static Suite *suite(const char *name, const TTest *const *tests, int n) {
   Suite *s = suite_create(name);
   TCase *tc = tcase_create("geometry");
@@ -418,10 +465,14 @@ static Suite *suite(const char *name, const TTest *const *tests, int n) {
 int main(void) {
   const TTest *beam[] = {beam_counts_match_the_thesis, beam_faces_exact};
   const TTest *box[] = {box_vertex_and_centred, box_random};
-  const TTest *ell[] = {ellipsoid_lattice, ellipsoid_scaled, ellipsoid_random, ellipsoid_bad_shape,
-                        ellipsoid_indicator_surfaces};
+  const TTest *ell[] = {ellipsoid_lattice,
+                        ellipsoid_scaled,
+                        ellipsoid_random,
+                        ellipsoid_bad_shape,
+                        ellipsoid_indicator_surfaces,
+                        ellipsoid_angle_base_along_x};
   const TTest *cloud[] = {cloud_csv, cloud_csv_errors, cloud_fibres_on_demand, cloud_ply};
   return tu_main(suite("geometry/land_beam", beam, 2), suite("geometry/box", box, 2),
-                 suite("geometry/land_ellipsoid", ell, 5), suite("geometry/point_cloud", cloud, 4),
+                 suite("geometry/land_ellipsoid", ell, 6), suite("geometry/point_cloud", cloud, 4),
                  NULL);
 }

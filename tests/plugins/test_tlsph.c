@@ -615,9 +615,11 @@ START_TEST(strain_lines_bad_line_refused) {
 END_TEST
 
 START_TEST(too_much_tension_stops_on_J) {
-  /* Land problem 3 with ten times its active tension (600 kPa) converges to a state whose
-     apex has lost most of its volume: the run must stop with a diagnosis, not report ok. */
-  const char *const set[] = {"geometry.resolution=1.5mm", "active.tension=600kPa", NULL};
+  /* Land problem 3 with ten times its active tension (600 kPa), at the thesis' poisson_ratio
+     0.495, converges to a state whose apex has lost most of its volume: the run must stop
+     with a diagnosis, not report ok. */
+  const char *const set[] = {"geometry.resolution=1.5mm", "active.tension=600kPa",
+                             "mech.law.poisson_ratio=0.495", NULL};
   char *yaml = tu_read(CSPH_SOURCE_DIR "/scenes/land_p3_contraction.yaml");
   ck_assert_ptr_nonnull(yaml);
   tu_run r = tu_scene(yaml, set, 1);

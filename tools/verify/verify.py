@@ -3,12 +3,14 @@
 (problems 1-3) at several resolutions, error against wall time, and the effect of the kernel
 and the integrator. Electrophysiology (verify_ep.py): the SPH Mitchell-Schaeffer slab against
 an independent finite-difference solver, conduction velocities, the ventricle and the scar.
+The cardiac elastodynamics benchmark (verify_elastodynamics.py): Arostica et al. 2025, step 1,
+at three resolutions.
 Every number in the report comes from a run this script makes; the command of each run is
 written next to its result.
 
-    make verify                                   # the full study (about 35 minutes on 2 cores)
+    make verify                                   # the full study (about 65 minutes on 2 cores)
     /usr/bin/python3 tools/verify/verify.py [--build build] [--threads 2] [--quick]
-                                            [--only mech|ep] [--docs docs]
+                                            [--only mech|ep|elastodynamics] [--docs docs]
 
 --quick runs tiny resolutions and writes BUILD/verify-quick: a smoke test of this script, not a
 result. --only runs one part and writes BUILD/verify-<part> (docs/VERIFICATION.md holds both).
@@ -32,6 +34,8 @@ import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import verify_ep  # noqa: E402
+import verify_elastodynamics  # noqa: E402
+import verify_incompressible  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 P1_REFERENCE_MM = 4.17  # the FEM consensus of Land et al. 2015 (MODEL.md section 8)
@@ -288,7 +292,7 @@ def main():
     ap.add_argument("--docs", default=None,
                     help="where VERIFICATION.md and verification/*.png go (default: docs, or "
                     "BUILD/verify-quick with --quick)")
-    ap.add_argument("--only", choices=["mech", "ep"], default=None,
+    ap.add_argument("--only", choices=["mech", "ep", "elastodynamics"], default=None,
                     help="run one part only (written to BUILD/verify-<part> unless --docs)")
     ap.add_argument("--quick", action="store_true",
                     help="tiny resolutions into a scratch folder (a smoke test of this script)")
@@ -306,11 +310,14 @@ def main():
     figdir = os.path.join(docs, "verification")
     os.makedirs(figdir, exist_ok=True)
     R = Runner(build, a.threads, scratch)
+    # P3 stops at 6 layers: at its incompressible default a relaxation takes six times the
+    # iterations of poisson_ratio 0.495, and 8 layers would take half an hour.
     if a.quick:
-        p1_div, layers, meth_div, dyn = [2, 3, 4, 5], [2, 3, 4], [2], ("5ms", 0.064)
+        p1_div, layers, p3_layers, meth_div, dyn = [2, 3, 4, 5], [2, 3, 4], [2, 3], [2], \
+            ("5ms", 0.064)
     else:
-        p1_div, layers, meth_div, dyn = [4, 5, 7, 9, 11, 13], [2, 3, 4, 5, 6, 8], [4, 5, 7], \
-            DYNAMIC
+        p1_div, layers, p3_layers, meth_div, dyn = [4, 5, 7, 9, 11, 13], [2, 3, 4, 5, 6, 8], \
+            [2, 3, 4, 5, 6], [4, 5, 7], DYNAMIC
     started = datetime.datetime.now()
     mech = ep = None
     if a.only in (None, "mech"):
@@ -324,20 +331,37 @@ def main():
             "Land P2: distance to the extrapolated value")
         print("problem 3", flush=True)
         p3_runs, p3_rows, p3_conv = study_ellipsoid(
-            R, "scenes/land_p3_contraction.yaml", layers,
+            R, "scenes/land_p3_contraction.yaml", p3_layers,
             os.path.join(figdir, "p3_error_vs_time.png"),
             "Land P3: distance to the extrapolated value")
+        print("problem 3, incompressible limit", flush=True)
+        incomp = verify_incompressible.study(R, "0.6mm" if not a.quick else "1.5mm", a.quick,
+                                             table)[0]
         print("kernel and integrator", flush=True)
         m_rows = study_methods(R, meth_div, dyn, os.path.join(figdir, "methods_error_vs_time.png"))
-        mech = (p1_runs, p1_rows, p1_conv, p2_rows, p2_conv, p3_rows, p3_conv, m_rows, dyn)
+        mech = (p1_runs, p1_rows, p1_conv, p2_rows, p2_conv, p3_rows, p3_conv, m_rows, dyn,
+                incomp)
     if a.only in (None, "ep"):
         ep = verify_ep.study(R, build, a.threads, a.quick, figdir, plt, table, order_of_three)
+    ed = None
+    if a.only in (None, "elastodynamics"):
+        print("elastodynamics", flush=True)
+        ed = verify_elastodynamics.study(R, a.quick, figdir, plt, table)
     minutes = (datetime.datetime.now() - started).total_seconds() / 60
-    report = header(a, minutes)
-    if mech:
-        report += render(*mech)
-    if ep:
-        report += "\n" + ep
+    # Each part goes to verification/<part>.md with its own stamp; VERIFICATION.md is the
+    # parts found there, so that one part can be regenerated alone (--only PART --docs docs).
+    stamp = stamp_of(a, minutes)
+    for name, text in (("mech", render(*mech) if mech else None), ("ep", ep),
+                       ("elastodynamics", ed)):
+        if text:
+            with open(os.path.join(figdir, name + ".md"), "w") as f:
+                f.write(stamp + "\n\n" + text)
+    report = header(a)
+    for name in PARTS:
+        path = os.path.join(figdir, name + ".md")
+        if os.path.exists(path):
+            with open(path) as f:
+                report += "\n" + f.read()
     with open(os.path.join(docs, "VERIFICATION.md"), "w") as f:
         f.write(report)
     print("wrote %s (%.1f min)" % (os.path.join(docs, "VERIFICATION.md"), minutes))
@@ -352,17 +376,27 @@ def main():
 DYNAMIC = ("250ms", 0.032)
 
 
-def header(a, minutes):
+PARTS = ["mech", "ep", "elastodynamics"]
+
+
+def header(a):
     return ("# Verification\n\nGenerated by `make verify` (`/usr/bin/python3 "
-            "tools/verify/verify.py`) on %s, commit %s, in %.1f minutes.  \nMachine: %s; %d "
-            "threads. Wall times are the runs' own `wall_seconds` (summary.json): setup, the "
-            "solve and the output.%s\n\n" %
-            (datetime.date.today().isoformat(), git_version(), minutes, machine(), a.threads,
-             "\n\n**--quick: tiny resolutions, a smoke test of the script; not a result.**"
+            "tools/verify/verify.py`), in parts: each part below says the command, date and "
+            "commit that produced it (`--only PART --docs docs` regenerates one). Wall times "
+            "are the runs' own `wall_seconds` (summary.json): setup, the solve and the "
+            "output.%s\n" %
+            ("\n\n**--quick: tiny resolutions, a smoke test of the script; not a result.**"
              if a.quick else ""))
 
 
-def render(p1_runs, p1_rows, p1_conv, p2_rows, p2_conv, p3_rows, p3_conv, m_rows, dyn):
+def stamp_of(a, minutes):
+    cmd = "/usr/bin/python3 tools/verify/verify.py" + (" --only " + a.only if a.only else "")
+    return ("_Generated by `%s` on %s, commit %s, in %.1f minutes; machine: %s; %d threads._" %
+            (cmd, datetime.date.today().isoformat(), git_version(), minutes, machine(),
+             a.threads))
+
+
+def render(p1_runs, p1_rows, p1_conv, p2_rows, p2_conv, p3_rows, p3_conv, m_rows, dyn, incomp):
     big = [(s["particles"], abs(p1_tip(s) - P1_REFERENCE_MM) / P1_REFERENCE_MM)
            for _, s in p1_runs if s["particles"] >= 9000]
     within = all(e < 0.01 for _, e in big) and big
@@ -407,6 +441,7 @@ def render(p1_runs, p1_rows, p1_conv, p2_rows, p2_conv, p3_rows, p3_conv, m_rows
         L.append(table(el_head, rows) + "\n")
         L.append(conv + "\n")
         L.append("![%s](verification/%s)\n" % (name, png))
+    L.append(incomp)
     L.append("## Kernel and integrator\n")
     L.append("Problem 1 at several resolutions. The kernels (Wendland C2, cubic B-spline) "
              "with the same target neighbour count, 20, and the quasi-static solver. The "

@@ -4,7 +4,11 @@
  *   rs(t) = rs_endo + (rs_epi - rs_endo) t,  rl(t) likewise,  t in [0, 1] transmural,
  *   u from -pi (apex) up to the base plane z = base_z.
  * Land's values (mm): rs 7 -> 10, rl 17 -> 20, base at z = 5. `scale` multiplies every
- * length, so a realistic-size ventricle is the same plug-in.
+ * length, so a realistic-size ventricle is the same plug-in. The base may instead be cut at
+ * the angles u = base_angle_endo on the endocardium and base_angle_epi on the epicardium,
+ * linear in t (the monoventricle of Arostica et al. 2025: -acos(5/17) and -acos(5/20) on
+ * 25/90 and 35/97 mm radii), a ruled, not planar, base; lattice fill only. long_axis: x
+ * turns the whole cloud so that the long axis is x (apex at -x): global (x, y, z) = local (z, x, y).
  *
  * lattice: layers t = l/Nt; on each layer, rings equally spaced in meridional arc length
  *   s (normalised to [0, 1]) and about 2 pi rho / resolution particles per ring (one at
@@ -32,7 +36,8 @@
 
 typedef struct cfg {
   double scale, endo_short, endo_long, epi_short, epi_long, base_z, resolution;
-  int fill;
+  double angle_endo, angle_epi;
+  int fill, axis;
   int64_t seed;
 } cfg;
 
@@ -55,6 +60,14 @@ static const csph_param params[] = {
      "lattice: layered, lattice-like cloud; random: the thesis' random cloud."},
     {"seed", CSPH_P_INT, offsetof(cfg, seed), "1", NULL, 0, 9.2e18, NULL,
      "Seed of the random fill."},
+    CSPH_PARAM_REAL("base_angle_endo", cfg, angle_endo, "0 rad", "rad", -CSPH_PI, 0,
+                    "With base_angle_epi: cut the base at this ellipsoidal angle u on the "
+                    "endocardium (u = -pi at the apex) instead of the plane base_z."),
+    CSPH_PARAM_REAL("base_angle_epi", cfg, angle_epi, "0 rad", "rad", -CSPH_PI, 0,
+                    "The cut's angle on the epicardium; between them it is linear in t."),
+    CSPH_PARAM_CHOICE("long_axis", cfg, axis, "z", "z|x",
+                      "The long axis, apex at its negative end: z (Land), or x (Arostica et al. "
+                      "2025: global (x, y, z) = local (z, x, y))."),
     {NULL},
 };
 
@@ -74,6 +87,8 @@ enum { FILL_LATTICE = 0, FILL_RANDOM = 1 };
 
 typedef struct shape {
   double rs0, rl0, rs1, rl1, zb;
+  int angles; /* the base is cut at u = mu0 + (mu1 - mu0) t, not at z = zb */
+  double mu0, mu1;
 } shape;
 
 typedef struct state {
@@ -84,7 +99,9 @@ typedef struct state {
 
 static double rs_of(const shape *s, double t) { return s->rs0 + (s->rs1 - s->rs0) * t; }
 static double rl_of(const shape *s, double t) { return s->rl0 + (s->rl1 - s->rl0) * t; }
-static double umax_of(const shape *s, double t) { return -acos(s->zb / rl_of(s, t)); }
+static double umax_of(const shape *s, double t) {
+  return s->angles ? s->mu0 + (s->mu1 - s->mu0) * t : -acos(s->zb / rl_of(s, t));
+}
 
 /* ---- analytic values --------------------------------------------------------------- */
 
@@ -201,6 +218,44 @@ static void surface_normal(const shape *s, double t, double u, double v, double 
   for (int a = 0; a < 3; a++) n[a] = sign * g[a] / m;
 }
 
+/* The base surface u = umax(t): its area between ta and tb (2 pi int |x_t x x_v| dt, by
+   Gauss with central differences) and its unit normal at (t, v), pointing to the base side. */
+static void base_tangents(const shape *s, double t, double v, double n[3]) {
+  const double h = 1e-6;
+  double a[3], b[3], c[3], d[3], xt[3], xv[3];
+  point(s, fmin(t + h, 1), umax_of(s, fmin(t + h, 1)), v, a);
+  point(s, fmax(t - h, 0), umax_of(s, fmax(t - h, 0)), v, b);
+  point(s, t, umax_of(s, t), v + h, c);
+  point(s, t, umax_of(s, t), v - h, d);
+  double ht = fmin(t + h, 1) - fmax(t - h, 0);
+  for (int q = 0; q < 3; q++) {
+    xt[q] = (a[q] - b[q]) / ht;
+    xv[q] = (c[q] - d[q]) / (2 * h);
+  }
+  csph_v3_cross(xt, xv, n);
+}
+
+static double base_area(const shape *s, double ta, double tb) {
+  if (!s->angles) return CSPH_PI * (base_rho2(s, tb) - base_rho2(s, ta)); /* an annulus */
+  double sum = 0, n[3];
+  for (int g = 0; g < 4; g++) {
+    base_tangents(s, 0.5 * (ta + tb) + 0.5 * (tb - ta) * gauss_x[g], 0, n);
+    sum += gauss_w[g] * csph_v3_norm(n);
+  }
+  return 2 * CSPH_PI * 0.5 * (tb - ta) * sum;
+}
+
+static void base_normal(const shape *s, double t, double v, double n[3]) {
+  if (!s->angles) {
+    n[0] = n[1] = 0;
+    n[2] = 1;
+    return;
+  }
+  base_tangents(s, t, v, n);
+  double m = csph_v3_norm(n), sign = n[2] < 0 ? -1 : 1; /* the base faces +z */
+  for (int q = 0; q < 3; q++) n[q] *= sign / m;
+}
+
 static void push_frame(geo_cloud *c, csph_index i, const shape *s, double t, double u, double v) {
   c->transmural[i] = t;
   frame(s, t, u, v, c->e_circ + 3 * i, c->e_long + 3 * i);
@@ -248,7 +303,7 @@ static int fill_lattice(state *st, double res) {
         }
         surf *= 2 * CSPH_PI * a[0].length * rs_of(s, t) * 0.5 * (sb - sa);
       }
-      double base = CSPH_PI * (base_rho2(s, tb) - base_rho2(s, ta)); /* annulus of the slab */
+      double base = base_area(s, ta, tb);
       for (int k = 0; k < n; k++) {
         double v = n == 1 ? 0 : -CSPH_PI + (k + 0.5 + 0.5 * (j % 2)) * 2 * CSPH_PI / n;
         if (v >= CSPH_PI) v -= 2 * CSPH_PI;
@@ -266,8 +321,8 @@ static int fill_lattice(state *st, double res) {
           if (geo_tag(c, "epi", i, nrm, surf / n)) goto oom;
         }
         if (j == Ns) {
-          const double up[3] = {0, 0, 1};
-          if (geo_tag(c, "base", i, up, base / n)) goto oom;
+          base_normal(s, t, v, nrm);
+          if (geo_tag(c, "base", i, nrm, base / n)) goto oom;
         }
         if (j == 0 && geo_tag(c, "apex", i, NULL, 0)) goto oom;
       }
@@ -365,6 +420,43 @@ oom:
   return -1;
 }
 
+enum { AXIS_Z = 0, AXIS_X = 1 };
+
+/* The wall's volume, 2 pi int_0^1 int_{-pi}^{umax(t)} |J_uvt| du dt, by Gauss-Legendre on
+   16 x 16 panels of 4 points. */
+static double wall_volume(const shape *s) {
+  double sum = 0;
+  for (int pt = 0; pt < 16; pt++)
+    for (int gt = 0; gt < 4; gt++) {
+      double t = (pt + 0.5 + 0.5 * gauss_x[gt]) / 16, wt = gauss_w[gt] / 32;
+      double u0 = -CSPH_PI, u1 = umax_of(s, t), inner = 0;
+      for (int pu = 0; pu < 16; pu++)
+        for (int gu = 0; gu < 4; gu++) {
+          double u = u0 + (u1 - u0) * (pu + 0.5 + 0.5 * gauss_x[gu]) / 16;
+          inner += gauss_w[gu] / 32 * (u1 - u0) * jac_uvt(s, t, u);
+        }
+      sum += wt * inner;
+    }
+  return 2 * CSPH_PI * sum;
+}
+
+/* Global (x, y, z) = local (z, x, y): the long axis becomes x, a right-handed turn. */
+static void turn3(double *a) {
+  double x = a[0], y = a[1], z = a[2];
+  a[0] = z, a[1] = x, a[2] = y;
+}
+
+static void turn_to_x(geo_cloud *c) {
+  for (csph_index i = 0; i < c->n; i++) {
+    turn3(c->X + 3 * i);
+    turn3(c->e_circ + 3 * i);
+    turn3(c->e_long + 3 * i);
+  }
+  for (int k = 0; k < c->n_sets; k++)
+    if (c->sets[k].normal)
+      for (csph_index j = 0; j < c->sets[k].n; j++) turn3(c->sets[k].normal + 3 * j);
+}
+
 static int create(csph_ctx *ctx, const void *config, void **out) {
   const cfg *c = config;
   state *st = calloc(1, sizeof *st);
@@ -376,6 +468,20 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
   s->rs1 = c->scale * c->epi_short;
   s->rl1 = c->scale * c->epi_long;
   s->zb = c->scale * c->base_z;
+  s->angles = c->angle_endo != 0 || c->angle_epi != 0;
+  s->mu0 = c->angle_endo;
+  s->mu1 = c->angle_epi;
+  if (s->angles) {
+    if (!(c->angle_endo < 0 && c->angle_epi < 0 && c->angle_endo > -CSPH_PI &&
+          c->angle_epi > -CSPH_PI))
+      return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                             "base_angle_endo and base_angle_epi must both lie in (-pi, 0)");
+    if (c->fill == FILL_RANDOM)
+      return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                             "a base cut at angles needs fill: lattice (the random fill cuts a "
+                             "plane base_z)");
+    s->zb = s->rl0 * cos(s->mu0); /* the endocardial rim, where the cavity's lid lies */
+  }
   if (!(s->rs1 > s->rs0) || !(s->rl1 > s->rl0))
     return ctx->api->error(ctx, CSPH_ERR_INPUT,
                            "the epicardium must enclose the endocardium: epi_short > endo_short "
@@ -390,11 +496,13 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
   if (n_est > 5e8)
     return ctx->api->error(ctx, CSPH_ERR_INPUT, "resolution %g m would make about %.3g particles",
                            c->resolution, n_est);
+  double zb1 = s->angles ? s->rl1 * cos(s->mu1) : s->zb; /* the epicardial rim */
   st->exact_cavity = cap_volume(s->rs0, s->rl0, s->zb);
-  st->exact_volume = cap_volume(s->rs1, s->rl1, s->zb) - st->exact_cavity;
+  st->exact_volume =
+      s->angles ? wall_volume(s) : cap_volume(s->rs1, s->rl1, s->zb) - st->exact_cavity;
   st->exact_area[0] = cap_area(s->rs0, s->rl0, s->zb);
-  st->exact_area[1] = cap_area(s->rs1, s->rl1, s->zb);
-  st->exact_area[2] = CSPH_PI * (base_rho2(s, 1) - base_rho2(s, 0));
+  st->exact_area[1] = cap_area(s->rs1, s->rl1, zb1);
+  st->exact_area[2] = base_area(s, 0, 1);
   st->cloud.has = GEO_TRANSMURAL | GEO_FRAME;
   int rc = c->fill == FILL_RANDOM ? fill_random(st, c->resolution, (uint64_t)c->seed)
                                   : fill_lattice(st, c->resolution);
@@ -402,6 +510,7 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
     return ctx->api->error(ctx, CSPH_ERR_NOMEM,
                            "cannot fill the ellipsoid (out of memory, or "
                            "no particle inside the wall)");
+  if (c->axis == AXIS_X) turn_to_x(&st->cloud);
   return ctx->api->particles_add(ctx, st->cloud.n);
 }
 
