@@ -32,8 +32,8 @@ test-sanitize: deps
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	  ctest --test-dir $(SANBUILD) --output-on-failure -j $(JOBS) -L unit
 
-# The Land et al. 2015 benchmark at full resolutions: regenerates docs/VERIFICATION.md and
-# docs/verification/*.png (about 20 minutes on 2 cores).
+# The verification study (Land benchmark, EP, cardiac elastodynamics): regenerates docs/VERIFICATION.md and
+# docs/verification/*.png (about 70 minutes on 2 cores).
 verify: build
 	@tools/install-deps.sh --verify
 	/usr/bin/python3 tools/verify/verify.py --build $(BUILD) --threads 2
