@@ -60,7 +60,7 @@ mech:
     switch_k: 100
     kappa: 1 MPa
     volumetric: log
-active: {plugin: mech/active_stress, curve: arostica_active, tension: 150 kPa}
+active: {plugin: sarcomere/prescribed, curve: arostica_active, tension: 150 kPa}
 lv: {plugin: mech/cavity, wall: endo, lid: base}
 lv_pressure: {plugin: circulation/prescribed, cavity: lv, curve: arostica_pressure, pressure: 16 kPa}
 epi_support: {plugin: bc/pericardium, set: epi, margin: 0, alpha: 1e8 Pa/m, beta: 5e3 Pa*s/m}

@@ -21,7 +21,7 @@ mech:
   tolerance: 1e-6
   viscosity_alpha: 0.1         # damps the high-frequency ringing that stalls the relaxation;
                                # it vanishes with v, so the static state is the same
-active: {plugin: mech/active_stress, tension: 60 kPa, ramp: 1 s}
+active: {plugin: sarcomere/prescribed, tension: 60 kPa, ramp: 1 s}
 base: {plugin: bc/fixed, set: base}
 # The cavity: volume and flow as the global fields lv.volume and lv.flow (metrics lv.volume).
 lv: {plugin: mech/cavity, wall: endo, lid: base}

@@ -1,9 +1,8 @@
-# Mechanics: the TL-SPH solver, its constitutive laws (sub-plug-ins) and active stress.
+# Mechanics: the TL-SPH solver, its constitutive laws (sub-plug-ins), cavities and strain lines.
 foreach(law guccione neo_hookean holzapfel_ogden svk linear)
   cardiosph_add_plugin(mech/law_${law} SOURCES law_${law}/law_${law}.c)
 endforeach()
 cardiosph_add_plugin(mech/tlsph SOURCES tlsph/tlsph.c tlsph/forces.c tlsph/integrate.c)
-cardiosph_add_plugin(mech/cavity SOURCES cavity/cavity.c)
+cardiosph_add_plugin(mech/cavity SOURCES cavity/cavity.c ../common/beat.c)
 cardiosph_add_plugin(mech/material_regions SOURCES material_regions/material_regions.c)
-cardiosph_add_plugin(mech/active_stress SOURCES active_stress/active_stress.c ../common/curve.c)
 cardiosph_add_plugin(mech/strain_lines SOURCES strain_lines/strain_lines.c)

@@ -203,7 +203,7 @@ START_TEST(active_stress_shortens_the_fibre) {
   snprintf(yaml, sizeof yaml,
            "%stime: {end: 5 ms}\n"
            "mech: {plugin: mech/tlsph, integrator: verlet, law: guccione, damping: 0.2}\n"
-           "active: {plugin: mech/active_stress, tension: 1 kPa, ramp: 2 ms}\n"
+           "active: {plugin: sarcomere/prescribed, tension: 1 kPa, ramp: 2 ms}\n"
            "clamp: {plugin: bc/fixed, set: x0}\n"
            "output: {fields: [x, e_fibre]}\n",
            beam);
@@ -713,7 +713,7 @@ START_TEST(arostica_drivers) {
       "geometry: {plugin: geometry/box, size: [1 mm, 1 mm, 1 mm], spacing: 0.5 mm}\n"
       "time: {end: 1 s, dt: 1 ms}\n"
       "output: {series_every: 1 ms, every: 1 s}\n"
-      "active: {plugin: mech/active_stress, curve: arostica_active, tension: 150 kPa}\n"
+      "active: {plugin: sarcomere/prescribed, curve: arostica_active, tension: 150 kPa}\n"
       "p: {plugin: circulation/prescribed, cavity: lv, curve: arostica_pressure, pressure: 16 "
       "kPa}\n"
       "probes: {c: {at: [0, 0, 0], fields: [sigma_1D]}}\n";
@@ -815,7 +815,7 @@ int main(void) {
   const TTest *lines[] = {strain_lines_straight_affine, strain_lines_meridian_affine,
                           strain_lines_bad_line_refused};
   return tu_main(one("mech/tlsph", tl, 11), one("bc/fixed+bc/displacement", bcs, 2),
-                 one("mech/active_stress", act, 2), one("mech/cavity", cav, 1),
+                 one("sarcomere/prescribed", act, 2), one("mech/cavity", cav, 1),
                  one("mech/tlsph stiff and extreme", stiff, 8), one("mech/strain_lines", lines, 3),
                  NULL);
 }

@@ -121,3 +121,58 @@ int tu_main(Suite *first, ...) {
   srunner_free(sr);
   return failed == 0 ? 0 : 1;
 }
+
+tu_series tu_series_read(const char *out, const char *name) {
+  char *csv = tu_read(tu_join(out, "series.csv"));
+  ck_assert_msg(csv != NULL, "no series.csv in %s", out);
+  tu_series s = {0, NULL, NULL};
+  char *save = NULL, *line = strtok_r(csv, "\n", &save);
+  int col = -1, k = 0;
+  for (char *p = line; p; k++) {
+    char *comma = strchr(p, ',');
+    size_t len = comma ? (size_t)(comma - p) : strlen(p);
+    if (len == strlen(name) && strncmp(p, name, len) == 0) col = k;
+    p = comma ? comma + 1 : NULL;
+  }
+  ck_assert_msg(col > 0, "no column %s in series.csv", name);
+  int cap = 1024;
+  s.t = malloc(sizeof *s.t * (size_t)cap);
+  s.v = malloc(sizeof *s.v * (size_t)cap);
+  ck_assert(s.t && s.v);
+  while ((line = strtok_r(NULL, "\n", &save)) != NULL) {
+    if (s.n == cap) {
+      cap *= 2;
+      s.t = realloc(s.t, sizeof *s.t * (size_t)cap);
+      s.v = realloc(s.v, sizeof *s.v * (size_t)cap);
+      ck_assert(s.t && s.v);
+    }
+    char *p = line;
+    s.t[s.n] = strtod(p, NULL);
+    for (k = 0; k < col && p; k++) {
+      p = strchr(p, ',');
+      if (p) p++;
+    }
+    ck_assert_msg(p != NULL, "a short row in series.csv");
+    s.v[s.n++] = strtod(p, NULL);
+  }
+  free(csv);
+  return s;
+}
+
+void tu_series_free(tu_series *s) {
+  free(s->t);
+  free(s->v);
+  s->t = s->v = NULL;
+  s->n = 0;
+}
+
+double tu_series_at(const tu_series *s, double t) {
+  if (s->n == 0) return NAN;
+  if (t <= s->t[0]) return s->v[0];
+  for (int i = 1; i < s->n; i++)
+    if (s->t[i] >= t) {
+      double w = (t - s->t[i - 1]) / (s->t[i] - s->t[i - 1]);
+      return s->v[i - 1] + w * (s->v[i] - s->v[i - 1]);
+    }
+  return s->v[s->n - 1];
+}

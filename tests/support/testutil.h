@@ -41,6 +41,16 @@ double tu_metric(csph_session *s, const char *name);
 /* The data of an allocated field (aborts the test when absent). */
 const double *tu_field(csph_session *s, const char *name);
 
+/* One column of a run's series.csv: its times and values (aborts the test when absent). */
+typedef struct tu_series {
+  int n;
+  double *t, *v;
+} tu_series;
+tu_series tu_series_read(const char *out, const char *column);
+void tu_series_free(tu_series *s);
+/* The value at time t, linear between rows, held beyond the ends. */
+double tu_series_at(const tu_series *s, double t);
+
 /* Runs the suites (NULL-terminated) and returns the process exit status. */
 int tu_main(Suite *first, ...);
 

@@ -337,6 +337,44 @@ typedef struct csph_pressure_fn {
                   double *p, double *dpdV, double *dpdQ);
 } csph_pressure_fn;
 
+/* Typed interface of an active-stress provider with an internal state (a sarcomere model),
+   iface "csph_active". The provider of `sigma_1D` implements it, and the mechanics integrates
+   the provider's state together with its own, so that the stiff series element and its
+   viscosity are coupled at every integrator stage rather than one step late:
+   * an explicit integrator asks `rates` at each stage for the stage's fibre strain and its
+     own stage of the state y, integrates y by the same rule as x and v, and hands the result
+     to `commit` after each of its steps;
+   * a static solve asks `implicit` at each iterate (the provider's own implicit step from its
+     committed state to the iterate's strain) and commits with y = NULL.
+   Arrays hold one value (e1D, sigma) or n_state values (y) per particle the mechanics
+   advances, local indices 0..n-1; units SI. */
+#define CSPH_ACTIVE_IFACE "csph_active"
+#define CSPH_ACTIVE_IFACE_VERSION 1u
+
+typedef struct csph_active_fn {
+  int n_state; /* internal state values per particle */
+  /* The committed state (n * n_state values, owned by the provider, valid until the next
+     commit), and its time in *t. */
+  const double *(*state)(void *state, double *t);
+  /* The model as an ODE at time t for the fibre Green strain e1D, its rate (1/s) and the
+     state y: sigma_1D (Pa) and dy/dt; and, each may be NULL, d sigma_1D / d e1D at fixed y
+     (Pa, the instantaneous stiffness, for the stable step) and the fastest relaxation rate
+     of y over the particles (1/s; a step much above its inverse is inaccurate). It must not
+     change the provider's state. */
+  int (*rates)(csph_ctx *ctx, void *state, double t, csph_index n, const double *e1d,
+               const double *e1d_rate, const double *y, double *sigma, double *dydt,
+               double *dsigma, double *rate_max);
+  /* sigma_1D (and d sigma_1D / d e1D of that step, may be NULL) at time t, at or after the
+     committed time, from the provider's implicit step from its committed state with the
+     strain e1D at t. It must not change the provider's state. */
+  int (*implicit)(csph_ctx *ctx, void *state, double t, csph_index n, const double *e1d,
+                  const double *e1d_rate, double *sigma, double *dsigma);
+  /* Takes y as the state at time t (y NULL: its implicit step to t with e1D), and publishes
+     its fields (sigma_1D among them) for that state and e1D. */
+  int (*commit)(csph_ctx *ctx, void *state, double t, csph_index n, const double *e1d,
+                const double *e1d_rate, const double *y);
+} csph_active_fn;
+
 /* ------------------------------------------------------------------------------------ */
 /* The descriptor.                                                                       */
 

@@ -30,6 +30,8 @@
 #include <cardiosph/plugin.h>
 #include <cardiosph/plugin_util.h>
 
+#include "../../common/beat.h"
+
 enum { LA, LV, RA, RV, N_CHAMBERS };
 /* state vector: the four chamber volumes, then the four compartment pressures, then the four
    compartment flows */
@@ -152,27 +154,11 @@ static const csph_field_spec provides[] = {
 /* the provided fields in that order: 4 volumes, 4 chamber pressures, 4 compartments, total */
 enum { N_FIELDS = 13 };
 
-/* Per-beat statistics of a chamber; the phases are those of a ventricle's valves (an
-   atrium has no inlet valve: its phase times stay 0). */
-typedef struct beat {
-  double v_max, v_min, p_max, p_at_vmax, dpdt_max, dpdt_min;
-  double v_ed, p_ed; /* a ventricle: at its inlet valve's closing; an atrium: at v_max */
-  double phase[4]; /* filling, isovolumetric contraction, ejection, isovolumetric relaxation */
-} beat;
-
 typedef struct state {
   cfg c;
   double y[N_STATE], total0, drift;
   double *out[N_FIELDS];
-  double p_prev[N_CHAMBERS];
-  long beat_index;        /* the beat the statistics below are for */
-  beat now[N_CHAMBERS];   /* the beat in progress */
-  beat last[N_CHAMBERS];  /* the last complete beat */
-  int have_last, started; /* complete beats seen; `now` holds data */
-  int after_ejection[2];  /* LV, RV: the outlet valve opened in this beat */
-  int last_phase[2];      /* LV, RV: the phase at the previous step */
-  double v_start[N_CHAMBERS], v_start_prev[N_CHAMBERS]; /* volumes at the last two beat starts */
-  double cycle_change;    /* max over chambers of |V(start) - V(previous start)| / EDV */
+  beat_tracker beat[N_CHAMBERS];
 } state;
 
 static double activation(const chamber_cfg *ch, double period, double t) {
@@ -285,63 +271,20 @@ static int init(csph_ctx *ctx, void *st) {
   double p[N_CHAMBERS], q[N_VALVES];
   pressures_and_valves(&s->c, t0, s->y, p, q);
   publish(s, p);
-  for (int x = 0; x < N_CHAMBERS; x++) s->p_prev[x] = *s->out[4 + x];
-  s->beat_index = (long)floor(t0 / s->c.period);
+  for (int x = 0; x < N_CHAMBERS; x++)
+    beat_init(&s->beat[x], x == LV || x == RV, (long)floor(t0 / s->c.period + 1e-9), p[x]);
   return CSPH_OK;
 }
 
 /* Folds the state at time t (after a step of length dt), with its chamber pressures p, into
-   the beat statistics. */
+   the beat statistics; a ventricle's valves are open when the pressure drop across them is
+   positive. */
 static void record(state *s, double t, double dt, const double *p) {
-  long b = (long)floor(t / s->c.period + 1e-9);
-  if (b != s->beat_index) { /* a beat completed */
-    if (s->started) {
-      memcpy(s->last, s->now, sizeof s->now);
-      s->cycle_change = 0;
-      for (int x = 0; x < N_CHAMBERS; x++) {
-        s->v_start_prev[x] = s->v_start[x];
-        s->v_start[x] = s->y[V_LA + x];
-        if (s->have_last)
-          s->cycle_change = fmax(s->cycle_change, fabs(s->v_start[x] - s->v_start_prev[x]) /
-                                                      s->last[x].v_ed);
-      }
-      s->have_last++;
-    }
-    s->beat_index = b;
-    s->started = 0;
-    s->after_ejection[0] = s->after_ejection[1] = 0;
-  }
-  for (int x = 0; x < N_CHAMBERS; x++) {
-    beat *bt = &s->now[x];
-    double V = s->y[V_LA + x], dpdt = (p[x] - s->p_prev[x]) / dt;
-    s->p_prev[x] = p[x];
-    if (!s->started) {
-      memset(bt, 0, sizeof *bt);
-      bt->v_max = bt->v_min = V;
-      bt->p_max = bt->p_at_vmax = p[x];
-      bt->dpdt_max = bt->dpdt_min = dpdt;
-    }
-    if (V > bt->v_max) bt->v_max = V, bt->p_at_vmax = p[x];
-    if (x == LA || x == RA) bt->v_ed = bt->v_max, bt->p_ed = bt->p_at_vmax;
-    bt->v_min = fmin(bt->v_min, V);
-    bt->p_max = fmax(bt->p_max, p[x]);
-    bt->dpdt_max = fmax(bt->dpdt_max, dpdt);
-    bt->dpdt_min = fmin(bt->dpdt_min, dpdt);
-  }
-  /* the ventricles' phases from their valves: inlet open, both shut, outlet open */
-  const int vent[2] = {LV, RV};
-  double up_in[2] = {p[LA], p[RA]}, down_out[2] = {s->y[P_AR_SYS], s->y[P_AR_PUL]};
-  for (int k = 0; k < 2; k++) {
-    beat *bt = &s->now[vent[k]];
-    int inlet = up_in[k] > p[vent[k]], outlet = p[vent[k]] > down_out[k];
-    int phase = inlet ? 0 : outlet ? 2 : s->after_ejection[k] ? 3 : 1;
-    if (outlet) s->after_ejection[k] = 1;
-    if (phase == 1 && (s->last_phase[k] == 0 || bt->v_ed == 0)) /* end of filling */
-      bt->v_ed = s->y[V_LA + vent[k]], bt->p_ed = p[vent[k]];
-    s->last_phase[k] = phase;
-    bt->phase[phase] += dt;
-  }
-  s->started = 1;
+  double in_up[N_CHAMBERS] = {0, p[LA], 0, p[RA]};
+  double out_down[N_CHAMBERS] = {0, s->y[P_AR_SYS], 0, s->y[P_AR_PUL]};
+  long beat = (long)floor(t / s->c.period + 1e-9);
+  for (int x = 0; x < N_CHAMBERS; x++)
+    beat_record(&s->beat[x], beat, dt, s->y[V_LA + x], p[x], in_up[x] > p[x], p[x] > out_down[x]);
 }
 
 static int step(csph_ctx *ctx, void *st, double t, double dt) {
@@ -375,35 +318,15 @@ static int finalize(csph_ctx *ctx, void *st) {
   state *s = st;
   const csph_api *api = ctx->api;
   CSPH_TRY(api->metric(ctx, "total_volume_drift", s->drift));
-  if (s->have_last > 1) CSPH_TRY(api->metric(ctx, "cycle_change", s->cycle_change));
-  if (!s->have_last) {
+  double change = 0;
+  for (int x = 0; x < N_CHAMBERS; x++) change = fmax(change, s->beat[x].cycle_change);
+  if (s->beat[LV].complete > 1) CSPH_TRY(api->metric(ctx, "cycle_change", change));
+  if (!s->beat[LV].complete) {
     api->log(ctx, CSPH_LOG_WARN, "no complete beat: run at least one period (%g s) for the beat "
              "metrics", s->c.period);
     return CSPH_OK;
   }
-  static const char *phase_name[4] = {"filling", "isovolumetric_contraction", "ejection",
-                                      "isovolumetric_relaxation"};
-  for (int x = 0; x < N_CHAMBERS; x++) {
-    const beat *b = &s->last[x];
-    const char *cn = chamber_name[x];
-    char name[96];
-#define METRIC(suffix, value)                                                                    \
-  do {                                                                                           \
-    snprintf(name, sizeof name, "%s.%s", cn, suffix);                                            \
-    CSPH_TRY(api->metric(ctx, name, value));                                                     \
-  } while (0)
-    double edv = b->v_ed > 0 ? b->v_ed : b->v_max;
-    METRIC("edv", edv);
-    METRIC("esv", b->v_min);
-    METRIC("ef", (edv - b->v_min) / edv);
-    METRIC("p_max", b->p_max);
-    METRIC("p_ed", b->v_ed > 0 ? b->p_ed : b->p_at_vmax);
-    METRIC("dpdt_max", b->dpdt_max);
-    METRIC("dpdt_min", b->dpdt_min);
-    if (x == LV || x == RV)
-      for (int k = 0; k < 4; k++) METRIC(phase_name[k], b->phase[k]);
-#undef METRIC
-  }
+  for (int x = 0; x < N_CHAMBERS; x++) CSPH_TRY(beat_metrics(ctx, &s->beat[x], chamber_name[x]));
   return CSPH_OK;
 }
 

@@ -25,6 +25,8 @@
 #include <cardiosph/plugin.h>
 #include <cardiosph/plugin_util.h>
 
+#include "../../common/beat.h"
+
 typedef struct cfg {
   const char *wall, *lid;
 } cfg;
@@ -52,6 +54,12 @@ static const csph_field_spec requires[] = {
     {"X", CSPH_VEC3, CSPH_PER_PARTICLE, "m", "Reference position."},
     {"{instance}.pressure", CSPH_SCALAR, CSPH_GLOBAL, "Pa",
      "Pressure in the cavity, from a circulation model or a prescribed curve.", CSPH_FF_OPTIONAL},
+    {"{instance}.phase", CSPH_SCALAR, CSPH_GLOBAL, NULL,
+     "The phase from a circulation model's valves (0 filling, 1 isovolumetric contraction, 2 "
+     "ejection, 3 isovolumetric relaxation): with the beat, the cavity's beat metrics.",
+     CSPH_FF_OPTIONAL},
+    {"{instance}.beat", CSPH_SCALAR, CSPH_GLOBAL, NULL, "The beat in progress (0, 1, ...).",
+     CSPH_FF_OPTIONAL},
     {NULL},
 };
 
@@ -64,9 +72,10 @@ typedef struct state {
   const double *N, *A;
   csph_index *rim;
   double *g_volume, *g_flow;
-  const double *g_pressure;
+  const double *g_pressure, *g_phase, *g_beat;
   csph_instance_view provider;
   double volume0, volume_last, v_min, v_max, p_last;
+  beat_tracker beat; /* with a circulation's phase and beat */
 } state;
 
 typedef struct rim_key {
@@ -217,6 +226,8 @@ static int init(csph_ctx *ctx, void *st) {
   s->g_volume = csph_field_data(ctx, "{instance}.volume", 1, &rc);
   s->g_flow = csph_field_data(ctx, "{instance}.flow", 1, &rc);
   s->g_pressure = csph_field_data(ctx, "{instance}.pressure", 0, &rc);
+  s->g_phase = csph_field_data(ctx, "{instance}.phase", 0, &rc);
+  s->g_beat = csph_field_data(ctx, "{instance}.beat", 0, &rc);
   if (rc != CSPH_OK) return rc;
   CSPH_TRY(setup(ctx, s));
   CSPH_TRY(ctx->api->provider(ctx, "{instance}.pressure", CSPH_PRESSURE_IFACE,
@@ -227,6 +238,8 @@ static int init(csph_ctx *ctx, void *st) {
   s->volume0 = s->volume_last = s->v_min = s->v_max = V;
   *s->g_volume = V;
   *s->g_flow = 0;
+  if (s->g_phase && s->g_beat)
+    beat_init(&s->beat, 1, (long)*s->g_beat, s->g_pressure ? *s->g_pressure : 0);
   if (!(V > 0))
     return ctx->api->error(ctx, CSPH_ERR_INPUT,
                            "the cavity enclosed by '%s'%s%s has volume %g m^3 at rest: check that "
@@ -271,6 +284,16 @@ static int commit(csph_ctx *ctx, void *st, const csph_mech_stage *stage) {
   s->volume_last = V;
   s->v_min = fmin(s->v_min, V);
   s->v_max = fmax(s->v_max, V);
+  if (s->g_phase && s->g_beat) { /* the valves' phase as the circulation last published it */
+    double p = s->p_last;
+    if (s->provider.iface) {
+      const csph_pressure_fn *fn = s->provider.iface;
+      CSPH_TRY(fn->pressure(s->provider.ctx, s->provider.state, s->name, stage->t, V, Q, &p, NULL,
+                            NULL));
+    }
+    int phase = (int)*s->g_phase;
+    beat_record(&s->beat, (long)*s->g_beat, stage->dt, V, p, phase == 0, phase == 2);
+  }
   return CSPH_OK;
 }
 
@@ -282,6 +305,11 @@ static int finalize(csph_ctx *ctx, void *st) {
   CSPH_TRY(api->metric(ctx, "volume_min", s->v_min));
   CSPH_TRY(api->metric(ctx, "volume_max", s->v_max));
   CSPH_TRY(api->metric(ctx, "pressure", s->p_last));
+  /* the last complete beat: edv, esv, ef, p_max, p_ed, dp/dt, the phases */
+  if (s->g_phase && s->g_beat) {
+    if (s->beat.complete > 1) CSPH_TRY(api->metric(ctx, "cycle_change", s->beat.cycle_change));
+    CSPH_TRY(beat_metrics(ctx, &s->beat, NULL));
+  }
   return CSPH_OK;
 }
 

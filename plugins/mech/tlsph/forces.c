@@ -75,10 +75,35 @@ void tl_deformation(tl_state *s, const double *x, const double *v) {
 
 /* ---- internal forces ------------------------------------------------------------------ */
 
+void tl_fibre_strain(tl_state *s) {
+  const double *Fdot = s->want_rate ? s->w.Fdot : NULL;
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < s->n; i++) {
+    const double *f = s->fd.fibre + 3 * i;
+    double Ff[3], Fdf[3];
+    csph_m3_apply(s->fd.F + 9 * i, f, Ff);
+    s->w.e1d[i] = 0.5 * (csph_v3_dot(Ff, Ff) - 1);
+    if (Fdot) {
+      csph_m3_apply(Fdot + 9 * i, f, Fdf);
+      s->w.e1d_rate[i] = csph_v3_dot(Ff, Fdf);
+    }
+  }
+}
+
+int tl_active_stress(tl_state *s, double t) {
+  const csph_instance_view *a = &s->fd.active;
+  const csph_active_fn *fn = s->act.fn;
+  tl_work *w = &s->w;
+  tl_fibre_strain(s);
+  return fn->rates(a->ctx, a->state, t, s->n, w->e1d, w->e1d_rate, s->act.y, w->sig, s->act.dy,
+                   w->dsig, &s->act.rate_max);
+}
+
 /* P_i from the law (in chunks, one call each) times the material scale, plus the tissue
    viscosity F (eta dE/dt) and the active stress F (sigma f0 (x) f0); then A_i = P_i L_i.
-   The viscous and active powers are -sum V S : dE/dt of their stresses. */
-static int stresses(tl_state *s, tl_power *pw) {
+   The viscous and active powers are -sum V S : dE/dt of their stresses. A sarcomere
+   (csph_active) gives sigma_1D for the stage's own fibre strain and state. */
+static int stresses(tl_state *s, const csph_mech_stage *st, tl_power *pw) {
   enum { CHUNK = 256 };
   csph_index n = s->n, bad = n;
   int rc = CSPH_OK;
@@ -106,6 +131,12 @@ static int stresses(tl_state *s, tl_power *pw) {
   }
   double eta = s->cfg.eta, p_visc = 0, p_act = 0, lambda = s->continued;
   const double *sig_prev = lambda < 1 ? s->acc.sig_prev : NULL;
+  const double *sigma = fd->sigma1d;
+  if (s->act.fn) {
+    CSPH_TRY(tl_active_stress(s, st->t));
+    sigma = s->w.sig;
+    sig_prev = NULL;
+  }
   const double *Fdot = s->want_rate ? s->w.Fdot : NULL;
 #pragma omp parallel for reduction(+ : p_visc, p_act) schedule(static)
   for (csph_index i = 0; i < n; i++) {
@@ -130,9 +161,9 @@ static int stresses(tl_state *s, tl_power *pw) {
       }
       p_visc += s->fd.V[i] * eta * ee;
     }
-    if (fd->sigma1d) { /* P += F (sigma f (x) f) = sigma (F f) (x) f */
+    if (sigma) { /* P += F (sigma f (x) f) = sigma (F f) (x) f */
       const double *f = fd->fibre + 3 * i;
-      double sg = fd->sigma1d[i], Ff[3];
+      double sg = sigma[i], Ff[3];
       if (sig_prev) sg = sig_prev[i] + lambda * (sg - sig_prev[i]); /* the continuation */
       csph_m3_apply(F, f, Ff);
       for (int a = 0; a < 3; a++)
@@ -148,8 +179,7 @@ static int stresses(tl_state *s, tl_power *pw) {
 
 /* sum_j (A_i + A_j) V_j gradW_ij V_i = V_i (A_i sum_j V_j gradW_ij + sum_j A_j V_j gradW_ij) */
 static int term_stress(tl_state *s, const csph_mech_stage *st, double *f_int, tl_power *pw) {
-  (void)st;
-  CSPH_TRY(stresses(s, pw));
+  CSPH_TRY(stresses(s, st, pw));
   const csph_neighbours *nb = s->nbr.nb;
   const double *A = s->w.A, *vg = s->nbr.vg;
 #pragma omp parallel for schedule(static)
@@ -378,8 +408,14 @@ double tl_stable_step(tl_state *s) {
     s->law->moduli(s->law_cfg, s->fd.F + 9 * i, s->w.frame ? s->w.frame + 9 * i : NULL, &kappa,
                    &mu);
     double k = s->fd.scale ? s->fd.scale[i] : 1;
-    double sg = s->fd.sigma1d ? fabs(s->fd.sigma1d[i]) : 0; /* active stress stiffens the fibre */
-    double cw = sqrt((k * (kappa + 4 * mu / 3) + 4 * sg / 3) / c->density);
+    /* active stress stiffens the fibre: its geometric part, and a sarcomere's series element
+       d sigma_1D / d e1D times the fibre stretch squared */
+    double sg = 0;
+    if (s->w.sig)
+      sg = 4 * fabs(s->w.sig[i]) / 3 + s->w.dsig[i] * (1 + 2 * s->w.e1d[i]);
+    else if (s->fd.sigma1d)
+      sg = 4 * fabs(s->fd.sigma1d[i]) / 3;
+    double cw = sqrt((k * (kappa + 4 * mu / 3) + sg) / c->density);
     double dt = s->nbr.spacing[i] / cw;
     if (dt < worst) worst = dt;
   }
@@ -389,6 +425,9 @@ double tl_stable_step(tl_state *s) {
     double hmin = s->nbr.spacing_min;
     worst = fmin(worst, 0.5 * c->density * hmin * hmin / (3 * c->eta));
   }
+  /* A sarcomere's fastest relaxation, integrated explicitly with the rest. */
+  if (s->act.fn && s->act.rate_max > 0)
+    return fmin(c->cfl * worst, 1 / s->act.rate_max);
   return c->cfl * worst;
 }
 

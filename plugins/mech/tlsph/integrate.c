@@ -6,6 +6,11 @@
  * dynamic relaxation (Verlet in pseudo-time with kinetic damping: all velocities are zeroed
  * each time the kinetic energy passes a peak) at the fixed scene time of the step's end.
  * Boundary conditions are imposed on every stage's state.
+ *
+ * A sarcomere with a state (csph_active) is one more ODE per particle: RK4 integrates its
+ * state with the same stages as x and v, Verlet with explicit Euler from the last
+ * evaluation, and after every step the sarcomere takes the result (the quasi-static solve
+ * refuses it for now).
  */
 #include <math.h>
 #include <stdio.h>
@@ -33,14 +38,31 @@ static void accumulate(tl_state *s, double weight) {
   for (int q = 0; q < 3; q++) a->impulse[q] += weight * s->power.force[q];
 }
 
+/* RK4 on the sarcomere's state, after stage k (0-3) whose rates are in dy: accumulates the
+   weighted rates in ky and sets the state of the next stage, or after the last the step's
+   result y0 + h/6 (k1 + 2 k2 + 2 k3 + k4). */
+static void active_stage(tl_active *ac, int k, double h) {
+  static const double weight[4] = {1, 2, 2, 1}, next[3] = {0.5, 0.5, 1};
+  double *y = ac->y, *y0 = ac->y0, *ky = ac->ky;
+  const double *dy = ac->dy;
+#pragma omp parallel for schedule(static)
+  for (size_t q = 0; q < ac->m; q++) {
+    ky[q] = k == 0 ? dy[q] : ky[q] + weight[k] * dy[q];
+    y[q] = k < 3 ? y0[q] + next[k] * h * dy[q] : y0[q] + h / 6 * ky[q];
+  }
+}
+
 static int rk4(tl_state *s, double t, double h, double dt) {
   size_t n3 = 3 * (size_t)s->n;
   double *x = s->fd.x, *v = s->fd.v, *a = s->w.a, *x0 = s->w.x0, *v0 = s->w.v0, *kx = s->w.kx,
          *kv = s->w.kv, *xs = s->w.xs, *vs = s->w.vs;
   memcpy(x0, x, sizeof *x * n3);
   memcpy(v0, v, sizeof *v * n3);
+  tl_active *ac = s->act.fn ? &s->act : NULL;
+  if (ac) memcpy(ac->y0, ac->y, sizeof *ac->y * ac->m);
   CSPH_TRY(tl_accel(s, t, dt, x, v, a)); /* k1 = (v, a) */
   accumulate(s, h / 6);
+  if (ac) active_stage(ac, 0, h);
 #pragma omp parallel for schedule(static)
   for (size_t q = 0; q < n3; q++) {
     kx[q] = v[q];
@@ -51,6 +73,7 @@ static int rk4(tl_state *s, double t, double h, double dt) {
   CSPH_TRY(tl_constrain(s, t + 0.5 * h, dt, xs, vs, NULL));
   CSPH_TRY(tl_accel(s, t + 0.5 * h, dt, xs, vs, a)); /* k2 = (vs, a) */
   accumulate(s, h / 3);
+  if (ac) active_stage(ac, 1, h);
 #pragma omp parallel for schedule(static)
   for (size_t q = 0; q < n3; q++) {
     double k2x = vs[q];
@@ -62,6 +85,7 @@ static int rk4(tl_state *s, double t, double h, double dt) {
   CSPH_TRY(tl_constrain(s, t + 0.5 * h, dt, xs, vs, NULL));
   CSPH_TRY(tl_accel(s, t + 0.5 * h, dt, xs, vs, a)); /* k3 */
   accumulate(s, h / 3);
+  if (ac) active_stage(ac, 2, h);
 #pragma omp parallel for schedule(static)
   for (size_t q = 0; q < n3; q++) {
     double k3x = vs[q];
@@ -73,6 +97,7 @@ static int rk4(tl_state *s, double t, double h, double dt) {
   CSPH_TRY(tl_constrain(s, t + h, dt, xs, vs, NULL));
   CSPH_TRY(tl_accel(s, t + h, dt, xs, vs, a)); /* k4 */
   accumulate(s, h / 6);
+  if (ac) active_stage(ac, 3, h);
 #pragma omp parallel for schedule(static)
   for (size_t q = 0; q < n3; q++) {
     x[q] = x0[q] + h / 6 * (kx[q] + vs[q]);
@@ -91,10 +116,24 @@ static int verlet(tl_state *s, double t_end, double h, double dt) {
     x[q] += h * v[q];
   }
   CSPH_TRY(tl_constrain(s, t_end, dt, x, v, NULL));
+  if (s->act.fn) { /* the sarcomere: explicit Euler */
+    tl_active *ac = &s->act;
+#pragma omp parallel for schedule(static)
+    for (size_t q = 0; q < ac->m; q++) ac->y[q] += h * ac->dy[q];
+  }
   CSPH_TRY(tl_accel(s, t_end, dt, x, v, a));
 #pragma omp parallel for schedule(static)
   for (size_t q = 0; q < n3; q++) v[q] += 0.5 * h * a[q];
   return tl_constrain(s, t_end, dt, x, v, a);
+}
+
+/* After every integrator step the sarcomere (csph_active) takes the state integrated with the
+   mechanics, with the final fibre strain. */
+static int commit_active(tl_state *s, double t_end) {
+  const csph_instance_view *a = &s->fd.active;
+  if (s->cfg.integrator == TL_RK4) tl_deformation(s, s->fd.x, s->fd.v); /* F of the final x */
+  tl_fibre_strain(s);
+  return s->act.fn->commit(a->ctx, a->state, t_end, s->n, s->w.e1d, s->w.e1d_rate, s->act.y);
 }
 
 int tl_advance(tl_state *s, double t, double dt) {
@@ -110,6 +149,7 @@ int tl_advance(tl_state *s, double t, double dt) {
     if (rc == CSPH_OK) accumulate(s, dt / 2);
   }
   if (rc != CSPH_OK) return rc;
+  if (s->act.fn) CSPH_TRY(commit_active(s, t + dt));
   s->st.steps++;
   s->st.ke_prev = tl_kinetic_energy(s);
   return CSPH_OK;
@@ -130,7 +170,7 @@ int tl_relax(tl_state *s, double t, double dt) {
   double ke_prev = 0;
   int64_t it = 0;
   for (;;) {
-    s->st.residual = s->st.res_scale > 0 ? s->st.res_net / s->st.res_scale : 0;
+    s->st.residual = tl_residual(s);
     if (tl == t1 && s->st.residual < c->tolerance) break;
     if (it == c->max_iterations) {
       return s->ctx->api->error(

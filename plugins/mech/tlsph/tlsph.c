@@ -59,7 +59,8 @@ static const csph_param params[] = {
     CSPH_PARAM_REAL_F("tolerance", tl_cfg, tolerance, "1e-6", NULL, 0, 1,
                       "quasi_static: each step relaxes until |net static force| / (|internal| "
                       "+ |external|) over the free particles falls below this (viscosity and "
-                      "damping, which vanish with v, are left out).",
+                      "damping, which vanish with v, are left out; forces below those of a "
+                      "strain of 1e-8 count as no load).",
                       CSPH_PF_MIN_OPEN),
     CSPH_PARAM_REAL("continuation", tl_cfg, continuation, "20 ms", "s", 0, INFINITY,
                     "quasi_static: the loads move from their values at the step's start to "
@@ -169,6 +170,22 @@ static int fetch_fields(csph_ctx *ctx, tl_state *s) {
   if ((f->sigma1d || f->efib || f->efib_rate) && f->fibre == NULL)
     return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s needs fibres: add a fibre rule",
                            f->sigma1d ? "active stress sigma_1D" : "the fibre strain");
+  if (f->sigma1d) {
+    CSPH_TRY(ctx->api->provider(ctx, "sigma_1D", CSPH_ACTIVE_IFACE, CSPH_ACTIVE_IFACE_VERSION,
+                                &f->active));
+    s->act.fn = f->active.iface;
+    if (s->act.fn && !(s->act.fn->n_state > 0))
+      return ctx->api->error(ctx, CSPH_ERR_INTERNAL, "%s: a csph_active provider without state",
+                             f->active.name);
+    /* Dynamic relaxation stalls on the implicit sarcomere (its iterates wander about a
+       non-uniform state even in an isometric beam): refused until a solver that converges
+       on it exists. */
+    if (s->act.fn && s->cfg.integrator == TL_QUASI_STATIC)
+      return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                             "integrator quasi_static cannot yet drive the sarcomere %s (%s): "
+                             "use rk4, or a prescribed active stress (sarcomere/prescribed)",
+                             f->active.name, f->active.plugin);
+  }
   return CSPH_OK;
 }
 
@@ -197,6 +214,18 @@ static int alloc_work(tl_state *s) {
     if ((w->f_dyn = alloc_n(n, 3)) == NULL) return CSPH_ERR_NOMEM;
   s->want_rate = s->cfg.eta > 0 || s->fd.sigma1d != NULL || s->fd.efib_rate != NULL;
   if (s->want_rate && (w->Fdot = alloc_n(n, 9)) == NULL) return CSPH_ERR_NOMEM;
+  if (s->act.fn) {
+    double **act[] = {&w->e1d, &w->e1d_rate, &w->sig, &w->dsig};
+    for (size_t k = 0; k < sizeof act / sizeof act[0]; k++)
+      if ((*act[k] = alloc_n(n, 1)) == NULL) return CSPH_ERR_NOMEM;
+    int m = s->act.fn->n_state;
+    s->act.m = (size_t)n * (size_t)m;
+    if ((s->act.y = alloc_n(n, m)) == NULL || (s->act.dy = alloc_n(n, m)) == NULL)
+      return CSPH_ERR_NOMEM;
+    if (s->cfg.integrator == TL_RK4 &&
+        ((s->act.y0 = alloc_n(n, m)) == NULL || (s->act.ky = alloc_n(n, m)) == NULL))
+      return CSPH_ERR_NOMEM;
+  }
   if (s->cfg.integrator == TL_QUASI_STATIC) {
     if ((s->acc.f_prev = alloc_n(n, 3)) == NULL || (s->acc.x_prev = alloc_n(n, 3)) == NULL)
       return CSPH_ERR_NOMEM;
@@ -257,6 +286,11 @@ static int init(csph_ctx *ctx, void *state) {
   double kappa, mu;
   law->moduli(s->law_cfg, NULL, s->w.frame, &kappa, &mu);
   s->st.E0 = 9 * kappa * mu / (3 * kappa + mu);
+  /* The residual's floor: the force a strain of 1e-8 would put on every particle, so that a
+     solve without load (before an activation) is converged rather than 0/0. */
+  double nt = (double)s->n;
+  CSPH_TRY(api->reduce(ctx, CSPH_SUM, &nt, 1));
+  s->st.res_floor = 1e-8 * s->st.E0 * s->nbr.spacing_min * s->nbr.spacing_min * sqrt(nt);
   s->st.c0 = sqrt((kappa + 4 * mu / 3) / s->cfg.density);
 
   /* The reference state. */
@@ -287,6 +321,11 @@ static int init(csph_ctx *ctx, void *state) {
   for (int b = 0; b < s->n_bc; b++)
     s->has_constraints |= ((const csph_bc_fn *)s->bc[b].iface)->constrain != NULL;
   tl_terms_setup(s);
+  if (s->act.fn) { /* the sarcomere's state, and its stiffness at rest for the stable step */
+    double tc;
+    memcpy(s->act.y, s->act.fn->state(s->fd.active.state, &tc), sizeof(double) * s->act.m);
+    CSPH_TRY(tl_active_stress(s, tc));
+  }
   s->st.dt_limit = s->st.dt_limit0 = tl_stable_step(s);
   s->acc.j_min = INFINITY;
   s->acc.j_max = -INFINITY;
@@ -471,7 +510,7 @@ static int step(csph_ctx *ctx, void *state, double t, double dt) {
     CSPH_TRY(tl_advance(s, t + k * dt / sub, dt / sub));
     if (s->st.steps % s->cfg.recheck_every == 0) s->st.dt_limit = tl_stable_step(s);
   }
-  s->st.residual = s->st.res_scale > 0 ? s->st.res_net / s->st.res_scale : 0;
+  s->st.residual = tl_residual(s);
   return commit(ctx, s, t, dt);
 }
 
@@ -528,7 +567,8 @@ static void destroy(void *state) {
                       w->P,          w->A,           w->Fdot,        w->a,          w->f_ext,
                       w->f_dyn,      w->x0,          w->v0,          w->kx,         w->kv,
                       w->xs,         w->vs,          w->psi,         s->acc.f_prev, s->acc.x_prev,
-                      s->acc.e_prev, s->acc.sig_prev};
+                      s->acc.e_prev, s->acc.sig_prev, w->e1d,        w->e1d_rate,   w->sig,
+                      w->dsig,       s->act.y,       s->act.dy,      s->act.y0,     s->act.ky};
   for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; k++) free(arrays[k]);
   free(s->bc);
   free(s);

@@ -46,6 +46,8 @@ typedef struct tl_fields {
   double *J, *u, *efib, *efib_rate;     /* on demand: NULL when nobody asked */
   const double *fibre, *sheet, *normal; /* fibre frame, may be NULL */
   const double *sigma1d, *scale;        /* active stress and material scale, may be NULL */
+  csph_instance_view active;            /* sigma_1D's provider; .iface set when it has a state
+                                           to advance at every stage (csph_active) */
   double *kinetic;                      /* global: kinetic energy */
 } tl_fields;
 
@@ -69,6 +71,9 @@ typedef struct tl_work {
   double *f_dyn;        /* velocity-dependent forces: viscosity, damping (or NULL) */
   double *x0, *v0, *kx, *kv, *xs, *vs; /* RK4 */
   double *psi;                         /* strain energy per particle, for the energy balance */
+  /* with a csph_active provider: the stage's fibre strain and rate, its sigma_1D and
+     d sigma_1D / d e1D */
+  double *e1d, *e1d_rate, *sig, *dsig;
 } tl_work;
 
 /* The stage's power split, for the energy balance (W). */
@@ -104,7 +109,18 @@ typedef struct tl_stability {
   /* equilibrium: |net force| / (|internal| + |external|), over the free particles */
   double residual;
   double res_net, res_scale;
+  double res_floor; /* the scale below which there is no load */
 } tl_stability;
+
+/* A sarcomere with a state (csph_active), integrated with the mechanics. */
+typedef struct tl_active {
+  const csph_active_fn *fn; /* NULL: none (sigma_1D, if any, read as a field) */
+  size_t m;                 /* n * n_state */
+  double *y;                /* the stage's state, handed to `rates` */
+  double *dy;               /* its rates at the last evaluated stage */
+  double *y0, *ky;          /* RK4: the state at the step's start, the weighted rates */
+  double rate_max;          /* the fastest relaxation at the last evaluated stage (1/s) */
+} tl_active;
 
 typedef struct tl_term tl_term;
 
@@ -131,6 +147,7 @@ typedef struct tl_state {
   int n_terms;
   int want_rate;    /* compute dF/dt at every stage */
   double continued; /* quasi-static: how far the loads moved from the step's start (0-1) */
+  tl_active act;
   tl_stability st;
   tl_accuracy acc;
   tl_power power; /* of the last evaluated stage */
@@ -143,6 +160,12 @@ struct tl_term {
   int (*add)(tl_state *s, const csph_mech_stage *st, double *f_int, tl_power *pw);
 };
 
+/* The static residual |net| / max(|internal| + |external|, floor). */
+static inline double tl_residual(const tl_state *s) {
+  double scale = s->st.res_scale > s->st.res_floor ? s->st.res_scale : s->st.res_floor;
+  return scale > 0 ? s->st.res_net / scale : 0;
+}
+
 /* forces.c */
 double tl_load_factor(const tl_state *s, double t);
 /* Picks the force terms the configuration uses. */
@@ -153,6 +176,11 @@ int tl_accel(tl_state *s, double t, double dt, double *x, double *v, double *a);
 int tl_constrain(tl_state *s, double t, double dt, double *x, double *v, double *a);
 /* F (and dF/dt, J, e_fibre, its rate when asked for) of the state (x, v). */
 void tl_deformation(tl_state *s, const double *x, const double *v);
+/* e1D = f0 . E f0 and its rate of the current F (and dF/dt) into w.e1d, w.e1d_rate. */
+void tl_fibre_strain(tl_state *s);
+/* sigma_1D, its stiffness and the state's rates from a csph_active provider at time t for the
+   current F and the state act.y. */
+int tl_active_stress(tl_state *s, double t);
 /* The largest stable step at the current deformation. */
 double tl_stable_step(tl_state *s);
 /* Sum_i V_i psi(F_i) at the current F. */

@@ -1,9 +1,10 @@
 /*
- * mech/active_stress: a prescribed active fibre stress sigma_1D (the second Piola-Kirchhoff
+ * sarcomere/prescribed: a prescribed active fibre stress sigma_1D (the second Piola-Kirchhoff
  * stress along the fibre, S_act = sigma_1D f0 (x) f0), the same at every particle, following
  * a time curve: a ramp to a tension Ta (Land et al. 2015 problem 3: Ta = 60 kPa, ramped with
  * the pressure), a CSV table, or the active-tension ODE of the Arostica et al. 2025
- * benchmark. The coupled beat replaces it by a sarcomere model.
+ * benchmark. It has no state of its own: the mechanics reads its field after each step.
+ * A sarcomere model (sarcomere/bestel_clement_sorine) makes the stress follow the tissue.
  */
 #include <math.h>
 #include <stddef.h>
@@ -72,8 +73,8 @@ static void destroy(void *st) {
 static const csph_plugin desc = {
     .abi_version = CSPH_ABI_VERSION,
     .fingerprint = CSPH_FINGERPRINT,
-    .name = "mech/active_stress",
-    .kind = CSPH_KIND_OTHER,
+    .name = "sarcomere/prescribed",
+    .kind = CSPH_KIND_SARCOMERE,
     .summary = "Prescribed active fibre stress sigma_1D from a time curve (ramp, table, or the "
                "Arostica et al. 2025 ODE)",
     .version = "1.1",
