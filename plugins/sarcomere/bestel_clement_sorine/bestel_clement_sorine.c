@@ -163,15 +163,19 @@ static double control(const cfg *c, double t, double ta, double tr) {
   return -c->k_rs;
 }
 
+/* activation: prescribed: particle i's first activation, onset + |X - origin| / speed. */
+static double prescribed_onset(const state *s, csph_index i) {
+  const cfg *c = &s->c;
+  if (!(c->speed > 0)) return c->onset;
+  const double *X = s->X + 3 * i;
+  double d[3] = {X[0] - c->origin[0], X[1] - c->origin[1], X[2] - c->origin[2]};
+  return c->onset + csph_v3_norm(d) / c->speed;
+}
+
 static double control_at(const state *s, csph_index i, double t) {
   const cfg *c = &s->c;
   if (c->activation == ACT_EP) return control(c, t, s->t_act[i], s->t_rep[i]);
-  double td = c->onset;
-  if (c->speed > 0) {
-    const double *X = s->X + 3 * i;
-    double d[3] = {X[0] - c->origin[0], X[1] - c->origin[1], X[2] - c->origin[2]};
-    td += csph_v3_norm(d) / c->speed;
-  }
+  double td = prescribed_onset(s, i);
   if (t < td) return -c->k_rs;
   double since = t - td;
   if (c->period > 0) since = fmod(since, c->period);
@@ -194,13 +198,7 @@ static int control_breaks(const state *s, csph_index i, double a, double b, doub
       nb = 1;
     }
   } else {
-    double td = c->onset;
-    if (c->speed > 0) {
-      const double *X = s->X + 3 * i;
-      double d[3] = {X[0] - c->origin[0], X[1] - c->origin[1], X[2] - c->origin[2]};
-      td += csph_v3_norm(d) / c->speed;
-    }
-    double ends[2] = {a, b};
+    double td = prescribed_onset(s, i), ends[2] = {a, b};
     for (int k = 0; k < 2; k++) {
       double ta = td;
       if (c->period > 0 && ends[k] > td) ta = td + floor((ends[k] - td) / c->period) * c->period;
