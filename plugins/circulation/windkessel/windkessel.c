@@ -99,7 +99,8 @@ static const csph_field_spec provides[] = {
      "The cavity's phase from its valves at the end of each step: 0 filling, 1 isovolumetric "
      "contraction, 2 ejection, 3 isovolumetric relaxation (the cavity's beat metrics)."},
     {"{cavity}.beat", CSPH_SCALAR, CSPH_GLOBAL, NULL,
-     "The beat in progress, 0, 1, ...: floor(t / period)."},
+     "The beat in progress: cycles begin with each atrial contraction, av_delay before "
+     "each ventricular_onset."},
     {NULL},
 };
 
@@ -188,7 +189,8 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
 
 static void publish(state *s, double t, double Q) {
   valve v = valve_law(&s->c, t, -Q, s->pc, s->qdot_n);
-  double beat = floor(t / s->c.period + 1e-9);
+  /* the cycle begins with the atrial contraction */
+  double beat = floor((t - (s->c.onset - s->c.av_delay)) / s->c.period + 1e-9);
   if (beat != *s->beat) s->ejected = 0;
   if (v.branch == 2) s->ejected = 1;
   *s->p_v = v.p_v;
@@ -214,7 +216,7 @@ static int init(csph_ctx *ctx, void *st) {
   s->V_n = s->v_min = *s->V;
   s->t_n = 0;
   *s->q_ao = 0;
-  *s->beat = 0;
+  *s->beat = floor(-(s->c.onset - s->c.av_delay) / s->c.period + 1e-9);
   publish(s, 0, *s->Q);
   s->p_ar_min = s->p_ar_max = *s->p_ar;
   return CSPH_OK;

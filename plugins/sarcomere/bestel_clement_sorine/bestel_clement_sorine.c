@@ -308,14 +308,20 @@ static int be_advance(const cfg *c, double h, double i_abs, double i_pos, const 
   for (int it = 1; it <= 100; it++) {
     double g = be_residual(&b, x, &dg, &kc, &tc);
     if (!isfinite(g)) return -1;
-    if (g < 0)
-      lo = x;
-    else
-      hi = x;
-    double xn = dg > 0 ? x - g / dg : 0.5 * (lo + hi);
-    if (!(xn > lo && xn < hi)) xn = 0.5 * (lo + hi);
-    if (fabs(g) <= 1e-13 * scale || fabs(xn - x) <= 1e-15 * (1 + fabs(x)) || hi - lo < 1e-15) {
-      be_residual(&b, xn, &dg, &kc, &tc);
+    /* converged at x itself: return x (not a step from it, which may fall on the bracket) */
+    int done = fabs(g) <= 1e-13 * scale;
+    double xn = x;
+    if (!done) {
+      if (g < 0)
+        lo = x;
+      else
+        hi = x;
+      xn = dg > 0 ? x - g / dg : 0.5 * (lo + hi);
+      if (!(xn >= lo && xn <= hi)) xn = 0.5 * (lo + hi);
+      done = fabs(xn - x) <= 1e-15 * (1 + fabs(x)) || hi - lo < 1e-15;
+      if (done) be_residual(&b, xn, &dg, &kc, &tc);
+    }
+    if (done) {
       y[0] = xn, y[1] = kc, y[2] = tc;
       /* how the root moves with e1D: dg/de = -Es (1 + 4 e - 2 x) */
       if (dg > 0) *dxde = c->Es * (1 + 4 * e - 2 * xn) / dg;
