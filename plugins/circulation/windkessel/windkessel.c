@@ -116,7 +116,7 @@ typedef struct state {
   const double *V, *Q;
   double *p_v, *p_ar, *p_at, *q_ao, *phase, *beat;
   double t_n, pc, qao_n, qdot_n, V_n; /* the state at the last step's end */
-  double v_min, p_ar_min, p_ar_max;
+  double p_ar_min, p_ar_max;
   int ejected; /* the aortic valve opened in this beat: shut valves are then relaxation */
 } state;
 
@@ -213,7 +213,7 @@ static int init(csph_ctx *ctx, void *st) {
   s->beat = csph_field_data(ctx, "{cavity}.beat", 1, &rc);
   if (rc != CSPH_OK) return rc;
   s->pc = s->c.p_ar0;
-  s->V_n = s->v_min = *s->V;
+  s->V_n = *s->V;
   s->t_n = 0;
   *s->q_ao = 0;
   *s->beat = floor(-(s->c.onset - s->c.av_delay) / s->c.period + 1e-9);
@@ -259,7 +259,6 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
   s->qao_n = v.q_ao;
   s->V_n = V;
   s->t_n = t + dt;
-  s->v_min = fmin(s->v_min, V);
   *s->q_ao = v.q_ao;
   publish(s, t + dt, *s->Q);
   if (!isfinite(*s->p_v) || !isfinite(s->pc))
@@ -279,7 +278,6 @@ static int finalize(csph_ctx *ctx, void *st) {
   CSPH_TRY(api->metric(ctx, "p_ar", *s->p_ar));
   CSPH_TRY(api->metric(ctx, "p_ar_min", s->p_ar_min));
   CSPH_TRY(api->metric(ctx, "p_ar_max", s->p_ar_max));
-  CSPH_TRY(api->metric(ctx, "volume_min", s->v_min));
   return CSPH_OK;
 }
 
