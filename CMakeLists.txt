@@ -30,6 +30,8 @@ add_compile_options(-fmacro-prefix-map=${CMAKE_SOURCE_DIR}/=)
 if(CSPH_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # Tests whose release run is long check the same code paths over a shorter span here.
+  add_compile_definitions(CSPH_SANITIZED=1)
 endif()
 
 # Build tree mirrors the install tree: bin/, lib/, lib/cardiosph/plugins/<folder>/<name>.so

@@ -99,10 +99,16 @@ START_TEST(windkessel_three_element_analytic) {
      arterial pressure relaxes towards p_ve, rises towards p_ve + R_p q + its Z_c q, and relaxes
      again, as the three-element model's exponentials say; the ventricle's pressure exceeds it
      by q / K_ar while ejecting and is the atrial pressure while filling. K_p is tiny, so that
-     the aortic flow is q. */
+     the aortic flow is q. Once the flow stops the aortic valve shuts at p_ar(0.5 s), and the
+     rigid cavity's pressure leaks towards the atrial one at the rate K_p / C_iso. C_iso is
+     100 times below its default, so that the blood it compresses before the aortic valve opens
+     (C_iso (p_ar - p_at), 0.76 Pa of p_ar at the default) is negligible here. The valves
+     switch between steps, so the first step's ejected volume reaches the arteries as one lump
+     at its end. */
   const double Rp = 1.3332e8, Zc = 6.666e6, C = 1.125e-8, pve = 1000, p0 = 10666, q = 300e-6;
-  const double Kar = 1e-6, tau = Rp * C;
-  tu_run r = windkessel_run(", K_p: 1e-15 m^3/(Pa*s)", ", q_mean: 300 mL/s, start: 0.2 s, stop: 0.5 s",
+  const double Kar = 1e-6, tau = Rp * C, C_iso = 1e-14;
+  tu_run r = windkessel_run(", K_p: 1e-15 m^3/(Pa*s), isovolumic_compliance: 1e-14 m^3/Pa",
+                            ", q_mean: 300 mL/s, start: 0.2 s, stop: 0.5 s",
                             "1 s");
   tu_series par = tu_series_read(r.out, "wk.p_ar"), pv = tu_series_read(r.out, "lv.pressure"),
             pat = tu_series_read(r.out, "wk.p_at");
@@ -120,12 +126,15 @@ START_TEST(windkessel_three_element_analytic) {
     if (fabs(t - 0.2) < 1.5e-3 || fabs(t - 0.5) < 1.5e-3) continue; /* the switching steps */
     err = fmax(err, fabs(par.v[i] - ref) / ref);
     double pv_ref = qq > 0 ? par.v[i] + qq / Kar : pat.v[i];
+    if (t > 0.8) break; /* the next atrial contraction */
+    if (t > 0.5) /* shut: p_at + (p_ar(0.5 s) - p_at) exp(-K_p (t - 0.5 s) / C_iso) */
+      pv_ref = pat.v[i] + (pc2 - pat.v[i]) * exp(-1e-15 * (t - 0.5) / C_iso);
     err_v = fmax(err_v, fabs(pv.v[i] - pv_ref) / pv_ref);
   }
   fprintf(stderr, "three-element Windkessel: p_ar within %.2g, p_v within %.2g of the analytic "
           "values; p_ar at 0.5 s %.1f Pa\n", err, err_v, tu_series_at(&par, 0.499));
-  ck_assert(err < 1e-6);
-  ck_assert(err_v < 1e-6);
+  ck_assert(err < 1e-5);
+  ck_assert(err_v < 1e-5);
   /* the atrial bump: atrial_high half its duration after av_delay before the ventricular onset */
   double pmax = 0, tmax = 0;
   for (int i = 0; i < pat.n; i++)
@@ -180,6 +189,112 @@ START_TEST(windkessel_refuses_bad_input) {
 }
 END_TEST
 
+/* A human-sized LV (the Land ellipsoid scaled by 3.5, 107 mL at rest) at a coarse 7 mm, its
+   sarcomeres activated at once at 50 ms for 200 ms, on the Windkessel: one filling, both
+   isovolumetric phases, one ejection. */
+static const char *const coupled_lv =
+    "time: {end: 0.36 s}\n"
+    "output: {series_every: 0.5 ms}\n"
+    "geometry: {plugin: geometry/land_ellipsoid, scale: 3.5, resolution: 7 mm}\n"
+    "fibres: {plugin: geometry/fibres_helix, endo_angle: 60 deg, epi_angle: -60 deg}\n"
+    "sph: {kernel: wendland_c2, neighbours: 30}\n"
+    "sarcomere: {plugin: sarcomere/bestel_clement_sorine, activation: prescribed, onset: 0.05 s, "
+    "apd: 0.2 s, Es: 1 MPa, sigma0: 300 kPa}\n"
+    "mech: {plugin: mech/tlsph, viscosity_alpha: 1, law: {plugin: guccione, C: 1 kPa, "
+    "poisson_ratio: 0.499}%s}\n"
+    "lv: {plugin: mech/cavity, wall: endo, lid: base}\n"
+    "wk: {plugin: circulation/windkessel, cavity: lv, ventricular_onset: 0.05 s%s}\n"
+    "base: {plugin: bc/fixed, set: base}\n"
+    "pericardium: {plugin: bc/pericardium, set: epi, exclude: base}\n";
+
+START_TEST(windkessel_coupled_isovolumetric_phases) {
+  /* The shut valves are coupled at the mechanics' own step: through both isovolumetric
+     phases the pressure moves one way only (no reversal above 1 mmHg at 0.5 ms sampling),
+     the volume stays positive and nearly constant, the valves switch once each (no chatter),
+     and the cavity's flow is the rate of its volume. */
+  char yaml[4096];
+  snprintf(yaml, sizeof yaml, coupled_lv, "", "");
+#ifdef CSPH_SANITIZED /* the same paths up to the ejection: 4x shorter */
+  const char *const span[] = {"time.end=0.09s", NULL};
+  const int switches_expected = 2;
+#else
+  const char *const *span = NULL;
+  const int switches_expected = 3;
+#endif
+  tu_run r = tu_scene(yaml, span, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  tu_series p = tu_series_read(r.out, "lv.pressure"), V = tu_series_read(r.out, "lv.volume"),
+            Q = tu_series_read(r.out, "lv.flow"), ph = tu_series_read(r.out, "lv.phase");
+  ck_assert_int_gt(p.n, 100);
+  int switches = 0, seen[4] = {0};
+  double reversal[4] = {0}, extreme = p.v[0], vmin = INFINITY, vmax = 0, qerr = 0;
+  double q_integral = 0;
+  double v_shut[4][2] = {{0}};
+  for (int i = 0; i < p.n; i++) {
+    int k = (int)ph.v[i];
+    ck_assert(k >= 0 && k <= 3);
+    vmin = fmin(vmin, V.v[i]);
+    vmax = fmax(vmax, V.v[i]);
+    if (i > 0 && k != (int)ph.v[i - 1]) {
+      switches++;
+      ck_assert_int_eq(k, (int)ph.v[i - 1] + 1); /* filling, contraction, ejection, relaxation */
+      extreme = p.v[i];
+      v_shut[k][0] = V.v[i];
+    }
+    if (!seen[k]) v_shut[k][0] = V.v[i];
+    seen[k] = 1;
+    v_shut[k][1] = V.v[i];
+    /* isovolumetric contraction: p rises; relaxation: p falls */
+    if (k == 1) extreme = fmax(extreme, p.v[i]), reversal[1] = fmax(reversal[1], extreme - p.v[i]);
+    if (k == 3) extreme = fmin(extreme, p.v[i]), reversal[3] = fmax(reversal[3], p.v[i] - extreme);
+    if (i > 0) { /* V - V(0) against the trapezoidal integral of Q */
+      q_integral += 0.5 * (Q.v[i] + Q.v[i - 1]) * (Q.t[i] - Q.t[i - 1]);
+      qerr = fmax(qerr, fabs(V.v[i] - V.v[0] - q_integral));
+    }
+  }
+  fprintf(stderr,
+          "coupled LV: %d valve switches; largest pressure reversal %.3g Pa (contraction), %.3g "
+          "Pa (relaxation); volume change while shut %.3g / %.3g mL; smallest volume %.1f mL; "
+          "V - V0 - int Q dt within %.3g of the stroke; stable_step_bc_min %.3g s\n",
+          switches, reversal[1], reversal[3], (v_shut[1][1] - v_shut[1][0]) * 1e6,
+          (v_shut[3][1] - v_shut[3][0]) * 1e6, vmin * 1e6, qerr / (vmax - vmin),
+          tu_metric(r.s, "mech.stable_step_bc_min"));
+  ck_assert_int_eq(switches, switches_expected);
+  ck_assert(seen[1] && seen[2]);
+  ck_assert_double_lt(reversal[1], 133.322);
+  ck_assert_double_lt(reversal[3], 133.322);
+  ck_assert_double_gt(vmin, 0);
+  /* shut means shut: under 0.5 mL of a 100 mL cavity leaks or compresses in either phase */
+  ck_assert_double_lt(fabs(v_shut[1][1] - v_shut[1][0]), 0.5e-6);
+  ck_assert_double_lt(fabs(v_shut[3][1] - v_shut[3][0]), 0.5e-6);
+  /* the flow is the rate of the volume: its integral follows it, to the trapezoid's error */
+  ck_assert_double_lt(qerr / (vmax - vmin), 2e-3);
+#ifndef CSPH_SANITIZED
+  /* it ejected: the cavity emptied by more than a fifth, and relaxed */
+  ck_assert(seen[3]);
+  ck_assert_double_lt(tu_metric(r.s, "lv.volume_min") / tu_metric(r.s, "lv.volume_max"), 0.8);
+#endif
+  tu_series_free(&p);
+  tu_series_free(&V);
+  tu_series_free(&Q);
+  tu_series_free(&ph);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(windkessel_too_stiff_shut_valves_are_diagnosed) {
+  /* A shut-valve compliance far below what the wall's step allows: the mechanics refuses to
+     sub-step without end and names the cause. */
+  char yaml[4096];
+  snprintf(yaml, sizeof yaml, coupled_lv, ", max_substeps: 8",
+           ", isovolumic_compliance: 1e-17 m^3/Pa");
+  tu_run r = tu_scene(yaml, NULL, 1);
+  ck_assert_int_eq(r.status, CSPH_ERR_NUMERIC);
+  tu_assert_error_has(r.s, "raise its isovolumic_compliance");
+  tu_done(&r);
+}
+END_TEST
+
 int main(void) {
   Suite *s = suite_create("plugins/circulation");
   TCase *tc = tcase_create("closed_loop");
@@ -193,5 +308,10 @@ int main(void) {
   tcase_add_test(wk, windkessel_four_element_impedance);
   tcase_add_test(wk, windkessel_refuses_bad_input);
   suite_add_tcase(s, wk);
+  TCase *coupled = tcase_create("coupled");
+  tcase_set_timeout(coupled, 600);
+  tcase_add_test(coupled, windkessel_coupled_isovolumetric_phases);
+  tcase_add_test(coupled, windkessel_too_stiff_shut_valves_are_diagnosed);
+  suite_add_tcase(s, coupled);
   return tu_main(s, NULL);
 }

@@ -287,7 +287,7 @@ typedef struct csph_law_fn {
 } csph_law_fn;
 
 /* The state of one integrator stage, handed by a mechanics plug-in to the boundary
-   conditions and cavities it applies. Arrays have 3 (x, v) or 9 (F) doubles per particle,
+   conditions and cavities it applies (csph_bc version 3). Arrays have 3 (x, v) or 9 (F) doubles per particle,
    indexed by local index; F and J are NULL in `constrain` (the stage's x is not final yet). */
 typedef struct csph_mech_stage {
   const char *mech; /* the mechanics instance's name in the scene */
@@ -300,6 +300,8 @@ typedef struct csph_mech_stage {
   const double *F;  /* deformation gradients, row-major; NULL in constrain */
   int quasi_static; /* 1: x is an iterate of a static solve at the fixed time t, v is a
                        pseudo-velocity, and dt the scene step the solve spans */
+  const double *Fdot; /* dF/dt of (x, v), row-major, where F is given and the mechanics
+                         computes it (it does with active stress or viscosity); else NULL */
 } csph_mech_stage;
 
 /* Typed interface of a boundary condition or load (kind CSPH_KIND_BC, or a cavity), iface
@@ -307,7 +309,7 @@ typedef struct csph_mech_stage {
    at every integrator stage (every RK4 stage, every relaxation iterate). `ctx` is the BC's
    own context, for errors and its own fields. Any hook may be NULL. */
 #define CSPH_BC_IFACE "csph_bc"
-#define CSPH_BC_IFACE_VERSION 2u
+#define CSPH_BC_IFACE_VERSION 3u
 
 typedef struct csph_bc_fn {
   /* Adds its external forces (N, 3 per particle) for the stage into f. */
@@ -320,6 +322,12 @@ typedef struct csph_bc_fn {
   /* After each completed kernel step, with the final state: publish fields and metrics
      that must belong to that state. */
   int (*commit)(csph_ctx *ctx, void *state, const csph_mech_stage *st);
+  /* The largest step an explicit integrator may take for this BC's own forces at the
+     stage's state: their stiffness and damping against the particles' masses `mass` (kg,
+     local indices). INFINITY: no limit. The mechanics asks before every step (the limit may
+     jump, e.g. when a cavity's valves shut) and combines it with the tissue's own. */
+  int (*stable_step)(csph_ctx *ctx, void *state, const csph_mech_stage *st, const double *mass,
+                     double *dt);
 } csph_bc_fn;
 
 /* Typed interface of a cavity-pressure provider (a circulation model, a prescribed curve),

@@ -17,11 +17,29 @@
  *                av_delay before each ventricular activation (ventricular_onset + k period).
  *
  * The phase and beat fields let the cavity report its beat metrics (lv.edv, lv.ejection, ...).
- * Coupling: the cavity asks p(t, V, Q) at every stage (csph_pressure) with dp/dQ = -dp_v/dq, the
- * valve branch's resistance, large while both valves are shut (1/K_p); the Windkessel's own
- * state p_c is advanced in its step with the mean outflow of the step (-delta V / dt, so that
- * the volume that left the cavity is the volume that entered the arteries), exactly for a
- * constant inflow over the step. Between steps a stage sees p_c moved on linearly.
+ *
+ * Shut valves. Read literally, the shut branch makes p_v = p_at + q / K_p: a damper of
+ * 1/K_p = 2e10 Pa s/m^3 on the wall, whose rate (dp/dQ times the wall's mobility, 1e7-1e8 1/s)
+ * no explicit step survives. Here the blood in the shut cavity has a small compliance
+ * C = isovolumic_compliance (blood's own bulk modulus gives about 5e-14 m^3/Pa for 100 mL; the
+ * default 1e-12 is 1e-4 of the wall's own compliance):
+ *   C dp_v/dt = q - K_p (p_v - p_at),
+ * which is the thesis' law for changes slower than C / K_p (20 ms at the defaults, while the
+ * wall holds the pressure) and a stiff spring (dp/dV = -1/C) for faster ones, stable at the
+ * mechanics' step (at 3 mm spacing in a human LV, 2 / sqrt(M / C) = 22 us); C -> 0 is the
+ * thesis.
+ * The aortic valve opens when p_v reaches p_ar while the wall still contracts, and shuts when
+ * the aortic flow reverses; the mitral valve opens when p_v falls to p_at while the wall
+ * relaxes, and shuts when the filling flow reverses. These
+ * switches happen between steps, so a step's stages all see one smooth branch; p_v is
+ * continuous across each.
+ *
+ * Coupling: the cavity asks p(t, V, Q) at every stage (csph_pressure) with dp/dQ (the open
+ * branch's resistance) and dp/dV (-1/C while shut), from which the mechanics bounds its step;
+ * the Windkessel's own state p_c is advanced in its step with the mean outflow of the step
+ * (-delta V / dt, so that the volume that left the cavity is the volume that entered the
+ * arteries), exactly for a constant inflow over the step. Between steps a stage sees p_c moved
+ * on by the same rule.
  * Parameters are in SI; the defaults are human-sized (R_p 1 mmHg s/mL, Z_c 0.05 mmHg s/mL,
  * C_ar 1.5 mL/mmHg: tau = R_p C_ar = 1.5 s).
  */
@@ -37,7 +55,7 @@
 typedef struct cfg {
   const char *cavity;
   double period, onset, av_delay, atrial_duration, p_at_low, p_at_high;
-  double K_at, K_p, K_ar;
+  double K_at, K_p, K_ar, C_iso;
   double R_p, Z_c, C_ar, L_ar, p_ve, p_ar0;
 } cfg;
 
@@ -66,6 +84,12 @@ static const csph_param params[] = {
     CSPH_PARAM_REAL_F("K_p", cfg, K_p, "5e-11 m^3/(Pa*s)", CONDUCTANCE, 0, INFINITY,
                       "Leak conductance while both valves are shut; K_p << K_at, K_ar keeps the "
                       "isovolumetric phases nearly isovolumetric.",
+                      CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_REAL_F("isovolumic_compliance", cfg, C_iso, "1e-12 m^3/Pa", "m^3/Pa", 0, INFINITY,
+                      "Compliance of the blood in the cavity while both valves are shut: "
+                      "1e-12 lets the volume change by 0.013 mL per 100 mmHg, 1e-4 of a human "
+                      "EDV. Smaller is stiffer: the mechanics shortens its step if it must "
+                      "(its metric stable_step_bc_min).",
                       CSPH_PF_MIN_OPEN),
     CSPH_PARAM_REAL_F("K_ar", cfg, K_ar, "1e-6 m^3/(Pa*s)", CONDUCTANCE, 0, INFINITY,
                       "Conductance of the open aortic valve (1e-7, the value of other "
@@ -116,6 +140,8 @@ typedef struct state {
   const double *V, *Q;
   double *p_v, *p_ar, *p_at, *q_ao, *phase, *beat;
   double t_n, pc, qao_n, qdot_n, V_n; /* the state at the last step's end */
+  int branch_n;                        /* its valve branch: 0 filling, 1 shut, 2 ejecting */
+  double pv_n;                         /* its ventricular pressure */
   double p_ar_min, p_ar_max;
   int ejected; /* the aortic valve opened in this beat: shut valves are then relaxation */
 } state;
@@ -127,32 +153,38 @@ static double atrial_pressure(const cfg *c, double t) {
   return c->p_at_low + (c->p_at_high - c->p_at_low) * bump;
 }
 
-/* The valve law for outflow q at time t with the arterial state pc (and, with L_ar, the rate of
-   the aortic flow qdot): the ventricle's pressure, its derivative in q, the aortic flow, the
-   arterial pressure, and the branch (0 filling, 1 shut, 2 ejecting). */
+/* The valve law's result: the ventricle's pressure, its derivatives in the outflow q and in V,
+   the aortic flow, the arterial and atrial pressures, and the branch (0 filling, 1 shut, 2
+   ejecting). */
 typedef struct valve {
-  double p_v, dpdq, q_ao, p_ar, p_at;
+  double p_v, dpdq, dpdV, q_ao, p_ar, p_at;
   int branch;
 } valve;
 
-static valve valve_law(const cfg *c, double t, double q, double pc, double qdot) {
-  valve v = {0};
+/* The shut branch at h after the last step, for the volume change dV since then: the
+   exact solution of C dp/dt = -dV/dt - K_p (p - p_at) for a constant flow over h. */
+static double shut_pressure(const cfg *c, double pv_n, double p_at, double h, double dV,
+                            double *dpdV) {
+  double x = c->K_p / c->C_iso * h, decay = exp(-x), phi = x > 1e-8 ? -expm1(-x) / x : 1 - x / 2;
+  if (dpdV) *dpdV = -phi / c->C_iso;
+  return p_at + (pv_n - p_at) * decay - dV / c->C_iso * phi;
+}
+
+/* The valve law in `branch` for outflow q at time t with the arterial state pc (and, with L_ar,
+   the rate of the aortic flow qdot); the shut branch needs the pressure at the last step's end
+   pv_n, the time since it h and the volume change since it dV. */
+static valve valve_law(const cfg *c, int branch, double t, double q, double pc, double qdot,
+                       double pv_n, double h, double dV) {
+  valve v = {.branch = branch, .p_ar = pc};
   v.p_at = atrial_pressure(c, t);
-  double q_open = c->K_p * (pc - v.p_at); /* the outflow at which the aortic valve opens */
-  if (q <= 0 && q <= q_open) {
-    v.branch = 0;
+  if (branch == 0) {
     v.p_v = v.p_at + q / c->K_at;
     v.dpdq = 1 / c->K_at;
-    v.p_ar = pc;
-  } else if (q <= q_open) {
-    v.branch = 1;
-    v.p_v = v.p_at + q / c->K_p;
-    v.dpdq = 1 / c->K_p;
-    v.p_ar = pc;
+  } else if (branch == 1) {
+    v.p_v = shut_pressure(c, pv_n, v.p_at, h, dV, &v.dpdV);
   } else {
-    v.branch = 2;
-    double g = 1 + c->K_p * c->Z_c;
-    v.q_ao = (q - q_open) / g;
+    double g = 1 + c->K_p * c->Z_c, q_leak = c->K_p * (pc - v.p_at);
+    v.q_ao = (q - q_leak) / g;
     v.p_ar = pc + c->Z_c * v.q_ao + c->L_ar * qdot;
     v.p_v = v.p_ar + v.q_ao / c->K_ar;
     v.dpdq = (c->Z_c + 1 / c->K_ar) / g;
@@ -187,17 +219,17 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
   return CSPH_OK;
 }
 
-static void publish(state *s, double t, double Q) {
-  valve v = valve_law(&s->c, t, -Q, s->pc, s->qdot_n);
+/* The fields after a step ending at t, in the branch the valves are in now. */
+static void publish(state *s, double t, double p_ar) {
   /* the cycle begins with the atrial contraction */
   double beat = floor((t - (s->c.onset - s->c.av_delay)) / s->c.period + 1e-9);
   if (beat != *s->beat) s->ejected = 0;
-  if (v.branch == 2) s->ejected = 1;
-  *s->p_v = v.p_v;
-  *s->p_ar = v.p_ar;
-  *s->p_at = v.p_at;
+  if (s->branch_n == 2) s->ejected = 1;
+  *s->p_v = s->pv_n;
+  *s->p_ar = p_ar;
+  *s->p_at = atrial_pressure(&s->c, t);
   *s->beat = beat;
-  *s->phase = v.branch == 0 ? 0 : v.branch == 2 ? 2 : s->ejected ? 3 : 1;
+  *s->phase = s->branch_n == 0 ? 0 : s->branch_n == 2 ? 2 : s->ejected ? 3 : 1;
 }
 
 static int init(csph_ctx *ctx, void *st) {
@@ -212,33 +244,47 @@ static int init(csph_ctx *ctx, void *st) {
   s->phase = csph_field_data(ctx, "{cavity}.phase", 1, &rc);
   s->beat = csph_field_data(ctx, "{cavity}.beat", 1, &rc);
   if (rc != CSPH_OK) return rc;
+  /* The run starts at rest, filling: the mitral valve open at the atrial pressure. */
   s->pc = s->c.p_ar0;
   s->V_n = *s->V;
   s->t_n = 0;
+  s->branch_n = 0;
+  s->pv_n = atrial_pressure(&s->c, 0);
+  if (!(s->pv_n < s->pc))
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "p_ar0 = %g Pa must exceed the atrial pressure %g Pa at t = 0: the "
+                           "arteries start above the atrium",
+                           s->pc, s->pv_n);
   *s->q_ao = 0;
   *s->beat = floor(-(s->c.onset - s->c.av_delay) / s->c.period + 1e-9);
-  publish(s, 0, *s->Q);
+  publish(s, 0, s->pc);
   s->p_ar_min = s->p_ar_max = *s->p_ar;
   return CSPH_OK;
 }
 
+/* The valve law at time t after the last step, in its branch, for outflow q and volume V:
+   p_c moved on to t by the inflow the branch implies. */
+static valve evaluate(const state *s, double t, double q, double V) {
+  const cfg *c = &s->c;
+  double h = t - s->t_n, dV = V - s->V_n, qdot = s->qdot_n;
+  double q_ao = 0;
+  if (s->branch_n == 2) {
+    q_ao = valve_law(c, 2, t, q, s->pc, qdot, 0, 0, 0).q_ao;
+    if (c->L_ar > 0 && h > 1e-12) qdot = (q_ao - s->qao_n) / h;
+  }
+  double pc = h > 0 ? pc_after(c, s->pc, q_ao, h) : s->pc;
+  return valve_law(c, s->branch_n, t, q, pc, qdot, s->pv_n, h, dV);
+}
+
 static int pressure(csph_ctx *ctx, void *st, const char *cavity, double t, double V, double Q,
                     double *p, double *dpdV, double *dpdQ) {
-  (void)V;
   const state *s = st;
   if (strcmp(cavity, s->cavity) != 0)
     return ctx->api->error(ctx, CSPH_ERR_INTERNAL, "asked for cavity '%s', but it serves '%s'",
                            cavity, s->cavity);
-  const cfg *c = &s->c;
-  double h = t - s->t_n, q = -Q;
-  /* p_c moved on to the stage's time with the flow the stage implies */
-  valve v0 = valve_law(c, t, q, s->pc, s->qdot_n);
-  double pc = h > 0 ? pc_after(c, s->pc, v0.q_ao, h) : s->pc;
-  double qdot = s->qdot_n;
-  if (c->L_ar > 0 && h > 1e-12) qdot = (v0.q_ao - s->qao_n) / h;
-  valve v = valve_law(c, t, q, pc, qdot);
+  valve v = evaluate(s, t, -Q, V);
   *p = v.p_v;
-  if (dpdV) *dpdV = 0;
+  if (dpdV) *dpdV = v.dpdV;
   if (dpdQ) *dpdQ = -v.dpdq;
   return CSPH_OK;
 }
@@ -246,21 +292,44 @@ static int pressure(csph_ctx *ctx, void *st, const char *cavity, double t, doubl
 static int step(csph_ctx *ctx, void *st, double t, double dt) {
   state *s = st;
   const cfg *c = &s->c;
-  double V = *s->V, q_mean = dt > 0 ? -(V - s->V_n) / dt : 0;
+  double V = *s->V, q_mean = dt > 0 ? -(V - s->V_n) / dt : 0, q_now = -*s->Q;
   if (!(V > 0))
     return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
                            "the cavity %s's volume is %g mL at t = %g s: the wall has collapsed; "
                            "hint: sigma0 too large for the afterload, or K_ar too small",
                            s->cavity, V * 1e6, t + dt);
-  valve v = valve_law(c, t + dt, q_mean, s->pc, s->qdot_n);
-  double qdot = dt > 0 ? (v.q_ao - s->qao_n) / dt : 0;
-  s->pc = pc_after(c, s->pc, v.q_ao, dt);
-  s->qdot_n = c->L_ar > 0 ? qdot : 0;
-  s->qao_n = v.q_ao;
+  /* The arteries take the step's mean aortic flow, so that the volume that left the cavity is
+     the volume that entered them. */
+  double q_ao = 0, qdot = 0;
+  if (s->branch_n == 2) {
+    q_ao = valve_law(c, 2, t + dt, q_mean, s->pc, s->qdot_n, 0, 0, 0).q_ao;
+    qdot = dt > 0 ? (q_ao - s->qao_n) / dt : 0;
+  }
+  double pc = pc_after(c, s->pc, q_ao, dt);
+  valve v = valve_law(c, s->branch_n, t + dt, q_now, pc, c->L_ar > 0 ? qdot : 0, s->pv_n, dt,
+                      V - s->V_n);
+  /* The valves switch between steps: pressure opens them, a reversed flow shuts them. */
+  int branch = s->branch_n;
+  if (branch == 1 && v.p_v >= pc && q_now > 0) {
+    /* The blood compressed above p_ar in the shut cavity goes on into the arteries. */
+    branch = 2;
+    pc += c->C_iso * (v.p_v - pc) / c->C_ar;
+    v.p_v = v.p_ar = pc;
+  } else if (branch == 1 && v.p_v <= v.p_at && q_now < 0)
+    branch = 0;
+  else if (branch == 2 && v.q_ao <= 0)
+    branch = 1;
+  else if (branch == 0 && q_now > 0)
+    branch = 1;
+  s->pc = pc;
+  s->qdot_n = c->L_ar > 0 && branch == 2 ? qdot : 0;
+  s->qao_n = q_ao;
   s->V_n = V;
   s->t_n = t + dt;
-  *s->q_ao = v.q_ao;
-  publish(s, t + dt, *s->Q);
+  s->pv_n = v.p_v;
+  s->branch_n = branch;
+  *s->q_ao = q_ao;
+  publish(s, t + dt, s->branch_n == 2 ? v.p_ar : pc);
   if (!isfinite(*s->p_v) || !isfinite(s->pc))
     return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
                            "the Windkessel's pressure is not finite at t = %g s (outflow %g "

@@ -7,9 +7,10 @@
  *   V = 1/3 [ sum_{i in wall} x_i . (-J F^-T N_i A0_i)  +  flux of x through the lid ],
  * with N the wall's outward normals (so -N points out of the cavity). The lid is the fan of
  * triangles from the centroid of the rim (the wall particles that are also in the lid set,
- * ordered by angle around the lid's normal) to consecutive rim particles. The flow is the
- * flux of v through the same surface, Q = dV/dt; in a quasi-static solve, whose velocities
- * are pseudo-velocities, it is (V - V_last) / dt over the scene step instead.
+ * ordered by angle around the lid's normal) to consecutive rim particles. The flow Q = dV/dt
+ * is the time derivative of that formula (with dF/dt where the mechanics gives it; else the
+ * flux of v through the same surface); in a quasi-static solve, whose velocities are
+ * pseudo-velocities, it is (V - V_last) / dt over the scene step instead.
  *
  * Pressure: at every integrator stage the cavity asks the provider of `<name>.pressure` for
  * p(t, V, Q) through its csph_pressure interface (a circulation model, a prescribed curve),
@@ -75,6 +76,7 @@ typedef struct state {
   const double *g_pressure, *g_phase, *g_beat;
   csph_instance_view provider;
   double volume0, volume_last, v_min, v_max, p_last;
+  double mobility; /* sum_i |a_i|^2 / m_i of the wall, for the stable step (m^4/kg) */
   beat_tracker beat; /* with a circulation's phase and beat */
 } state;
 
@@ -198,10 +200,58 @@ static double flux(const state *s, const double *a, const double *x, const doubl
   return sum;
 }
 
+/* dV/dt of the volume formula itself (with dF/dt): the wall's areas change too, so that the
+   flow is the rate of the published volume. The flux of v alone differs from it on a cloud
+   (its area vectors do not close exactly): by 10 mL/s at 4 mm spacing in a human LV. */
+static double volume_rate(const state *s, const double *x, const double *v, const double *F,
+                          const double *Fdot) {
+  double sum = 0;
+#pragma omp parallel for reduction(+ : sum) schedule(static)
+  for (csph_index k = 0; k < s->n_wall; k++) {
+    csph_index i = s->idx[k];
+    /* cof is quadratic in F: its derivative along Fdot is cof(F + Fdot) - cof(F) - cof(Fdot) */
+    double cof[9], sum_c[9], dot_c[9], FF[9], an[3], dan[3];
+    for (int q = 0; q < 9; q++) FF[q] = F[9 * i + q] + Fdot[9 * i + q];
+    csph_m3_cof(F + 9 * i, cof);
+    csph_m3_cof(FF, sum_c);
+    csph_m3_cof(Fdot + 9 * i, dot_c);
+    for (int q = 0; q < 9; q++) sum_c[q] -= cof[q] + dot_c[q];
+    csph_m3_apply(cof, s->N + 3 * k, an);
+    csph_m3_apply(sum_c, s->N + 3 * k, dan);
+    sum -= s->A[k] * (csph_v3_dot(v + 3 * i, an) + csph_v3_dot(x + 3 * i, dan));
+  }
+  if (s->n_rim >= 3) {
+    double c[3] = {0, 0, 0}, cv[3] = {0, 0, 0};
+    for (csph_index k = 0; k < s->n_rim; k++)
+      for (int q = 0; q < 3; q++) {
+        c[q] += x[3 * s->rim[k] + q] / s->n_rim;
+        cv[q] += v[3 * s->rim[k] + q] / s->n_rim;
+      }
+    for (csph_index k = 0; k < s->n_rim; k++) {
+      csph_index i = s->rim[k], j = s->rim[(k + 1) % s->n_rim];
+      double u[3], w[3], du[3], dw[3], area[3], d1[3], d2[3], mx[3], mv[3];
+      for (int q = 0; q < 3; q++) {
+        u[q] = x[3 * i + q] - c[q], w[q] = x[3 * j + q] - c[q];
+        du[q] = v[3 * i + q] - cv[q], dw[q] = v[3 * j + q] - cv[q];
+        mx[q] = (c[q] + x[3 * i + q] + x[3 * j + q]) / 3;
+        mv[q] = (cv[q] + v[3 * i + q] + v[3 * j + q]) / 3;
+      }
+      csph_v3_cross(u, w, area);
+      csph_v3_cross(du, w, d1);
+      csph_v3_cross(u, dw, d2);
+      for (int q = 0; q < 3; q++) d1[q] += d2[q];
+      sum += 0.5 * (csph_v3_dot(mv, area) + csph_v3_dot(mx, d1));
+    }
+  }
+  return sum / 3;
+}
+
 static int volume_flow(csph_ctx *ctx, const state *s, const csph_mech_stage *st, double *V,
                        double *Q) {
   double vq[2] = {flux(s, st->x, st->x, st->F) / 3,
-                  st->quasi_static ? 0 : flux(s, st->v, st->x, st->F)};
+                  st->quasi_static ? 0
+                  : st->Fdot       ? volume_rate(s, st->x, st->v, st->F, st->Fdot)
+                                   : flux(s, st->v, st->x, st->F)};
   CSPH_TRY(ctx->api->reduce(ctx, CSPH_SUM, vq, 2));
   *V = vq[0];
   *Q = st->quasi_static ? (st->dt > 0 ? (vq[0] - s->volume_last) / st->dt : 0) : vq[1];
@@ -297,6 +347,37 @@ static int commit(csph_ctx *ctx, void *st, const csph_mech_stage *stage) {
   return CSPH_OK;
 }
 
+/* The pressure's stiffness dp/dV and damping dp/dQ act on the wall through the area vectors
+   a_i = cof(F_i) N_i A0_i: a rank-one term whose frequency is sqrt(|dp/dV| M) and whose
+   damping rate is |dp/dQ| M, M = sum_i |a_i|^2 / m_i. An explicit step stays below
+   2 / (the larger): RK4 is stable to 2.8 for either. */
+static int stable_step(csph_ctx *ctx, void *st, const csph_mech_stage *stage, const double *mass,
+                       double *dt) {
+  state *s = st;
+  *dt = INFINITY;
+  if (!s->provider.iface || stage->quasi_static) return CSPH_OK;
+  double M = 0;
+#pragma omp parallel for reduction(+ : M) schedule(static)
+  for (csph_index k = 0; k < s->n_wall; k++) {
+    csph_index i = s->idx[k];
+    double cof[9], an[3];
+    csph_m3_cof(stage->F + 9 * i, cof);
+    csph_m3_apply(cof, s->N + 3 * k, an);
+    M += s->A[k] * s->A[k] * csph_v3_dot(an, an) / mass[i];
+  }
+  CSPH_TRY(ctx->api->reduce(ctx, CSPH_SUM, &M, 1));
+  double V, Q;
+  CSPH_TRY(volume_flow(ctx, s, stage, &V, &Q));
+  const csph_pressure_fn *fn = s->provider.iface;
+  double p, dpdV = 0, dpdQ = 0;
+  CSPH_TRY(fn->pressure(s->provider.ctx, s->provider.state, s->name, stage->t, V, Q, &p, &dpdV,
+                        &dpdQ));
+  double rate = fmax(sqrt(fabs(dpdV) * M), fabs(dpdQ) * M);
+  if (rate > 0) *dt = 2 / rate;
+  s->mobility = M;
+  return CSPH_OK;
+}
+
 static int finalize(csph_ctx *ctx, void *st) {
   state *s = st;
   const csph_api *api = ctx->api;
@@ -305,6 +386,7 @@ static int finalize(csph_ctx *ctx, void *st) {
   CSPH_TRY(api->metric(ctx, "volume_min", s->v_min));
   CSPH_TRY(api->metric(ctx, "volume_max", s->v_max));
   CSPH_TRY(api->metric(ctx, "pressure", s->p_last));
+  if (s->mobility > 0) CSPH_TRY(api->metric(ctx, "wall_mobility", s->mobility));
   /* the last complete beat: edv, esv, ef, p_max, p_ed, dp/dt, the phases */
   if (s->g_phase && s->g_beat) {
     if (s->beat.complete > 1) CSPH_TRY(api->metric(ctx, "cycle_change", s->beat.cycle_change));
@@ -319,7 +401,7 @@ static void destroy(void *st) {
   free(s);
 }
 
-static const csph_bc_fn fn = {forces, NULL, commit};
+static const csph_bc_fn fn = {forces, NULL, commit, stable_step};
 
 static const csph_plugin desc = {
     .abi_version = CSPH_ABI_VERSION,

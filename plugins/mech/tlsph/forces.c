@@ -31,7 +31,8 @@ csph_mech_stage tl_stage(const tl_state *s, double t, double dt, const double *x
                         .x = x,
                         .v = v,
                         .F = with_F ? s->fd.F : NULL,
-                        .quasi_static = s->cfg.integrator == TL_QUASI_STATIC};
+                        .quasi_static = s->cfg.integrator == TL_QUASI_STATIC,
+                        .Fdot = with_F && s->want_rate ? s->w.Fdot : NULL};
   return st;
 }
 
@@ -429,6 +430,30 @@ double tl_stable_step(tl_state *s) {
   if (s->act.fn && s->act.rate_max > 0)
     return fmin(c->cfl * worst, 1 / s->act.rate_max);
   return c->cfl * worst;
+}
+
+int tl_bc_stable_step(tl_state *s, double t, double dt) {
+  csph_mech_stage st = tl_stage(s, t, dt, s->fd.x, s->fd.v, 1);
+  double worst = INFINITY;
+  for (int b = 0; b < s->n_bc; b++) {
+    const csph_bc_fn *fn = s->bc[b].iface;
+    if (fn->stable_step == NULL) continue;
+    double h = INFINITY;
+    CSPH_TRY(fn->stable_step(s->bc[b].ctx, s->bc[b].state, &st, s->w.mass, &h));
+    if (!(h > 0))
+      return s->ctx->api->error(s->ctx, CSPH_ERR_INTERNAL,
+                                "%s's stable step is %g s, not > 0", s->bc[b].name, h);
+    worst = fmin(worst, h);
+  }
+  s->st.dt_bc = s->cfg.cfl * worst;
+  s->st.dt_bc_min = fmin(s->st.dt_bc_min, s->st.dt_bc);
+  return CSPH_OK;
+}
+
+double tl_step_limit(const tl_state *s) {
+  double a = s->st.dt_limit, b = s->st.dt_bc;
+  if (!isfinite(b)) return a;
+  return 1 / sqrt(1 / (a * a) + 1 / (b * b));
 }
 
 int tl_stored_energy(tl_state *s, double *out) {

@@ -327,6 +327,7 @@ static int init(csph_ctx *ctx, void *state) {
     CSPH_TRY(tl_active_stress(s, tc));
   }
   s->st.dt_limit = s->st.dt_limit0 = tl_stable_step(s);
+  s->st.dt_bc = s->st.dt_bc_min = INFINITY;
   s->acc.j_min = INFINITY;
   s->acc.j_max = -INFINITY;
   s->continued = 1;
@@ -338,9 +339,14 @@ static int init(csph_ctx *ctx, void *state) {
 
 static int stable_dt(csph_ctx *ctx, void *state, double *dt) {
   (void)ctx;
-  const tl_state *s = state;
+  tl_state *s = state;
   /* A quasi-static solve relaxes within each step: it sets no limit on the scene's step. */
-  *dt = s->cfg.integrator == TL_QUASI_STATIC ? INFINITY : s->st.dt_limit;
+  if (s->cfg.integrator == TL_QUASI_STATIC) {
+    *dt = INFINITY;
+    return CSPH_OK;
+  }
+  CSPH_TRY(tl_bc_stable_step(s, 0, 0));
+  *dt = tl_step_limit(s);
   return CSPH_OK;
 }
 
@@ -490,21 +496,33 @@ static int step(csph_ctx *ctx, void *state, double t, double dt) {
   }
   /* The material may stiffen (exponential laws): sub-step when the stable step, re-estimated
      every recheck_every steps, falls below the kernel's. */
-  int64_t sub = dt > s->st.dt_limit ? (int64_t)ceil(dt / s->st.dt_limit) : 1;
+  CSPH_TRY(tl_bc_stable_step(s, t, dt));
+  double limit = tl_step_limit(s);
+  int64_t sub = dt > limit ? (int64_t)ceil(dt / limit) : 1;
   if (sub > s->cfg.max_substeps) {
+    if (s->st.dt_bc < s->st.dt_limit)
+      return ctx->api->error(
+          ctx, CSPH_ERR_NUMERIC,
+          "at t = %.6g s a step of %.3g s needs %lld sub-steps of the stable step %.3g s "
+          "(max_substeps %lld): the boundary conditions' and cavities' limit %.3g s is below "
+          "the tissue's %.3g s. Hint: a circulation's shut-valve stiffness is too large for "
+          "the wall (raise its isovolumic_compliance), or a spring BC is too stiff",
+          t, dt, (long long)sub, limit, (long long)s->cfg.max_substeps, s->st.dt_bc,
+          s->st.dt_limit);
     return ctx->api->error(
         ctx, CSPH_ERR_NUMERIC,
-        "at t = %.6g s the material stiffened until a step of %.3g s needs %lld sub-steps of its "
-        "stable step %.3g s (max_substeps %lld). Hint: the load is probably far beyond what "
-        "the tissue bears (an exponential law stiffens without bound); lower it, or raise "
-        "max_substeps if the stiffening is real",
-        t, dt, (long long)sub, s->st.dt_limit, (long long)s->cfg.max_substeps);
+        "at t = %.6g s the material stiffened until a step of %.3g s needs %lld sub-steps of "
+        "its stable step %.3g s (max_substeps %lld). Hint: the load is probably far beyond "
+        "what the tissue bears (an exponential law stiffens without bound); lower it, or "
+        "raise max_substeps if the stiffening is real",
+        t, dt, (long long)sub, limit, (long long)s->cfg.max_substeps);
   }
   if (sub > 1 && sub > s->st.substeps)
     ctx->api->log(ctx, CSPH_LOG_INFO,
-                  "the material stiffened: the stable step is %.3g s, so each step of %.3g s "
-                  "takes %lld sub-steps",
-                  s->st.dt_limit, dt, (long long)sub);
+                  "the stable step fell to %.3g s (the tissue's limit %.3g s, the boundary "
+                  "conditions' and cavities' %.3g s), so each step of %.3g s takes %lld "
+                  "sub-steps",
+                  limit, s->st.dt_limit, s->st.dt_bc, dt, (long long)sub);
   if (sub > s->st.substeps) s->st.substeps = sub;
   for (int64_t k = 0; k < sub; k++) {
     CSPH_TRY(tl_advance(s, t + k * dt / sub, dt / sub));
@@ -528,6 +546,8 @@ static int finalize(csph_ctx *ctx, void *state) {
   CSPH_TRY(api->metric(ctx, "kinetic_energy", s->st.ke_prev));
   CSPH_TRY(api->metric(ctx, "stable_step", s->st.dt_limit));
   CSPH_TRY(api->metric(ctx, "stable_step_reference", s->st.dt_limit0));
+  if (isfinite(s->st.dt_bc_min))
+    CSPH_TRY(api->metric(ctx, "stable_step_bc_min", s->st.dt_bc_min));
   CSPH_TRY(api->metric(ctx, "substeps", (double)(s->st.substeps > 1 ? s->st.substeps : 1)));
   CSPH_TRY(api->metric(ctx, "residual", s->st.residual));
   if (!s->started) return CSPH_OK;

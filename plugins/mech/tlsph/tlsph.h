@@ -99,7 +99,9 @@ typedef struct tl_accuracy {
 typedef struct tl_stability {
   double E0;              /* Young's modulus at rest, for damping and hourglass control */
   double c0;              /* wave speed at rest */
-  double dt_limit;        /* the stable step from the last estimate */
+  double dt_limit;        /* the tissue's stable step from the last estimate */
+  double dt_bc;           /* the boundary conditions' and cavities' limit, before each step */
+  double dt_bc_min;       /* its smallest value so far */
   double dt_limit0;       /* at rest */
   int64_t substeps;       /* the most sub-steps a kernel step has needed */
   int64_t steps;          /* integrator steps (sub-steps and relaxation iterates included) */
@@ -181,8 +183,14 @@ void tl_fibre_strain(tl_state *s);
 /* sigma_1D, its stiffness and the state's rates from a csph_active provider at time t for the
    current F and the state act.y. */
 int tl_active_stress(tl_state *s, double t);
-/* The largest stable step at the current deformation. */
+/* The largest stable step of the tissue at the current deformation. */
 double tl_stable_step(tl_state *s);
+/* The boundary conditions' own limit (their stable_step hooks) at the state at time t,
+   into s->st.dt_bc; INFINITY when none sets one. */
+int tl_bc_stable_step(tl_state *s, double t, double dt);
+/* The step the integrator may take: the tissue's and the BCs' limits together (their
+   frequencies add in quadrature). */
+double tl_step_limit(const tl_state *s);
 /* Sum_i V_i psi(F_i) at the current F. */
 int tl_stored_energy(tl_state *s, double *psi);
 csph_mech_stage tl_stage(const tl_state *s, double t, double dt, const double *x, const double *v,
