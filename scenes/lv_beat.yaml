@@ -1,0 +1,46 @@
+# The beating left ventricle, coarse: sarcomere -> TL-SPH with Guccione <-> the thesis' valve law
+# and Windkessel, on a human-sized truncated ellipsoid (the Land et al. 2015 shape scaled by 3.5:
+# endocardium 24.5 x 59.5 mm, epicardium 35 x 70 mm, base at z = 17.5 mm; 107 mL at rest) with
+# helical fibres (+60 deg endocardium to -60 deg epicardium), the base fixed and the epicardium
+# inside a fitted ellipsoid pericardium. Two beats at 0.8 s.
+#
+# Work in progress (issue 9): what this scene does not do yet, and why.
+#   * The activation is prescribed (sarcomere `activation: prescribed`: onset 0.1 s, spreading
+#     from the apex at 1 m/s, APD 0.3 s), not computed by the EP: at this spacing (5 mm, three
+#     particles across the wall) Mitchell-Schaeffer does not conduct (the front is 0.3 mm wide;
+#     from the endocardium only 66% of the wall activates within 300 ms). Accurate EP on coarse
+#     and irregular clouds is issue 10.
+#   * Es = 1 MPa (the thesis' range is 0.45-300 MPa): the default 10 MPa with mu = 70 Pa s relaxes
+#     at Es/mu = 1.4e5 1/s and limits the step to 7 us.
+#   * sigma0 = 400 kPa: the piecewise Starling factor is 0.22-0.3 at these strains.
+#   * poisson_ratio 0.499: J stays in [0.87, 1.06].
+# What one run of it gave (1666 particles, 2 threads, 4.0 min; the beat metrics are those of the
+# first beat, 0-0.8 s):
+#   EDV 138.8 mL, ESV 69.9 mL, EF 49.6%, peak pressure 16.9 kPa (127 mmHg), end-diastolic pressure
+#   1.12 kPa; filling 0.348 s, isovolumetric contraction 0.065 s, ejection 0.263 s, isovolumetric
+#   relaxation 0.125 s; arterial pressure 72-123 mmHg.
+#   command: build/bin/cardiosph run scenes/lv_beat.yaml --threads 2
+scene: lv_beat
+time: {end: 1.6 s}
+output: {fields: [x, e_fibre, sigma_1D, J], every: 20 ms, series_every: 1 ms}
+geometry: {plugin: geometry/land_ellipsoid, scale: 3.5, resolution: 5 mm}
+fibres: {plugin: geometry/fibres_helix, endo_angle: 60 deg, epi_angle: -60 deg}
+sph: {kernel: wendland_c2, neighbours: 30}
+sarcomere:
+  plugin: sarcomere/bestel_clement_sorine
+  activation: prescribed
+  onset: 0.1 s
+  period: 0.8 s
+  apd: 0.3 s
+  speed: 1 m/s
+  origin: [0 mm, 0 mm, -59.5 mm]   # the endocardial apex
+  Es: 1 MPa
+  sigma0: 400 kPa
+mech:
+  plugin: mech/tlsph
+  law: {plugin: guccione, C: 1 kPa, poisson_ratio: 0.499}
+  viscosity_alpha: 1
+lv: {plugin: mech/cavity, wall: endo, lid: base}
+wk: {plugin: circulation/windkessel, cavity: lv, period: 0.8 s, ventricular_onset: 0.1 s}
+base: {plugin: bc/fixed, set: base}
+pericardium: {plugin: bc/pericardium, set: epi, exclude: base}
