@@ -295,6 +295,42 @@ START_TEST(windkessel_too_stiff_shut_valves_are_diagnosed) {
 }
 END_TEST
 
+/* The stiff and extreme cases of the coupled beat: each completes, or stops with a
+   numerical error that gives a hint, and the series written until then stay readable. */
+static void extreme_case(const char *label, const char *mech_extra, const char *wk_extra,
+                         const char *override) {
+  char yaml[4096];
+  snprintf(yaml, sizeof yaml, coupled_lv, mech_extra, wk_extra);
+#ifdef CSPH_SANITIZED
+  const char *const set[] = {override, "time.end=0.09s", NULL};
+#else
+  const char *const set[] = {override, "time.end=0.2s", NULL};
+#endif
+  tu_run r = tu_scene(yaml, override ? set : set + 1, 1);
+  const char *err = r.status == CSPH_OK ? "" : csph_session_error(r.s);
+  fprintf(stderr, "extreme case %s: %s%s\n", label,
+          r.status == CSPH_OK ? "completed" : "stopped: ", err);
+  ck_assert_msg(r.status == CSPH_OK || r.status == CSPH_ERR_NUMERIC, "%s: %s", label, err);
+  if (r.status != CSPH_OK)
+    ck_assert_msg(strstr(err, "hint") || strstr(err, "Hint"), "%s: no hint in '%s'", label, err);
+  tu_series V = tu_series_read(r.out, "lv.volume"), p = tu_series_read(r.out, "lv.pressure");
+  ck_assert_int_gt(V.n, 10);
+  for (int i = 0; i < V.n; i++) {
+    ck_assert(V.v[i] > 0);
+    ck_assert(isfinite(p.v[i]));
+  }
+  tu_series_free(&V);
+  tu_series_free(&p);
+  tu_done(&r);
+}
+
+START_TEST(windkessel_coupled_extreme_cases) {
+  extreme_case("sigma0 doubled", "", "", "sarcomere.sigma0=600kPa");
+  extreme_case("K_p 100x smaller", "", ", K_p: 5e-13 m^3/(Pa*s)", NULL);
+  extreme_case("Guccione C 5x larger", "", "", "mech.law.C=5kPa");
+}
+END_TEST
+
 int main(void) {
   Suite *s = suite_create("plugins/circulation");
   TCase *tc = tcase_create("closed_loop");
@@ -312,6 +348,7 @@ int main(void) {
   tcase_set_timeout(coupled, 600);
   tcase_add_test(coupled, windkessel_coupled_isovolumetric_phases);
   tcase_add_test(coupled, windkessel_too_stiff_shut_valves_are_diagnosed);
+  tcase_add_test(coupled, windkessel_coupled_extreme_cases);
   suite_add_tcase(s, coupled);
   return tu_main(s, NULL);
 }
