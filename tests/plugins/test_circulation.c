@@ -331,6 +331,61 @@ START_TEST(windkessel_coupled_extreme_cases) {
 }
 END_TEST
 
+START_TEST(closed_loop_with_a_3d_ventricle) {
+  /* The coupled LV as the closed loop's left ventricle (the other chambers 0D): the loop's
+     blood volume, the 3D cavity's included, is conserved to round-off while the wall fills,
+     contracts against shut valves and ejects into the systemic arteries. */
+  const char *yaml =
+      "time: {end: 0.2 s}\n"
+      "output: {series_every: 1 ms}\n"
+      "geometry: {plugin: geometry/land_ellipsoid, scale: 3.5, resolution: 7 mm}\n"
+      "fibres: {plugin: geometry/fibres_helix, endo_angle: 60 deg, epi_angle: -60 deg}\n"
+      "sph: {kernel: wendland_c2, neighbours: 30}\n"
+      "sarcomere: {plugin: sarcomere/bestel_clement_sorine, activation: prescribed, onset: "
+      "0.05 s, apd: 0.25 s, period: 1 s, Es: 1 MPa, sigma0: 300 kPa}\n"
+      "mech: {plugin: mech/tlsph, viscosity_alpha: 1, law: {plugin: guccione, C: 1 kPa, "
+      "poisson_ratio: 0.499}}\n"
+      "lv: {plugin: mech/cavity, wall: endo, lid: base}\n"
+      "circulation: {plugin: circulation/closed_loop, LV_cavity: lv}\n"
+      "base: {plugin: bc/fixed, set: base}\n"
+      "pericardium: {plugin: bc/pericardium, set: epi, exclude: base}\n";
+#ifdef CSPH_SANITIZED
+  const char *const span[] = {"time.end=0.09s", NULL};
+#else
+  const char *const *span = NULL;
+#endif
+  tu_run r = tu_scene(yaml, span, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  double drift = tu_metric(r.s, "circulation.total_volume_drift");
+  tu_series ph = tu_series_read(r.out, "lv.phase"), V = tu_series_read(r.out, "lv.volume"),
+            Vl = tu_series_read(r.out, "circulation.lv.volume"),
+            par = tu_series_read(r.out, "circulation.p_ar_sys");
+  int seen[4] = {0};
+  double gap = 0;
+  for (int i = 0; i < ph.n; i++) {
+    seen[(int)ph.v[i]] = 1;
+    gap = fmax(gap, fabs(V.v[i] - Vl.v[i]));
+  }
+  fprintf(stderr, "closed loop with a 3D LV: volume drift %.3g; phases seen %d%d%d%d; arterial "
+          "pressure %.1f to %.1f mmHg\n", drift, seen[0], seen[1], seen[2], seen[3],
+          par.v[0] / 133.322, par.v[par.n - 1] / 133.322);
+  ck_assert_double_lt(drift, 1e-12);
+  ck_assert(seen[0] && seen[1] && seen[2]);
+  ck_assert_double_eq(gap, 0); /* the loop's LV is the cavity */
+  ck_assert_double_gt(par.v[par.n - 1], par.v[0]); /* the ejection filled the arteries */
+  tu_series_free(&ph);
+  tu_series_free(&V);
+  tu_series_free(&Vl);
+  tu_series_free(&par);
+  tu_done(&r);
+  /* a cavity that does not exist is named */
+  r = tu_scene("circulation: {plugin: circulation/closed_loop, LV_cavity: lv}\n", NULL, 0);
+  ck_assert_int_ne(r.status, CSPH_OK);
+  tu_assert_error_has(r.s, "lv");
+  tu_done(&r);
+}
+END_TEST
+
 int main(void) {
   Suite *s = suite_create("plugins/circulation");
   TCase *tc = tcase_create("closed_loop");
@@ -349,6 +404,7 @@ int main(void) {
   tcase_add_test(coupled, windkessel_coupled_isovolumetric_phases);
   tcase_add_test(coupled, windkessel_too_stiff_shut_valves_are_diagnosed);
   tcase_add_test(coupled, windkessel_coupled_extreme_cases);
+  tcase_add_test(coupled, closed_loop_with_a_3d_ventricle);
   suite_add_tcase(s, coupled);
   return tu_main(s, NULL);
 }

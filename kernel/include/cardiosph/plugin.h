@@ -153,14 +153,18 @@ enum {
      view and skips it. A regular provider of the same field takes precedence.
      On a required field: used when it exists (a regular provider, or an on-demand one
      that something else asked for); a NULL view otherwise. It asks for nothing itself. */
-  CSPH_FF_OPTIONAL = 1u << 0
+  CSPH_FF_OPTIONAL = 1u << 0,
+  /* On a field named after a `{key}` parameter that may be absent: declared only when the
+     parameter has a value, and then as a regular field (with CSPH_FF_OPTIONAL too: on
+     demand). E.g. a circulation's `{LV_cavity}.pressure`, needed only with a 3D ventricle. */
+  CSPH_FF_IF_SET = 1u << 1
 };
 
 /* A field's name may hold templates that the kernel expands per instance: `{instance}` is
    the instance's scene name, `{key}` the value of its string parameter `key`. A cavity `lv`
    provides `{instance}.volume`, that is `lv.volume`; a pressure curve with `cavity: lv`
-   provides `{cavity}.pressure`. An optional field whose parameter is absent is not
-   declared. api->field takes the template or the expanded name. */
+   provides `{cavity}.pressure`. An optional (or CSPH_FF_IF_SET) field whose parameter is
+   absent is not declared. api->field takes the template or the expanded name. */
 typedef struct csph_field_spec {
   const char *name;
   csph_elem elem;

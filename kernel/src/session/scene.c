@@ -290,7 +290,8 @@ static void collect_hints(void *user, const char *field, csk_buf *out) {
 }
 
 /* The field table of an instance with its name templates expanded (the plug-in's own
-   table when it has none). An optional field whose parameter is absent is left out. */
+   table when it has none). An optional or if-set field whose parameter is absent is left
+   out. */
 static int expand_fields(csph_session *s, const csk_inst *in, const csph_field_spec *table,
                          const csph_field_spec **out) {
   *out = table;
@@ -306,7 +307,7 @@ static int expand_fields(csph_session *s, const csk_inst *in, const csph_field_s
     const char *missing = NULL;
     size_t mlen = 0;
     int rc = csk_field_name_expand(in, f->name, buf, sizeof buf, &missing, &mlen);
-    if (rc == -1 && (f->flags & CSPH_FF_OPTIONAL)) continue;
+    if (rc == -1 && (f->flags & (CSPH_FF_OPTIONAL | CSPH_FF_IF_SET))) continue;
     if (rc == -1)
       return mark_error(s, in->section,
                         "%s: field '%s' is named after the parameter '%.*s', which has no "

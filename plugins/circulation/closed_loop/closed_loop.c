@@ -18,7 +18,18 @@
  *               and the same for the pulmonary side into the left atrium.
  * The stressed blood volume sum V_X + sum C p is a linear invariant of these equations, so the
  * classical RK4 the plug-in sub-steps with keeps it to round-off (`total_volume_drift`).
- * Every chamber is 0D here; coupling a chamber to a 3D cavity of the scene is the next step.
+ *
+ * A 3D ventricle. `LV_cavity: lv` (or `RV_cavity`) makes that ventricle the scene's cavity `lv`
+ * (mech/cavity): its volume is the cavity's, and the loop provides `lv.pressure` through
+ * csph_pressure, asked at every stage of the mechanics, with `lv.phase` and `lv.beat` for the
+ * cavity's beat metrics. Its valves are sharp and switch between steps, as in
+ * circulation/windkessel: with the inlet open p = p_up - R_min Q, with the outlet open
+ * p = p_down - R_min Q (Q = dV/dt), and with both shut the blood has the compliance
+ * `isovolumic_compliance`, p = p_shut + (V_shut - V) / C (the 0D law's closed-valve resistance
+ * R_max would damp the wall at a rate no explicit step survives). The loop takes the step's mean
+ * flow dV/dt through the open valve, so that the volume the wall moves is the volume the loop
+ * receives; the volume the shut cavity's blood was compressed by goes on through the valve that
+ * opens next. A 3D atrium is not supported: its inflow has no valve to switch.
  * Defaults: the paper's values (mmHg, mL, s), converted to SI inside.
  */
 #include <math.h>
@@ -47,8 +58,12 @@ typedef struct circuit_cfg {
   double R_AR, C_AR, L_AR, R_VEN, C_VEN, L_VEN;
 } circuit_cfg;
 
+enum { N_3D = 2 }; /* the ventricles that may be 3D: LV, RV */
+
 typedef struct cfg {
   double period;
+  const char *cavity[N_3D];
+  double C_iso;
   chamber_cfg ch[N_CHAMBERS];
   circuit_cfg sys, pul;
   double R_min, R_max, valve_dp;
@@ -92,6 +107,16 @@ typedef struct cfg {
 static const csph_param params[] = {
     CSPH_PARAM_REAL_F("period", cfg, period, "1 s", "s", 0, INFINITY,
                       "Heart period: every chamber's e(t) repeats with it.", CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_STRING("LV_cavity", cfg, cavity[0], NULL,
+                      "A cavity instance (mech/cavity) that is the left ventricle instead of its "
+                      "0D elastance; the LV_ parameters and V_LV are then unused."),
+    CSPH_PARAM_STRING("RV_cavity", cfg, cavity[1], NULL,
+                      "A cavity instance that is the right ventricle instead of its 0D "
+                      "elastance; the RV_ parameters and V_RV are then unused."),
+    CSPH_PARAM_REAL_F("isovolumic_compliance", cfg, C_iso, "1e-12 m^3/Pa", "m^3/Pa", 0, INFINITY,
+                      "A 3D ventricle: the compliance of its blood while both its valves are "
+                      "shut (as circulation/windkessel's).",
+                      CSPH_PF_MIN_OPEN),
     CHAMBER_ROWS(LA, LA, "0.07 mmHg/mL", "0.09 mmHg/mL", "0.17 s", "0.17 s", "0.8 s", "4 mL"),
     CHAMBER_ROWS(LV, LV, "2.75 mmHg/mL", "0.08 mmHg/mL", "0.34 s", "0.17 s", "0 s", "5 mL"),
     CHAMBER_ROWS(RA, RA, "0.06 mmHg/mL", "0.07 mmHg/mL", "0.17 s", "0.17 s", "0.8 s", "4 mL"),
@@ -149,16 +174,55 @@ static const csph_field_spec provides[] = {
     {"{instance}.p_ven_pul", CSPH_SCALAR, CSPH_GLOBAL, "Pa", "Pulmonary venous pressure."},
     {"{instance}.total_volume", CSPH_SCALAR, CSPH_GLOBAL, "m^3",
      "Stressed blood volume, sum V + sum C p: constant to round-off."},
+    {"{LV_cavity}.pressure", CSPH_SCALAR, CSPH_GLOBAL, "Pa",
+     "A 3D left ventricle: its pressure, at the end of each step.", CSPH_FF_IF_SET},
+    {"{LV_cavity}.phase", CSPH_SCALAR, CSPH_GLOBAL, NULL,
+     "A 3D left ventricle: its valves' phase (0 filling, 1 isovolumetric contraction, 2 "
+     "ejection, 3 isovolumetric relaxation).",
+     CSPH_FF_IF_SET},
+    {"{LV_cavity}.beat", CSPH_SCALAR, CSPH_GLOBAL, NULL, "A 3D left ventricle: the beat.",
+     CSPH_FF_IF_SET},
+    {"{RV_cavity}.pressure", CSPH_SCALAR, CSPH_GLOBAL, "Pa",
+     "A 3D right ventricle: its pressure, at the end of each step.", CSPH_FF_IF_SET},
+    {"{RV_cavity}.phase", CSPH_SCALAR, CSPH_GLOBAL, NULL, "A 3D right ventricle: its phase.",
+     CSPH_FF_IF_SET},
+    {"{RV_cavity}.beat", CSPH_SCALAR, CSPH_GLOBAL, NULL, "A 3D right ventricle: the beat.",
+     CSPH_FF_IF_SET},
+    {NULL},
+};
+
+static const csph_field_spec requires[] = {
+    {"{LV_cavity}.volume", CSPH_SCALAR, CSPH_GLOBAL, "m^3", "A 3D left ventricle's volume.",
+     CSPH_FF_IF_SET},
+    {"{LV_cavity}.flow", CSPH_SCALAR, CSPH_GLOBAL, "m^3/s", "Its dV/dt.", CSPH_FF_IF_SET},
+    {"{RV_cavity}.volume", CSPH_SCALAR, CSPH_GLOBAL, "m^3", "A 3D right ventricle's volume.",
+     CSPH_FF_IF_SET},
+    {"{RV_cavity}.flow", CSPH_SCALAR, CSPH_GLOBAL, "m^3/s", "Its dV/dt.", CSPH_FF_IF_SET},
     {NULL},
 };
 /* the provided fields in that order: 4 volumes, 4 chamber pressures, 4 compartments, total */
 enum { N_FIELDS = 13 };
+
+/* A ventricle that is a 3D cavity: its valves switch between steps (0 inlet open, 1 both shut,
+   2 outlet open). */
+typedef struct ventricle3d {
+  const char *name; /* the cavity instance; NULL: the ventricle is 0D */
+  int x, up, in, out, down; /* chamber, upstream chamber, inlet and outlet valves, the
+                               compartment downstream (a state index) */
+  const double *V, *Q;
+  double *p, *phase, *beat;
+  double V_n, pv_n, V_shut; /* at the last step's end; V_shut: where both valves shut */
+  int branch, ejected;
+  double q_in, q_out; /* the step's mean flows through its valves */
+} ventricle3d;
 
 typedef struct state {
   cfg c;
   double y[N_STATE], total0, drift;
   double *out[N_FIELDS];
   beat_tracker beat[N_CHAMBERS];
+  ventricle3d v3[N_3D];
+  int any3d;
 } state;
 
 static double activation(const chamber_cfg *ch, double period, double t) {
@@ -185,18 +249,27 @@ static double valve_flow(const cfg *c, double up, double down) {
   return dp / R;
 }
 
-/* The chamber pressures and the valve flows of state y at time t. */
-static void pressures_and_valves(const cfg *c, double t, const double *y, double *p, double *q) {
+/* The chamber pressures and the valve flows of state y at time t; the valves of a 3D ventricle
+   (s->v3) carry the flows of the mechanics' step instead. */
+static void pressures_and_valves(const state *s, double t, const double *y, double *p,
+                                 double *q) {
+  const cfg *c = &s->c;
   for (int x = 0; x < N_CHAMBERS; x++) p[x] = chamber_pressure(c, x, t, y[V_LA + x]);
   q[MV] = valve_flow(c, p[LA], p[LV]);
   q[AV] = valve_flow(c, p[LV], y[P_AR_SYS]);
   q[TV] = valve_flow(c, p[RA], p[RV]);
   q[PV] = valve_flow(c, p[RV], y[P_AR_PUL]);
+  for (int k = 0; k < N_3D; k++)
+    if (s->v3[k].name) {
+      q[s->v3[k].in] = s->v3[k].q_in;
+      q[s->v3[k].out] = s->v3[k].q_out;
+    }
 }
 
-static void rhs(const cfg *c, double t, const double *y, double *dy) {
+static void rhs(const state *s, double t, const double *y, double *dy) {
+  const cfg *c = &s->c;
   double p[N_CHAMBERS], q[N_VALVES];
-  pressures_and_valves(c, t, y, p, q);
+  pressures_and_valves(s, t, y, p, q);
   dy[V_LA] = y[Q_VEN_PUL] - q[MV];
   dy[V_LV] = q[MV] - q[AV];
   dy[V_RA] = y[Q_VEN_SYS] - q[TV];
@@ -211,32 +284,38 @@ static void rhs(const cfg *c, double t, const double *y, double *dy) {
   dy[Q_VEN_PUL] = (y[P_VEN_PUL] - p[LA] - c->pul.R_VEN * y[Q_VEN_PUL]) / c->pul.L_VEN;
 }
 
-static double total_volume(const cfg *c, const double *y) {
-  return y[V_LA] + y[V_LV] + y[V_RA] + y[V_RV] + c->sys.C_AR * y[P_AR_SYS] +
-         c->sys.C_VEN * y[P_VEN_SYS] + c->pul.C_AR * y[P_AR_PUL] + c->pul.C_VEN * y[P_VEN_PUL];
+/* The blood volume: chambers and compartments, and what a shut 3D ventricle's blood is
+   compressed by (it goes on when a valve opens). */
+static double total_volume(const state *s, const double *y) {
+  const cfg *c = &s->c;
+  double v = y[V_LA] + y[V_LV] + y[V_RA] + y[V_RV] + c->sys.C_AR * y[P_AR_SYS] +
+             c->sys.C_VEN * y[P_VEN_SYS] + c->pul.C_AR * y[P_AR_PUL] + c->pul.C_VEN * y[P_VEN_PUL];
+  for (int k = 0; k < N_3D; k++)
+    if (s->v3[k].name && s->v3[k].branch == 1) v += s->v3[k].V_shut - y[V_LA + s->v3[k].x];
+  return v;
 }
 
-static void rk4(const cfg *c, double t, double h, double *y) {
+static void rk4(const state *s, double t, double h, double *y) {
   double k[4][N_STATE], tmp[N_STATE];
-  rhs(c, t, y, k[0]);
+  rhs(s, t, y, k[0]);
   for (int i = 0; i < N_STATE; i++) tmp[i] = y[i] + 0.5 * h * k[0][i];
-  rhs(c, t + 0.5 * h, tmp, k[1]);
+  rhs(s, t + 0.5 * h, tmp, k[1]);
   for (int i = 0; i < N_STATE; i++) tmp[i] = y[i] + 0.5 * h * k[1][i];
-  rhs(c, t + 0.5 * h, tmp, k[2]);
+  rhs(s, t + 0.5 * h, tmp, k[2]);
   for (int i = 0; i < N_STATE; i++) tmp[i] = y[i] + h * k[2][i];
-  rhs(c, t + h, tmp, k[3]);
+  rhs(s, t + h, tmp, k[3]);
   for (int i = 0; i < N_STATE; i++)
     y[i] += h / 6 * (k[0][i] + 2 * k[1][i] + 2 * k[2][i] + k[3][i]);
 }
 
-/* Writes the fields from the state and its chamber pressures p. */
+/* Writes the fields from the state and its chamber pressures p (a 3D ventricle's: its own). */
 static void publish(state *s, const double *p) {
   for (int x = 0; x < N_CHAMBERS; x++) {
     *s->out[x] = s->y[V_LA + x];
     *s->out[4 + x] = p[x];
   }
   for (int k = 0; k < 4; k++) *s->out[8 + k] = s->y[P_AR_SYS + k];
-  *s->out[12] = total_volume(&s->c, s->y);
+  *s->out[12] = total_volume(s, s->y);
 }
 
 static int create(csph_ctx *ctx, const void *config, void **out) {
@@ -253,7 +332,33 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
                              "%s: TC + TR = %g s exceed the period %g s", chamber_name[x],
                              s->c.ch[x].TC + s->c.ch[x].TR, s->c.period);
   memcpy(s->y, s->c.y0, sizeof s->y);
+  const ventricle3d shape[N_3D] = {{.x = LV, .up = LA, .in = MV, .out = AV, .down = P_AR_SYS},
+                                   {.x = RV, .up = RA, .in = TV, .out = PV, .down = P_AR_PUL}};
+  for (int k = 0; k < N_3D; k++) {
+    s->v3[k] = shape[k];
+    s->v3[k].name = s->c.cavity[k];
+    s->any3d |= s->v3[k].name != NULL;
+  }
+  if (s->v3[0].name && s->v3[1].name && strcmp(s->v3[0].name, s->v3[1].name) == 0)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT, "LV_cavity and RV_cavity are both '%s'",
+                           s->v3[0].name);
   return CSPH_OK;
+}
+
+/* A 3D ventricle's pressure in its branch at time t (the loop's state is the last step's end)
+   for volume V and flow Q = dV/dt, with dp/dV and dp/dQ. */
+static double v3_pressure(const state *s, const ventricle3d *v, double t, double V, double Q,
+                          double *dpdV, double *dpdQ) {
+  const cfg *c = &s->c;
+  *dpdV = *dpdQ = 0;
+  if (v->branch == 1) {
+    *dpdV = -1 / c->C_iso;
+    return v->pv_n + (v->V_n - V) / c->C_iso;
+  }
+  *dpdQ = -c->R_min;
+  double p_ref = v->branch == 0 ? chamber_pressure(c, v->up, t, s->y[V_LA + v->up])
+                                : s->y[v->down];
+  return p_ref - c->R_min * Q;
 }
 
 static int init(csph_ctx *ctx, void *st) {
@@ -261,15 +366,48 @@ static int init(csph_ctx *ctx, void *st) {
   int rc = CSPH_OK;
   for (int k = 0; k < N_FIELDS; k++) s->out[k] = csph_field_data(ctx, provides[k].name, 1, &rc);
   if (rc != CSPH_OK) return rc;
-  for (int k = 0; k < N_STATE; k++)
-    if (!isfinite(s->y[k]))
-      return ctx->api->error(ctx, CSPH_ERR_INPUT, "an initial value is not finite");
-  s->total0 = total_volume(&s->c, s->y);
   double t0;
   int64_t step0;
   CSPH_TRY(ctx->api->clock(ctx, &t0, &step0));
+  for (int k = 0; k < N_3D; k++) {
+    ventricle3d *v = &s->v3[k];
+    if (!v->name) continue;
+    const char *key = k == 0 ? "LV" : "RV";
+    char f[5][160];
+    const char *what[5] = {"volume", "flow", "pressure", "phase", "beat"};
+    for (int q = 0; q < 5; q++) snprintf(f[q], sizeof f[q], "{%s_cavity}.%s", key, what[q]);
+    v->V = csph_field_data(ctx, f[0], 0, &rc);
+    v->Q = csph_field_data(ctx, f[1], 0, &rc);
+    v->p = csph_field_data(ctx, f[2], 1, &rc);
+    v->phase = csph_field_data(ctx, f[3], 1, &rc);
+    v->beat = csph_field_data(ctx, f[4], 1, &rc);
+    if (rc != CSPH_OK) return rc;
+    if (!v->V || !v->Q)
+      return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                             "%s_cavity: no cavity '%s' provides %s.volume and %s.flow (add "
+                             "'%s: {plugin: mech/cavity, wall: ..., lid: ...}')",
+                             key, v->name, v->name, v->name, v->name);
+    /* it starts filling, at its inlet's pressure */
+    v->V_n = s->y[V_LA + v->x] = *v->V;
+    v->branch = 0;
+    v->pv_n = chamber_pressure(&s->c, v->up, t0, s->y[V_LA + v->up]);
+    if (!(v->pv_n < s->y[v->down]))
+      return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                             "%s_cavity: the initial pressure downstream (%g Pa) must exceed "
+                             "the one upstream (%g Pa)",
+                             key, s->y[v->down], v->pv_n);
+    *v->p = v->pv_n;
+    *v->phase = 0;
+    *v->beat = floor(t0 / s->c.period + 1e-9);
+  }
+  for (int k = 0; k < N_STATE; k++)
+    if (!isfinite(s->y[k]))
+      return ctx->api->error(ctx, CSPH_ERR_INPUT, "an initial value is not finite");
+  s->total0 = total_volume(s, s->y);
   double p[N_CHAMBERS], q[N_VALVES];
-  pressures_and_valves(&s->c, t0, s->y, p, q);
+  pressures_and_valves(s, t0, s->y, p, q);
+  for (int k = 0; k < N_3D; k++)
+    if (s->v3[k].name) p[s->v3[k].x] = s->v3[k].pv_n;
   publish(s, p);
   for (int x = 0; x < N_CHAMBERS; x++)
     beat_init(&s->beat[x], x == LV || x == RV, (long)floor(t0 / s->c.period + 1e-9), p[x]);
@@ -278,21 +416,65 @@ static int init(csph_ctx *ctx, void *st) {
 
 /* Folds the state at time t (after a step of length dt), with its chamber pressures p, into
    the beat statistics; a ventricle's valves are open when the pressure drop across them is
-   positive. */
+   positive (a 3D one's: as they switched). */
 static void record(state *s, double t, double dt, const double *p) {
   double in_up[N_CHAMBERS] = {0, p[LA], 0, p[RA]};
   double out_down[N_CHAMBERS] = {0, s->y[P_AR_SYS], 0, s->y[P_AR_PUL]};
   long beat = (long)floor(t / s->c.period + 1e-9);
-  for (int x = 0; x < N_CHAMBERS; x++)
-    beat_record(&s->beat[x], beat, dt, s->y[V_LA + x], p[x], in_up[x] > p[x], p[x] > out_down[x]);
+  for (int x = 0; x < N_CHAMBERS; x++) {
+    int in_open = in_up[x] > p[x], out_open = p[x] > out_down[x];
+    for (int k = 0; k < N_3D; k++)
+      if (s->v3[k].name && s->v3[k].x == x)
+        in_open = s->v3[k].branch == 0, out_open = s->v3[k].branch == 2;
+    beat_record(&s->beat[x], beat, dt, s->y[V_LA + x], p[x], in_open, out_open);
+  }
+}
+
+/* A 3D ventricle after the loop's step to t: its pressure at the step's end, and its valves
+   switched for the next step (pressure opens them, a reversed flow shuts them). */
+static void v3_commit(state *s, ventricle3d *v, double t) {
+  const cfg *c = &s->c;
+  double V = *v->V, Q = *v->Q, dpdV, dpdQ;
+  double p = v3_pressure(s, v, t, V, Q, &dpdV, &dpdQ);
+  double up = chamber_pressure(c, v->up, t, s->y[V_LA + v->up]), down = s->y[v->down];
+  double C_down = v->down == P_AR_SYS ? c->sys.C_AR : c->pul.C_AR;
+  int b = v->branch;
+  if (b == 1 && p >= down && Q < 0) { /* the outlet opens: the compressed volume goes on */
+    s->y[v->down] += (v->V_shut - V) / C_down;
+    b = 2, p = s->y[v->down];
+  } else if (b == 1 && p <= up && Q > 0) { /* the inlet opens */
+    s->y[V_LA + v->up] += v->V_shut - V;
+    b = 0, p = up;
+  } else if ((b == 2 && Q >= 0) || (b == 0 && Q < 0)) { /* the flow reversed: both shut */
+    b = 1, v->V_shut = V;
+  }
+  long beat = (long)floor(t / c->period + 1e-9);
+  if (beat != (long)*v->beat) v->ejected = 0;
+  if (b == 2) v->ejected = 1;
+  v->branch = b;
+  v->pv_n = p;
+  v->V_n = V;
+  s->y[V_LA + v->x] = V;
+  *v->p = p;
+  *v->beat = (double)beat;
+  *v->phase = b == 0 ? 0 : b == 2 ? 2 : v->ejected ? 3 : 1;
 }
 
 static int step(csph_ctx *ctx, void *st, double t, double dt) {
   state *s = st;
+  for (int k = 0; k < N_3D; k++) { /* the mechanics' step, through the open valve */
+    ventricle3d *v = &s->v3[k];
+    if (!v->name) continue;
+    double mean = dt > 0 ? (*v->V - v->V_n) / dt : 0;
+    v->q_in = v->branch == 0 ? mean : 0;
+    v->q_out = v->branch == 2 ? -mean : 0;
+  }
   int n = (int)ceil(dt / s->c.max_substep - 1e-9);
   if (n < 1) n = 1;
   double h = dt / n;
-  for (int k = 0; k < n; k++) rk4(&s->c, t + k * h, h, s->y);
+  for (int k = 0; k < n; k++) rk4(s, t + k * h, h, s->y);
+  for (int k = 0; k < N_3D; k++)
+    if (s->v3[k].name) v3_commit(s, &s->v3[k], t + dt);
   for (int k = 0; k < N_STATE; k++)
     if (!isfinite(s->y[k]))
       return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
@@ -305,13 +487,30 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
                              "the %s's volume fell to %g mL at t = %g s; hint: check its "
                              "elastances and V0, and the initial volumes",
                              chamber_name[x], s->y[V_LA + x] * 1e6, t + dt);
-  double tot = total_volume(&s->c, s->y);
+  double tot = total_volume(s, s->y);
   s->drift = fmax(s->drift, fabs(tot - s->total0) / fabs(s->total0));
   double p[N_CHAMBERS], q[N_VALVES];
-  pressures_and_valves(&s->c, t + dt, s->y, p, q);
+  pressures_and_valves(s, t + dt, s->y, p, q);
+  for (int k = 0; k < N_3D; k++)
+    if (s->v3[k].name) p[s->v3[k].x] = s->v3[k].pv_n;
   publish(s, p);
   record(s, t + dt, dt, p);
   return CSPH_OK;
+}
+
+static int pressure(csph_ctx *ctx, void *st, const char *cavity, double t, double V, double Q,
+                    double *p, double *dpdV, double *dpdQ) {
+  const state *s = st;
+  for (int k = 0; k < N_3D; k++)
+    if (s->v3[k].name && strcmp(s->v3[k].name, cavity) == 0) {
+      double a, b;
+      *p = v3_pressure(s, &s->v3[k], t, V, Q, &a, &b);
+      if (dpdV) *dpdV = a;
+      if (dpdQ) *dpdQ = b;
+      return CSPH_OK;
+    }
+  return ctx->api->error(ctx, CSPH_ERR_INTERNAL, "asked for cavity '%s', which is not one of its "
+                         "ventricles", cavity);
 }
 
 static int finalize(csph_ctx *ctx, void *st) {
@@ -332,6 +531,8 @@ static int finalize(csph_ctx *ctx, void *st) {
 
 static void destroy(void *st) { free(st); }
 
+static const csph_pressure_fn fn = {pressure};
+
 static const csph_plugin desc = {
     .abi_version = CSPH_ABI_VERSION,
     .fingerprint = CSPH_FINGERPRINT,
@@ -339,16 +540,20 @@ static const csph_plugin desc = {
     .kind = CSPH_KIND_CIRCULATION,
     .summary = "Closed-loop lumped circulation (Regazzoni et al. 2022): four 0D chambers, four "
                "valves, systemic and pulmonary R-C-L",
-    .version = "1.0",
+    .version = "1.1",
     .flags = CSPH_PLUGIN_SUBSTEPS,
     .config_size = sizeof(cfg),
     .params = params,
     .provides = provides,
+    .requires = requires,
     .create = create,
     .init = init,
     .step = step,
     .finalize = finalize,
     .destroy = destroy,
+    .iface_name = CSPH_PRESSURE_IFACE,
+    .iface_version = CSPH_PRESSURE_IFACE_VERSION,
+    .iface = &fn,
 };
 
 CSPH_PLUGIN(desc)

@@ -361,7 +361,7 @@ static const csph_plugin desc = {
     .kind = CSPH_KIND_CIRCULATION,
     .summary = "The thesis' circulation for one cavity: valve law, atrial pressure curve with "
                "the AV delay, and a four-element Windkessel",
-    .version = "1.0",
+    .version = "1.1",
     .config_size = sizeof(cfg),
     .params = params,
     .provides = provides,

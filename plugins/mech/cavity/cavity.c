@@ -410,7 +410,7 @@ static const csph_plugin desc = {
     .kind = CSPH_KIND_BC,
     .summary = "A lid-closed cavity: volume and flow fields, and the pressure of its provider "
                "on the wall at every stage",
-    .version = "1.0",
+    .version = "1.1",
     .config_size = sizeof(cfg),
     .params = params,
     .provides = provides,
