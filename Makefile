@@ -15,8 +15,11 @@ build: deps
 	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release >/dev/null
 	@cmake --build $(BUILD) -j $(JOBS)
 
+# The beating ventricle, then its pictures (pv_loop.png, curves.png, snapshots.png).
 run: build
-	$(BUILD)/bin/cardiosph run scenes/default.yaml
+	@tools/install-deps.sh --verify
+	$(BUILD)/bin/cardiosph run scenes/lv_beat.yaml
+	/usr/bin/python3 tools/plot_beat.py out/lv_beat
 
 # The whole suite: the release build, then the unit tests again under AddressSanitizer
 # and UndefinedBehaviorSanitizer.

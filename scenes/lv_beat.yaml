@@ -12,16 +12,19 @@
 #     and irregular clouds is issue 10.
 #   * Es = 1 MPa (the thesis' range is 0.45-300 MPa): the default 10 MPa with mu = 70 Pa s relaxes
 #     at Es/mu = 1.4e5 1/s and limits the step to 7 us.
-#   * sigma0 = 400 kPa: the piecewise Starling factor is 0.22-0.3 at these strains.
-#   * poisson_ratio 0.499: J stays in [0.87, 1.06].
-# What one run of it gave (1666 particles, 2 threads, 4.0 min; the beat metrics are those of the
-# first beat, 0-0.8 s):
-#   EDV 138.8 mL, ESV 69.9 mL, EF 49.6%, peak pressure 16.9 kPa (127 mmHg), end-diastolic pressure
-#   1.12 kPa; filling 0.348 s, isovolumetric contraction 0.065 s, ejection 0.263 s, isovolumetric
-#   relaxation 0.125 s; arterial pressure 72-123 mmHg.
-#   command: build/bin/cardiosph run scenes/lv_beat.yaml --threads 2
+#   * sigma0 = 450 kPa: the piecewise Starling factor is 0.22-0.3 at these strains.
+#   * poisson_ratio 0.499: J stays in [0.855, 1.062], not incompressible.
+# What it gives (1666 particles, 2 threads, 57 s; the metrics are those of the second beat,
+# 0.8-1.6 s; command: build/bin/cardiosph run scenes/lv_beat.yaml --threads 2):
+#   EDV 138.8 mL, ESV 65.5 mL, EF 52.8%, peak pressure 18.35 kPa (137.6 mmHg), end-diastolic
+#   pressure 1.07 kPa; filling 0.348 s, isovolumetric contraction 0.069 s, ejection 0.264 s,
+#   isovolumetric relaxation 0.119 s; the loop closes to 0.02% of EDV (lv.cycle_change);
+#   arterial pressure 72-133 mmHg.
+# The step (72 us, the sarcomere's relaxation limit mu/Es; 6 sub-steps at most in systole) is
+#   converged: ESV 65.4616 mL here, 65.4620 with --set mech.cfl=0.35 (a 44 us step, 103 s),
+#   65.4618 with --set mech.integrator=rk4 (242 s); peak pressure within 0.002%.
 scene: lv_beat
-time: {end: 1.6 s}
+time: {end: 1.61 s}             # two beats, and a step into a third: both beats complete
 output: {fields: [x, e_fibre, sigma_1D, J], every: 20 ms, series_every: 1 ms}
 geometry: {plugin: geometry/land_ellipsoid, scale: 3.5, resolution: 5 mm}
 fibres: {plugin: geometry/fibres_helix, endo_angle: 60 deg, epi_angle: -60 deg}
@@ -35,9 +38,10 @@ sarcomere:
   speed: 1 m/s
   origin: [0 mm, 0 mm, -59.5 mm]   # the endocardial apex
   Es: 1 MPa
-  sigma0: 400 kPa
+  sigma0: 450 kPa
 mech:
   plugin: mech/tlsph
+  integrator: verlet             # 4x cheaper than rk4 here, and the same beat (header)
   law: {plugin: guccione, C: 1 kPa, poisson_ratio: 0.499}
   viscosity_alpha: 1
 lv: {plugin: mech/cavity, wall: endo, lid: base}

@@ -222,7 +222,7 @@ START_TEST(tagged_points_are_followed) {
                               "7, 0, 0.01, 0.0005, 0.001\n"
                               "7, 0.5, 0.01, 0.0005, 0.0015\n"
                               "7, 1, 0.01, 0.0005, 0.0025\n";
-  char quad[1024] = "# z = 1 mm + 2 mm (t / s)^2\n";
+  char quad[1024] = "# z = 1 mm + 2 mm (t / s)^2: a header may follow comments\npoint,t,x,y,z\n";
   for (int k = 0; k <= 4; k++) {
     double t = 0.25 * k;
     char row[128];

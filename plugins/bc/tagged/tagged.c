@@ -231,7 +231,7 @@ static int read_file(csph_ctx *ctx, state *s) {
     return ctx->api->error(ctx, CSPH_ERR_IO, "cannot open the tracked points %s: %s", path,
                            strerror(errno));
   char line[512];
-  int lineno = 0, rc = CSPH_OK, rows = 0;
+  int lineno = 0, rc = CSPH_OK, rows = 0, header = 0;
   while (rc == CSPH_OK && fgets(line, sizeof line, f)) {
     lineno++;
     char *p = line;
@@ -247,7 +247,10 @@ static int read_file(csph_ctx *ctx, state *s) {
       p = end;
     }
     if (k < 5) {
-      if (rows == 0 && lineno == 1 && k == 0) continue; /* a header */
+      if (rows == 0 && !header && k == 0) { /* a header: the first line that is no comment */
+        header = 1;
+        continue;
+      }
       rc = ctx->api->error(ctx, CSPH_ERR_INPUT,
                            "%s:%d:%d: expected `point, t, x, y, z` (five finite numbers)", path,
                            lineno, (int)(p - line) + 1);

@@ -351,14 +351,16 @@ static double v3_pressure(const state *s, const ventricle3d *v, double t, double
                           double *dpdV, double *dpdQ) {
   const cfg *c = &s->c;
   *dpdV = *dpdQ = 0;
-  if (v->branch == 1) {
+  double up = chamber_pressure(c, v->up, t, s->y[V_LA + v->up]), down = s->y[v->down];
+  if (v->branch == 1) { /* bounded by the valve that would open (circulation/windkessel) */
     *dpdV = -1 / c->C_iso;
-    return v->pv_n + (v->V_n - V) / c->C_iso;
+    double p = v->pv_n + (v->V_n - V) / c->C_iso;
+    if (p < up && Q > 0) p = fmax(p, up - c->R_min * Q);
+    if (p > down && Q < 0) p = fmin(p, down - c->R_min * Q);
+    return p;
   }
   *dpdQ = -c->R_min;
-  double p_ref = v->branch == 0 ? chamber_pressure(c, v->up, t, s->y[V_LA + v->up])
-                                : s->y[v->down];
-  return p_ref - c->R_min * Q;
+  return (v->branch == 0 ? up : down) - c->R_min * Q;
 }
 
 static int init(csph_ctx *ctx, void *st) {

@@ -27,12 +27,12 @@
  * which is the thesis' law for changes slower than C / K_p (20 ms at the defaults, while the
  * wall holds the pressure) and a stiff spring (dp/dV = -1/C) for faster ones, stable at the
  * mechanics' step (at 3 mm spacing in a human LV, 2 / sqrt(M / C) = 22 us); C -> 0 is the
- * thesis.
- * The aortic valve opens when p_v reaches p_ar while the wall still contracts, and shuts when
- * the aortic flow reverses; the mitral valve opens when p_v falls to p_at while the wall
- * relaxes, and shuts when the filling flow reverses. These
- * switches happen between steps, so a step's stages all see one smooth branch; p_v is
- * continuous across each.
+ * thesis. Within a step the shut pressure is bounded by what the valve that would open
+ * allows. The aortic valve opens when p_v reaches p_ar while the wall still contracts (the
+ * volume the wall displaced while shut, beyond the leak, then goes on into the arteries), and
+ * shuts when the aortic flow reverses; the mitral valve opens when p_v falls to p_at while the
+ * wall relaxes, and shuts when the filling flow reverses. These switches happen between steps,
+ * so a step's stages all see one branch; p_v is continuous across each.
  *
  * Coupling: the cavity asks p(t, V, Q) at every stage (csph_pressure) with dp/dQ (the open
  * branch's resistance) and dp/dV (-1/C while shut), from which the mechanics bounds its step;
@@ -142,6 +142,7 @@ typedef struct state {
   double t_n, pc, qao_n, qdot_n, V_n; /* the state at the last step's end */
   int branch_n;                        /* its valve branch: 0 filling, 1 shut, 2 ejecting */
   double pv_n;                         /* its ventricular pressure */
+  double V_shut, leaked; /* shut: the volume when the valves shut, the leak since then */
   double p_ar_min, p_ar_max;
   int ejected; /* the aortic valve opened in this beat: shut valves are then relaxation */
 } state;
@@ -182,6 +183,13 @@ static valve valve_law(const cfg *c, int branch, double t, double q, double pc, 
     v.dpdq = 1 / c->K_at;
   } else if (branch == 1) {
     v.p_v = shut_pressure(c, pv_n, v.p_at, h, dV, &v.dpdV);
+    /* Within a step a shut cavity's pressure stays between what the valve that would open
+       allows: an expanding wall draws no more suction than through the open mitral valve, a
+       contracting one no more pressure than ejecting through the aortic valve. Without it,
+       the steps until the valve opens (sub-steps, or a wall mode in phase with the switches)
+       pump energy into the wall. */
+    if (v.p_v < v.p_at && q < 0) v.p_v = fmax(v.p_v, v.p_at + q / c->K_at);
+    if (v.p_v > pc && q > 0) v.p_v = fmin(v.p_v, valve_law(c, 2, t, q, pc, qdot, 0, 0, 0).p_v);
   } else {
     double g = 1 + c->K_p * c->Z_c, q_leak = c->K_p * (pc - v.p_at);
     v.q_ao = (q - q_leak) / g;
@@ -310,17 +318,20 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
                       V - s->V_n);
   /* The valves switch between steps: pressure opens them, a reversed flow shuts them. */
   int branch = s->branch_n;
+  if (branch == 1) s->leaked += c->K_p * (s->pv_n - v.p_at) * dt;
   if (branch == 1 && v.p_v >= pc && q_now > 0) {
-    /* The blood compressed above p_ar in the shut cavity goes on into the arteries. */
+    /* The volume the wall displaced while shut (beyond the leak) goes on into the arteries. */
     branch = 2;
-    pc += c->C_iso * (v.p_v - pc) / c->C_ar;
+    pc += (s->V_shut - s->leaked - V) / c->C_ar;
     v.p_v = v.p_ar = pc;
-  } else if (branch == 1 && v.p_v <= v.p_at && q_now < 0)
+  } else if (branch == 1 && v.p_v <= v.p_at && q_now < 0) {
     branch = 0;
-  else if (branch == 2 && v.q_ao <= 0)
+    v.p_v = v.p_at + q_now / c->K_at;
+  } else if ((branch == 2 && v.q_ao <= 0) || (branch == 0 && q_now > 0)) {
     branch = 1;
-  else if (branch == 0 && q_now > 0)
-    branch = 1;
+    s->V_shut = V;
+    s->leaked = 0;
+  }
   s->pc = pc;
   s->qdot_n = c->L_ar > 0 && branch == 2 ? qdot : 0;
   s->qao_n = q_ao;

@@ -16,7 +16,10 @@
  * p(t, V, Q) through its csph_pressure interface (a circulation model, a prescribed curve),
  * so that the load follows the stage's volume; a provider without that interface is read
  * as the field's value after its last step; no provider: no load. The load on the wall is
- * f_i = -p cof(F_i) N_i A0_i (Nanson).
+ * f_i = -p cof(F_i) N_i A0_i (Nanson). While the provider's pressure is stiff in V (shut
+ * valves), the cavity's volume mode gets a fraction `volume_damping` of its critical damping,
+ * -eta Q, eta = 2 zeta sqrt(|dp/dV| / M), M = sum_i |a_i|^2 / m_i: a closing valve stops the
+ * blood, and a stiff spring alone would throw the wall back.
  */
 #include <math.h>
 #include <stddef.h>
@@ -30,6 +33,7 @@
 
 typedef struct cfg {
   const char *wall, *lid;
+  double damping;
 } cfg;
 
 static const csph_param params[] = {
@@ -40,6 +44,11 @@ static const csph_param params[] = {
     CSPH_PARAM_STRING("lid", cfg, lid, NULL,
                       "Set whose common particles with the wall form the rim of the lid that "
                       "closes the cavity (e.g. base); absent: the wall is closed."),
+    CSPH_PARAM_REAL("volume_damping", cfg, damping, "0.5", NULL, 0, 10,
+                    "Damping ratio of the cavity's volume mode while its pressure is stiff in V "
+                    "(dp/dV < 0: shut valves): the wall's rebound off the shut cavity's blood "
+                    "is absorbed like a closing valve's, not reflected (0.5 absorbs 84% of it; "
+                    "0: none). It costs no step: its rate stays at the mode's frequency."),
     CSPH_PARAM_END,
 };
 
@@ -300,14 +309,23 @@ static int init(csph_ctx *ctx, void *st) {
   return CSPH_OK;
 }
 
+/* The damping of the volume mode for the provider's stiffness dp/dV < 0 (Pa s/m^3): a
+   fraction `damping` of critical, 2 sqrt(|dp/dV| / M) for the mode's mobility M. */
+static double volume_damping(const state *s, double dpdV) {
+  if (!(dpdV < 0) || !(s->mobility > 0)) return 0;
+  return s->c.damping * 2 * sqrt(-dpdV / s->mobility);
+}
+
 static int forces(csph_ctx *ctx, void *st, const csph_mech_stage *stage, double *f) {
   state *s = st;
   double V = NAN, Q = NAN, p = s->g_pressure ? *s->g_pressure : 0;
   if (s->provider.iface) { /* p of the stage's own volume and flow */
     const csph_pressure_fn *fn = s->provider.iface;
+    double dpdV = 0;
     CSPH_TRY(volume_flow(ctx, s, stage, &V, &Q));
     CSPH_TRY(
-        fn->pressure(s->provider.ctx, s->provider.state, s->name, stage->t, V, Q, &p, NULL, NULL));
+        fn->pressure(s->provider.ctx, s->provider.state, s->name, stage->t, V, Q, &p, &dpdV, NULL));
+    if (!stage->quasi_static) p -= volume_damping(s, dpdV) * Q;
   }
   if (!isfinite(p))
     return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
@@ -372,9 +390,9 @@ static int stable_step(csph_ctx *ctx, void *st, const csph_mech_stage *stage, co
   double p, dpdV = 0, dpdQ = 0;
   CSPH_TRY(fn->pressure(s->provider.ctx, s->provider.state, s->name, stage->t, V, Q, &p, &dpdV,
                         &dpdQ));
-  double rate = fmax(sqrt(fabs(dpdV) * M), fabs(dpdQ) * M);
-  if (rate > 0) *dt = 2 / rate;
   s->mobility = M;
+  double rate = fmax(sqrt(fabs(dpdV) * M), (fabs(dpdQ) + volume_damping(s, dpdV)) * M);
+  if (rate > 0) *dt = 2 / rate;
   return CSPH_OK;
 }
 

@@ -1,0 +1,30 @@
+# scenes/lv_beat.yaml with tagged-point boundary conditions at the base instead of a fixed
+# base: 24 points of the base's rims follow tracked positions, as from imaging
+# (scenes/data/lv_beat_base_track.csv, written by tools/make_base_track.py: the base descends
+# 5 mm along the long axis in each systole); the rest of the base is free. Everything else is
+# lv_beat's.
+scene: lv_beat_tagged
+time: {end: 1.61 s}
+output: {fields: [x, e_fibre, sigma_1D, J], every: 20 ms, series_every: 1 ms}
+geometry: {plugin: geometry/land_ellipsoid, scale: 3.5, resolution: 5 mm}
+fibres: {plugin: geometry/fibres_helix, endo_angle: 60 deg, epi_angle: -60 deg}
+sph: {kernel: wendland_c2, neighbours: 30}
+sarcomere:
+  plugin: sarcomere/bestel_clement_sorine
+  activation: prescribed
+  onset: 0.1 s
+  period: 0.8 s
+  apd: 0.3 s
+  speed: 1 m/s
+  origin: [0 mm, 0 mm, -59.5 mm]
+  Es: 1 MPa
+  sigma0: 450 kPa
+mech:
+  plugin: mech/tlsph
+  integrator: verlet
+  law: {plugin: guccione, C: 1 kPa, poisson_ratio: 0.499}
+  viscosity_alpha: 1
+lv: {plugin: mech/cavity, wall: endo, lid: base}
+wk: {plugin: circulation/windkessel, cavity: lv, period: 0.8 s, ventricular_onset: 0.1 s}
+base: {plugin: bc/tagged, file: data/lv_beat_base_track.csv, interpolation: cubic}
+pericardium: {plugin: bc/pericardium, set: epi, exclude: base}

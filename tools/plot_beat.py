@@ -1,0 +1,145 @@
+#!/usr/bin/python3
+"""Pictures of a beating-heart run, from its output folder (series.csv, run.h5):
+
+  pv_loop.png      pressure-volume loop of every cavity, one colour per beat
+  curves.png       cavity, arterial and atrial pressures (mmHg) and volumes (mL) over time
+  snapshots.png    a mid-plane slice of the particles at end-diastole and end-systole,
+                   coloured by the fibre strain and, where the run has it, the activation time
+
+usage: tools/plot_beat.py OUT_DIR
+Needs Debian's python3-matplotlib, python3-numpy and python3-h5py (make run installs them).
+"""
+import csv
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+MMHG = 133.322
+ML = 1e-6
+
+
+def read_series(path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    head, body = rows[0], np.array(rows[1:], dtype=float)
+    return {name: body[:, k] for k, name in enumerate(head)}
+
+
+def cavities(series):
+    return [c[: -len(".volume")] for c in series
+            if c.endswith(".volume") and c[: -len(".volume")] + ".pressure" in series]
+
+
+def pv_loop(series, out):
+    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    for cav in cavities(series):
+        V, p = series[cav + ".volume"] / ML, series[cav + ".pressure"] / MMHG
+        beat = series.get(cav + ".beat", np.zeros_like(V))
+        for b in np.unique(beat):
+            m = beat == b
+            ax.plot(V[m], p[m], label="%s, beat %d" % (cav, b))
+    ax.set_xlabel("volume (mL)")
+    ax.set_ylabel("pressure (mmHg)")
+    ax.set_title("pressure-volume loop")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+
+
+def curves(series, out):
+    t = series["time"]
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for name, col in series.items():
+        if name.endswith(".pressure") or name.endswith(".p_ar") or name.endswith(".p_at"):
+            a1.plot(t, col / MMHG, label=name)
+        if name.endswith(".volume") and name[: -len(".volume")] + ".pressure" in series:
+            a2.plot(t, col / ML, label=name)
+    a1.set_ylabel("pressure (mmHg)")
+    a2.set_ylabel("volume (mL)")
+    a2.set_xlabel("time (s)")
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+
+
+def snapshots(outdir, series, out):
+    import h5py
+
+    path = os.path.join(outdir, "run.h5")
+    if not os.path.exists(path):
+        return False
+    with h5py.File(path, "r") as f:
+        if "steps" not in f:
+            return False
+        steps = [(g.attrs["time"], g) for g in (f["steps"][k] for k in sorted(f["steps"]))]
+        if not steps or "x" not in steps[0][1]:
+            return False
+        cav = cavities(series)
+        times = np.array([s[0] for s in steps])
+        picks = []
+        if cav:  # end-diastole and end-systole of the last beat with both
+            V = series[cav[0] + ".volume"]
+            t = series["time"]
+            last = t > t[-1] - min(t[-1], 0.8)
+            k_es = np.argmin(np.where(last, V, np.inf))
+            before = t <= t[k_es]
+            k_ed = np.argmax(np.where(last & before, V, -np.inf))
+            picks = [("end-diastole", t[k_ed]), ("end-systole", t[k_es])]
+        else:
+            picks = [("last", times[-1])]
+        fields = [n for n in ("e_fibre", "activation_time") if n in steps[-1][1]]
+        if not fields:
+            return False
+        fig, axes = plt.subplots(len(fields), len(picks), figsize=(4.5 * len(picks),
+                                 4.2 * len(fields)), squeeze=False)
+        for c, (label, tp) in enumerate(picks):
+            g = steps[int(np.argmin(abs(times - tp)))][1]
+            x = g["x"][:]
+            slab = np.abs(x[:, 1]) < 0.5 * np.ptp(x[:, 1]) / 8
+            for r, name in enumerate(fields):
+                val = g[name][:]
+                ax = axes[r][c]
+                sc = ax.scatter(x[slab, 0] * 1e3, x[slab, 2] * 1e3, c=val[slab], s=12,
+                                cmap="viridis")
+                fig.colorbar(sc, ax=ax, label=name + (" (s)" if name == "activation_time" else ""))
+                ax.set_title("%s at t = %.3f s" % (label, g.attrs["time"]), fontsize=9)
+                ax.set_xlabel("x (mm)")
+                ax.set_ylabel("z (mm)")
+                ax.set_aspect("equal")
+        fig.tight_layout()
+        fig.savefig(out, dpi=110)
+        plt.close(fig)
+    return True
+
+
+def main():
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    outdir = sys.argv[1]
+    path = os.path.join(outdir, "series.csv")
+    if not os.path.exists(path):
+        sys.exit("plot_beat: %s has no series.csv (set output.series_every in the scene)" % outdir)
+    series = read_series(path)
+    made = []
+    if cavities(series):
+        pv_loop(series, os.path.join(outdir, "pv_loop.png"))
+        made.append("pv_loop.png")
+    curves(series, os.path.join(outdir, "curves.png"))
+    made.append("curves.png")
+    if snapshots(outdir, series, os.path.join(outdir, "snapshots.png")):
+        made.append("snapshots.png")
+    print("plot_beat: wrote %s in %s" % (", ".join(made), outdir))
+
+
+if __name__ == "__main__":
+    main()
