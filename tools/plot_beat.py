@@ -5,6 +5,7 @@
   curves.png       cavity, arterial and atrial pressures (mmHg) and volumes (mL) over time
   snapshots.png    a mid-plane slice of the particles at end-diastole and end-systole,
                    coloured by the fibre strain and, where the run has it, the activation time
+  shape.json       wall thickening and long-axis shortening from end-diastole to end-systole
 
 usage: tools/plot_beat.py OUT_DIR
 Needs Debian's python3-matplotlib, python3-numpy and python3-h5py (make run installs them).
@@ -122,6 +123,63 @@ def snapshots(outdir, series, out):
     return True
 
 
+def shape(outdir, series):
+    """Wall thickening and long-axis shortening from end-diastole to end-systole of the last
+    beat (the thesis' Table 7.2), when the run has x and the sets endo, epi and base: the wall's
+    thickness is the mean distance from the long axis (z) of the epicardial particles minus that
+    of the endocardial ones, in slabs 10% of the long axis thick at 80% (basal), 50% (mid) and
+    25% (apical) of the reference height above the apex; the long axis runs from the base's
+    mean z to the lowest epicardial particle."""
+    import h5py
+
+    path = os.path.join(outdir, "run.h5")
+    cav = cavities(series)
+    if not cav or not os.path.exists(path):
+        return None
+    with h5py.File(path, "r") as f:
+        need = ["static/set_endo", "static/set_epi", "static/set_base"]
+        if "steps" not in f or any(n not in f for n in need):
+            return None
+        endo, epi, base = (f[n][:].astype(bool) for n in need)
+        steps = [f["steps"][k] for k in sorted(f["steps"])]
+        if "x" not in steps[0]:
+            return None
+        times = np.array([g.attrs["time"] for g in steps])
+        t, V = series["time"], series[cav[0] + ".volume"]
+        last = t > t[-1] - min(t[-1], 0.8)
+        k_es = np.argmin(np.where(last, V, np.inf))
+        k_ed = np.argmax(np.where(last & (t <= t[k_es]), V, -np.inf))
+        X = steps[0]["x"][:] if times[0] == 0 else None
+        if X is None:
+            return None
+        z_apex, z_base = X[epi, 2].min(), X[base, 2].mean()
+        levels = {"basal": 0.8, "mid": 0.5, "apical": 0.25}  # height above the apex
+        slabs = {k: np.abs(X[:, 2] - (z_apex + h * (z_base - z_apex))) < 0.05 * (z_base - z_apex)
+                 for k, h in levels.items()}
+
+        def measure(tp):
+            g = steps[int(np.argmin(abs(times - tp)))]
+            x = g["x"][:]
+            r = np.hypot(x[:, 0], x[:, 1])
+            thick = {k: r[m & epi].mean() - r[m & endo].mean() for k, m in slabs.items()}
+            length = x[base, 2].mean() - x[epi, 2].min()
+            return thick, length, g.attrs["time"]
+
+        th_ed, len_ed, t_ed = measure(t[k_ed])
+        th_es, len_es, t_es = measure(t[k_es])
+    out = {"t_ed": t_ed, "t_es": t_es, "long_axis_ed_mm": len_ed * 1e3,
+           "long_axis_es_mm": len_es * 1e3, "long_axis_shortening": 1 - len_es / len_ed}
+    for k in levels:
+        out["wall_%s_ed_mm" % k] = th_ed[k] * 1e3
+        out["wall_%s_es_mm" % k] = th_es[k] * 1e3
+        out["wall_%s_thickening" % k] = th_es[k] / th_ed[k] - 1
+    import json
+
+    with open(os.path.join(outdir, "shape.json"), "w") as f:
+        json.dump(out, f, indent=1)
+    return out
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit(__doc__)
@@ -138,6 +196,15 @@ def main():
     made.append("curves.png")
     if snapshots(outdir, series, os.path.join(outdir, "snapshots.png")):
         made.append("snapshots.png")
+    sh = shape(outdir, series)
+    if sh:
+        made.append("shape.json")
+        walls = ", ".join("%s %.1f -> %.1f mm" % (k, sh["wall_%s_ed_mm" % k], sh["wall_%s_es_mm" % k])
+                          for k in ("basal", "mid", "apical"))
+        print("plot_beat: end-diastole %.3f s, end-systole %.3f s; wall %s; long axis %.1f -> "
+              "%.1f mm (shortening %.1f%%)" % (sh["t_ed"], sh["t_es"], walls, sh["long_axis_ed_mm"],
+                                                sh["long_axis_es_mm"],
+                                                100 * sh["long_axis_shortening"]))
     print("plot_beat: wrote %s in %s" % (", ".join(made), outdir))
 
 

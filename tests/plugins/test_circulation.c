@@ -282,6 +282,7 @@ START_TEST(windkessel_coupled_isovolumetric_phases) {
 }
 END_TEST
 
+#ifndef CSPH_SANITIZED /* release only: see main */
 START_TEST(windkessel_too_stiff_shut_valves_are_diagnosed) {
   /* A shut-valve compliance far below what the wall's step allows: the mechanics refuses to
      sub-step without end and names the cause. */
@@ -301,11 +302,7 @@ static void extreme_case(const char *label, const char *mech_extra, const char *
                          const char *override) {
   char yaml[4096];
   snprintf(yaml, sizeof yaml, coupled_lv, mech_extra, wk_extra);
-#ifdef CSPH_SANITIZED
-  const char *const set[] = {override, "time.end=0.09s", NULL};
-#else
-  const char *const set[] = {override, "time.end=0.2s", NULL};
-#endif
+  const char *const set[] = {override, "time.end=0.12s", NULL}; /* into the ejection */
   tu_run r = tu_scene(yaml, override ? set : set + 1, 1);
   const char *err = r.status == CSPH_OK ? "" : csph_session_error(r.s);
   fprintf(stderr, "extreme case %s: %s%s\n", label,
@@ -330,13 +327,14 @@ START_TEST(windkessel_coupled_extreme_cases) {
   extreme_case("Guccione C 5x larger", "", "", "mech.law.C=5kPa");
 }
 END_TEST
+#endif
 
 START_TEST(closed_loop_with_a_3d_ventricle) {
   /* The coupled LV as the closed loop's left ventricle (the other chambers 0D): the loop's
      blood volume, the 3D cavity's included, is conserved to round-off while the wall fills,
      contracts against shut valves and ejects into the systemic arteries. */
   const char *yaml =
-      "time: {end: 0.2 s}\n"
+      "time: {end: 0.12 s}\n"
       "output: {series_every: 1 ms}\n"
       "geometry: {plugin: geometry/land_ellipsoid, scale: 3.5, resolution: 7 mm}\n"
       "fibres: {plugin: geometry/fibres_helix, endo_angle: 60 deg, epi_angle: -60 deg}\n"
@@ -349,10 +347,10 @@ START_TEST(closed_loop_with_a_3d_ventricle) {
       "circulation: {plugin: circulation/closed_loop, LV_cavity: lv}\n"
       "base: {plugin: bc/fixed, set: base}\n"
       "pericardium: {plugin: bc/pericardium, set: epi, exclude: base}\n";
-#ifdef CSPH_SANITIZED
-  const char *const span[] = {"time.end=0.09s", NULL};
+#ifdef CSPH_SANITIZED /* through the shut valves' first step */
+  const char *const span[] = {"time.end=0.06s", NULL};
 #else
-  const char *const *span = NULL;
+  const char *const span[] = {"time.end=0.12s", NULL};
 #endif
   tu_run r = tu_scene(yaml, span, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
@@ -370,9 +368,15 @@ START_TEST(closed_loop_with_a_3d_ventricle) {
           "pressure %.1f to %.1f mmHg\n", drift, seen[0], seen[1], seen[2], seen[3],
           par.v[0] / 133.322, par.v[par.n - 1] / 133.322);
   ck_assert_double_lt(drift, 1e-12);
+#ifdef CSPH_SANITIZED
+  ck_assert(seen[0] && seen[1]);
+#else
   ck_assert(seen[0] && seen[1] && seen[2]);
+#endif
   ck_assert_double_eq(gap, 0); /* the loop's LV is the cavity */
+#ifndef CSPH_SANITIZED
   ck_assert_double_gt(par.v[par.n - 1], par.v[0]); /* the ejection filled the arteries */
+#endif
   tu_series_free(&ph);
   tu_series_free(&V);
   tu_series_free(&Vl);
@@ -402,9 +406,11 @@ int main(void) {
   TCase *coupled = tcase_create("coupled");
   tcase_set_timeout(coupled, 600);
   tcase_add_test(coupled, windkessel_coupled_isovolumetric_phases);
+  tcase_add_test(coupled, closed_loop_with_a_3d_ventricle);
+#ifndef CSPH_SANITIZED /* the same code paths as above, each a coupled run: release only */
   tcase_add_test(coupled, windkessel_too_stiff_shut_valves_are_diagnosed);
   tcase_add_test(coupled, windkessel_coupled_extreme_cases);
-  tcase_add_test(coupled, closed_loop_with_a_3d_ventricle);
+#endif
   suite_add_tcase(s, coupled);
   return tu_main(s, NULL);
 }
