@@ -14,7 +14,7 @@
 #     at Es/mu = 1.4e5 1/s and limits the step to 7 us.
 #   * sigma0 = 450 kPa: the piecewise Starling factor is 0.22-0.3 at these strains.
 #   * poisson_ratio 0.499: J stays in [0.855, 1.062], not incompressible.
-# What it gives (1666 particles, 2 threads, 57 s; the metrics are those of the second beat,
+# What it gives (1666 particles, 2 threads, 53-57 s; the metrics are those of the second beat,
 # 0.8-1.6 s; command: build/bin/cardiosph run scenes/lv_beat.yaml --threads 2):
 #   EDV 138.8 mL, ESV 65.5 mL, EF 52.8%, peak pressure 18.35 kPa (137.6 mmHg), end-diastolic
 #   pressure 1.07 kPa; filling 0.348 s, isovolumetric contraction 0.069 s, ejection 0.264 s,

@@ -443,10 +443,10 @@ static void v3_commit(state *s, ventricle3d *v, double t) {
   int b = v->branch;
   if (b == 1 && p >= down && Q < 0) { /* the outlet opens: the compressed volume goes on */
     s->y[v->down] += (v->V_shut - V) / C_down;
-    b = 2, p = s->y[v->down];
+    b = 2, p = s->y[v->down] - c->R_min * Q; /* as the next step begins */
   } else if (b == 1 && p <= up && Q > 0) { /* the inlet opens */
     s->y[V_LA + v->up] += v->V_shut - V;
-    b = 0, p = up;
+    b = 0, p = up - c->R_min * Q;
   } else if ((b == 2 && Q >= 0) || (b == 0 && Q < 0)) { /* the flow reversed: both shut */
     b = 1, v->V_shut = V;
   }

@@ -323,7 +323,7 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
     /* The volume the wall displaced while shut (beyond the leak) goes on into the arteries. */
     branch = 2;
     pc += (s->V_shut - s->leaked - V) / c->C_ar;
-    v.p_v = v.p_ar = pc;
+    v = valve_law(c, 2, t + dt, q_now, pc, 0, 0, 0, 0); /* as the next step begins */
   } else if (branch == 1 && v.p_v <= v.p_at && q_now < 0) {
     branch = 0;
     v.p_v = v.p_at + q_now / c->K_at;
