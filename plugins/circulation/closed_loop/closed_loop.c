@@ -42,6 +42,7 @@
 #include <cardiosph/plugin_util.h>
 
 #include "../../common/beat.h"
+#include "../../common/valves.h"
 
 enum { LA, LV, RA, RV, N_CHAMBERS };
 /* state vector: the four chamber volumes, then the four compartment pressures, then the four
@@ -203,8 +204,7 @@ static const csph_field_spec requires[] = {
 /* the provided fields in that order: 4 volumes, 4 chamber pressures, 4 compartments, total */
 enum { N_FIELDS = 13 };
 
-/* A ventricle that is a 3D cavity: its valves switch between steps (0 inlet open, 1 both shut,
-   2 outlet open). */
+/* A ventricle that is a 3D cavity: its valves switch between steps (common/valves.h). */
 typedef struct ventricle3d {
   const char *name; /* the cavity instance; NULL: the ventricle is 0D */
   int x, up, in, out, down; /* chamber, upstream chamber, inlet and outlet valves, the
@@ -212,7 +212,7 @@ typedef struct ventricle3d {
   const double *V, *Q;
   double *p, *phase, *beat;
   double V_n, pv_n, V_shut; /* at the last step's end; V_shut: where both valves shut */
-  int branch, ejected;
+  int branch, ejected; /* VALVES_*; the outlet opened in this beat */
   double q_in, q_out; /* the step's mean flows through its valves */
 } ventricle3d;
 
@@ -291,7 +291,7 @@ static double total_volume(const state *s, const double *y) {
   double v = y[V_LA] + y[V_LV] + y[V_RA] + y[V_RV] + c->sys.C_AR * y[P_AR_SYS] +
              c->sys.C_VEN * y[P_VEN_SYS] + c->pul.C_AR * y[P_AR_PUL] + c->pul.C_VEN * y[P_VEN_PUL];
   for (int k = 0; k < N_3D; k++)
-    if (s->v3[k].name && s->v3[k].branch == 1) v += s->v3[k].V_shut - y[V_LA + s->v3[k].x];
+    if (s->v3[k].name && s->v3[k].branch == VALVES_SHUT) v += s->v3[k].V_shut - y[V_LA + s->v3[k].x];
   return v;
 }
 
@@ -352,15 +352,13 @@ static double v3_pressure(const state *s, const ventricle3d *v, double t, double
   const cfg *c = &s->c;
   *dpdV = *dpdQ = 0;
   double up = chamber_pressure(c, v->up, t, s->y[V_LA + v->up]), down = s->y[v->down];
-  if (v->branch == 1) { /* bounded by the valve that would open (circulation/windkessel) */
+  if (v->branch == VALVES_SHUT) {
     *dpdV = -1 / c->C_iso;
-    double p = v->pv_n + (v->V_n - V) / c->C_iso;
-    if (p < up && Q > 0) p = fmax(p, up - c->R_min * Q);
-    if (p > down && Q < 0) p = fmin(p, down - c->R_min * Q);
-    return p;
+    return valves_shut_bounded(v->pv_n + (v->V_n - V) / c->C_iso, up, down, Q, up - c->R_min * Q,
+                               down - c->R_min * Q);
   }
   *dpdQ = -c->R_min;
-  return (v->branch == 0 ? up : down) - c->R_min * Q;
+  return (v->branch == VALVES_FILLING ? up : down) - c->R_min * Q;
 }
 
 static int init(csph_ctx *ctx, void *st) {
@@ -391,7 +389,7 @@ static int init(csph_ctx *ctx, void *st) {
                              key, v->name, v->name, v->name, v->name);
     /* it starts filling, at its inlet's pressure */
     v->V_n = s->y[V_LA + v->x] = *v->V;
-    v->branch = 0;
+    v->branch = VALVES_FILLING;
     v->pv_n = chamber_pressure(&s->c, v->up, t0, s->y[V_LA + v->up]);
     if (!(v->pv_n < s->y[v->down]))
       return ctx->api->error(ctx, CSPH_ERR_INPUT,
@@ -427,7 +425,7 @@ static void record(state *s, double t, double dt, const double *p) {
     int in_open = in_up[x] > p[x], out_open = p[x] > out_down[x];
     for (int k = 0; k < N_3D; k++)
       if (s->v3[k].name && s->v3[k].x == x)
-        in_open = s->v3[k].branch == 0, out_open = s->v3[k].branch == 2;
+        in_open = s->v3[k].branch == VALVES_FILLING, out_open = s->v3[k].branch == VALVES_EJECTING;
     beat_record(&s->beat[x], beat, dt, s->y[V_LA + x], p[x], in_open, out_open);
   }
 }
@@ -440,26 +438,26 @@ static void v3_commit(state *s, ventricle3d *v, double t) {
   double p = v3_pressure(s, v, t, V, Q, &dpdV, &dpdQ);
   double up = chamber_pressure(c, v->up, t, s->y[V_LA + v->up]), down = s->y[v->down];
   double C_down = v->down == P_AR_SYS ? c->sys.C_AR : c->pul.C_AR;
-  int b = v->branch;
-  if (b == 1 && p >= down && Q < 0) { /* the outlet opens: the compressed volume goes on */
+  int b = valves_next(v->branch, p, up, down, Q, -Q);
+  if (b != v->branch && b == VALVES_EJECTING) { /* the volume displaced while shut goes on */
     s->y[v->down] += (v->V_shut - V) / C_down;
-    b = 2, p = s->y[v->down] - c->R_min * Q; /* as the next step begins */
-  } else if (b == 1 && p <= up && Q > 0) { /* the inlet opens */
+    p = s->y[v->down] - c->R_min * Q; /* as the next step begins */
+  } else if (b != v->branch && b == VALVES_FILLING) {
     s->y[V_LA + v->up] += v->V_shut - V;
-    b = 0, p = up - c->R_min * Q;
-  } else if ((b == 2 && Q >= 0) || (b == 0 && Q < 0)) { /* the flow reversed: both shut */
-    b = 1, v->V_shut = V;
+    p = up - c->R_min * Q;
+  } else if (b != v->branch) { /* the flow reversed: both shut */
+    v->V_shut = V;
   }
   long beat = (long)floor(t / c->period + 1e-9);
   if (beat != (long)*v->beat) v->ejected = 0;
-  if (b == 2) v->ejected = 1;
+  if (b == VALVES_EJECTING) v->ejected = 1;
   v->branch = b;
   v->pv_n = p;
   v->V_n = V;
   s->y[V_LA + v->x] = V;
   *v->p = p;
   *v->beat = (double)beat;
-  *v->phase = b == 0 ? 0 : b == 2 ? 2 : v->ejected ? 3 : 1;
+  *v->phase = valves_phase(b, v->ejected);
 }
 
 static int step(csph_ctx *ctx, void *st, double t, double dt) {
@@ -468,8 +466,8 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
     ventricle3d *v = &s->v3[k];
     if (!v->name) continue;
     double mean = dt > 0 ? (*v->V - v->V_n) / dt : 0;
-    v->q_in = v->branch == 0 ? mean : 0;
-    v->q_out = v->branch == 2 ? -mean : 0;
+    v->q_in = v->branch == VALVES_FILLING ? mean : 0;
+    v->q_out = v->branch == VALVES_EJECTING ? -mean : 0;
   }
   int n = (int)ceil(dt / s->c.max_substep - 1e-9);
   if (n < 1) n = 1;

@@ -52,6 +52,8 @@
 #include <cardiosph/plugin.h>
 #include <cardiosph/plugin_util.h>
 
+#include "../../common/valves.h"
+
 typedef struct cfg {
   const char *cavity;
   double period, onset, av_delay, atrial_duration, p_at_low, p_at_high;
@@ -140,7 +142,7 @@ typedef struct state {
   const double *V, *Q;
   double *p_v, *p_ar, *p_at, *q_ao, *phase, *beat;
   double t_n, pc, qao_n, qdot_n, V_n; /* the state at the last step's end */
-  int branch_n;                        /* its valve branch: 0 filling, 1 shut, 2 ejecting */
+  int branch_n;                        /* its valve branch (VALVES_*) */
   double pv_n;                         /* its ventricular pressure */
   double V_shut, leaked; /* shut: the volume when the valves shut, the leak since then */
   double p_ar_min, p_ar_max;
@@ -155,8 +157,7 @@ static double atrial_pressure(const cfg *c, double t) {
 }
 
 /* The valve law's result: the ventricle's pressure, its derivatives in the outflow q and in V,
-   the aortic flow, the arterial and atrial pressures, and the branch (0 filling, 1 shut, 2
-   ejecting). */
+   the aortic flow, the arterial and atrial pressures, and the branch (VALVES_*). */
 typedef struct valve {
   double p_v, dpdq, dpdV, q_ao, p_ar, p_at;
   int branch;
@@ -178,18 +179,13 @@ static valve valve_law(const cfg *c, int branch, double t, double q, double pc, 
                        double pv_n, double h, double dV) {
   valve v = {.branch = branch, .p_ar = pc};
   v.p_at = atrial_pressure(c, t);
-  if (branch == 0) {
+  if (branch == VALVES_FILLING) {
     v.p_v = v.p_at + q / c->K_at;
     v.dpdq = 1 / c->K_at;
-  } else if (branch == 1) {
+  } else if (branch == VALVES_SHUT) {
     v.p_v = shut_pressure(c, pv_n, v.p_at, h, dV, &v.dpdV);
-    /* Within a step a shut cavity's pressure stays between what the valve that would open
-       allows: an expanding wall draws no more suction than through the open mitral valve, a
-       contracting one no more pressure than ejecting through the aortic valve. Without it,
-       the steps until the valve opens (sub-steps, or a wall mode in phase with the switches)
-       pump energy into the wall. */
-    if (v.p_v < v.p_at && q < 0) v.p_v = fmax(v.p_v, v.p_at + q / c->K_at);
-    if (v.p_v > pc && q > 0) v.p_v = fmin(v.p_v, valve_law(c, 2, t, q, pc, qdot, 0, 0, 0).p_v);
+    v.p_v = valves_shut_bounded(v.p_v, v.p_at, pc, -q, v.p_at + q / c->K_at,
+                                valve_law(c, VALVES_EJECTING, t, q, pc, qdot, 0, 0, 0).p_v);
   } else {
     double g = 1 + c->K_p * c->Z_c, q_leak = c->K_p * (pc - v.p_at);
     v.q_ao = (q - q_leak) / g;
@@ -232,12 +228,12 @@ static void publish(state *s, double t, double p_ar) {
   /* the cycle begins with the atrial contraction */
   double beat = floor((t - (s->c.onset - s->c.av_delay)) / s->c.period + 1e-9);
   if (beat != *s->beat) s->ejected = 0;
-  if (s->branch_n == 2) s->ejected = 1;
+  if (s->branch_n == VALVES_EJECTING) s->ejected = 1;
   *s->p_v = s->pv_n;
   *s->p_ar = p_ar;
   *s->p_at = atrial_pressure(&s->c, t);
   *s->beat = beat;
-  *s->phase = s->branch_n == 0 ? 0 : s->branch_n == 2 ? 2 : s->ejected ? 3 : 1;
+  *s->phase = valves_phase(s->branch_n, s->ejected);
 }
 
 static int init(csph_ctx *ctx, void *st) {
@@ -256,7 +252,7 @@ static int init(csph_ctx *ctx, void *st) {
   s->pc = s->c.p_ar0;
   s->V_n = *s->V;
   s->t_n = 0;
-  s->branch_n = 0;
+  s->branch_n = VALVES_FILLING;
   s->pv_n = atrial_pressure(&s->c, 0);
   if (!(s->pv_n < s->pc))
     return ctx->api->error(ctx, CSPH_ERR_INPUT,
@@ -276,8 +272,8 @@ static valve evaluate(const state *s, double t, double q, double V) {
   const cfg *c = &s->c;
   double h = t - s->t_n, dV = V - s->V_n, qdot = s->qdot_n;
   double q_ao = 0;
-  if (s->branch_n == 2) {
-    q_ao = valve_law(c, 2, t, q, s->pc, qdot, 0, 0, 0).q_ao;
+  if (s->branch_n == VALVES_EJECTING) {
+    q_ao = valve_law(c, VALVES_EJECTING, t, q, s->pc, qdot, 0, 0, 0).q_ao;
     if (c->L_ar > 0 && h > 1e-12) qdot = (q_ao - s->qao_n) / h;
   }
   double pc = h > 0 ? pc_after(c, s->pc, q_ao, h) : s->pc;
@@ -309,38 +305,35 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
   /* The arteries take the step's mean aortic flow, so that the volume that left the cavity is
      the volume that entered them. */
   double q_ao = 0, qdot = 0;
-  if (s->branch_n == 2) {
-    q_ao = valve_law(c, 2, t + dt, q_mean, s->pc, s->qdot_n, 0, 0, 0).q_ao;
+  if (s->branch_n == VALVES_EJECTING) {
+    q_ao = valve_law(c, VALVES_EJECTING, t + dt, q_mean, s->pc, s->qdot_n, 0, 0, 0).q_ao;
     qdot = dt > 0 ? (q_ao - s->qao_n) / dt : 0;
   }
   double pc = pc_after(c, s->pc, q_ao, dt);
   valve v = valve_law(c, s->branch_n, t + dt, q_now, pc, c->L_ar > 0 ? qdot : 0, s->pv_n, dt,
                       V - s->V_n);
-  /* The valves switch between steps: pressure opens them, a reversed flow shuts them. */
-  int branch = s->branch_n;
-  if (branch == 1) s->leaked += c->K_p * (s->pv_n - v.p_at) * dt;
-  if (branch == 1 && v.p_v >= pc && q_now > 0) {
+  /* The valves switch between steps. */
+  if (s->branch_n == VALVES_SHUT) s->leaked += c->K_p * (s->pv_n - v.p_at) * dt;
+  int branch = valves_next(s->branch_n, v.p_v, v.p_at, pc, -q_now, v.q_ao);
+  if (branch != s->branch_n && branch == VALVES_EJECTING) {
     /* The volume the wall displaced while shut (beyond the leak) goes on into the arteries. */
-    branch = 2;
     pc += (s->V_shut - s->leaked - V) / c->C_ar;
-    v = valve_law(c, 2, t + dt, q_now, pc, 0, 0, 0, 0); /* as the next step begins */
-  } else if (branch == 1 && v.p_v <= v.p_at && q_now < 0) {
-    branch = 0;
+    v = valve_law(c, branch, t + dt, q_now, pc, 0, 0, 0, 0); /* as the next step begins */
+  } else if (branch != s->branch_n && branch == VALVES_FILLING) {
     v.p_v = v.p_at + q_now / c->K_at;
-  } else if ((branch == 2 && v.q_ao <= 0) || (branch == 0 && q_now > 0)) {
-    branch = 1;
+  } else if (branch != s->branch_n) { /* both shut */
     s->V_shut = V;
     s->leaked = 0;
   }
   s->pc = pc;
-  s->qdot_n = c->L_ar > 0 && branch == 2 ? qdot : 0;
+  s->qdot_n = c->L_ar > 0 && branch == VALVES_EJECTING ? qdot : 0;
   s->qao_n = q_ao;
   s->V_n = V;
   s->t_n = t + dt;
   s->pv_n = v.p_v;
   s->branch_n = branch;
   *s->q_ao = q_ao;
-  publish(s, t + dt, s->branch_n == 2 ? v.p_ar : pc);
+  publish(s, t + dt, s->branch_n == VALVES_EJECTING ? v.p_ar : pc);
   if (!isfinite(*s->p_v) || !isfinite(s->pc))
     return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
                            "the Windkessel's pressure is not finite at t = %g s (outflow %g "
