@@ -85,7 +85,8 @@ typedef struct state {
   const double *g_pressure, *g_phase, *g_beat;
   csph_instance_view provider;
   double volume0, volume_last, v_min, v_max, p_last;
-  double mobility; /* sum_i |a_i|^2 / m_i of the wall, for the stable step (m^4/kg) */
+  double mobility; /* sum_i |a_i|^2 / m_i of the wall (m^4/kg), from the last stable_step, which
+                      the mechanics asks before every step: the step limit and volume_damping */
   beat_tracker beat; /* with a circulation's phase and beat */
 } state;
 
