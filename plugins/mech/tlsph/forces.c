@@ -419,6 +419,7 @@ double tl_stable_step(tl_state *s) {
     double cw = sqrt((k * (kappa + 4 * mu / 3) + sg) / c->density);
     double dt = s->nbr.spacing[i] / cw;
     if (dt < worst) worst = dt;
+    if (s->fd.dt_local) s->fd.dt_local[i] = c->cfl * dt;
   }
   s->ctx->api->reduce(s->ctx, CSPH_MIN, &worst, 1);
   /* Tissue viscosity: the explicit diffusion limit of dv/dt ~ (eta / rho) lap v. */

@@ -99,6 +99,9 @@ static const csph_field_spec provides[] = {
      CSPH_FF_OPTIONAL},
     {"e_fibre_rate", CSPH_SCALAR, CSPH_PER_PARTICLE, "1/s",
      "Its rate f0 . (dE/dt) f0, of the same state (x, v).", CSPH_FF_OPTIONAL},
+    {"stable_step", CSPH_SCALAR, CSPH_PER_PARTICLE, "s",
+     "Each particle's own limit of the tissue's step (spacing over its wave speed, times cfl), "
+     "at the latest step: where the step is limited.", CSPH_FF_OPTIONAL},
     {"kinetic_energy", CSPH_SCALAR, CSPH_GLOBAL, "J", "Kinetic energy, at the end of each step."},
     {NULL},
 };
@@ -153,6 +156,7 @@ static int fetch_fields(csph_ctx *ctx, tl_state *s) {
   f->J = csph_field_data(ctx, "J", 1, &rc);
   f->efib = csph_field_data(ctx, "e_fibre", 1, &rc);
   f->efib_rate = csph_field_data(ctx, "e_fibre_rate", 1, &rc);
+  f->dt_local = csph_field_data(ctx, "stable_step", 1, &rc);
   f->fibre = csph_field_data(ctx, "fibre", 0, &rc);
   f->sheet = csph_field_data(ctx, "sheet", 0, &rc);
   f->normal = csph_field_data(ctx, "sheet_normal", 0, &rc);

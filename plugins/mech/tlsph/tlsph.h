@@ -44,6 +44,7 @@ typedef struct tl_fields {
   const double *X, *V;                  /* reference positions and volumes */
   double *x, *v, *F;                    /* current position, velocity, deformation gradient */
   double *J, *u, *efib, *efib_rate;     /* on demand: NULL when nobody asked */
+  double *dt_local;                     /* on demand: each particle's cfl * spacing / c */
   const double *fibre, *sheet, *normal; /* fibre frame, may be NULL */
   const double *sigma1d, *scale;        /* active stress and material scale, may be NULL */
   csph_instance_view active;            /* sigma_1D's provider; .iface set when it has a state
