@@ -1,20 +1,25 @@
 # scenes/lv_beat.yaml at 2 mm: 20,591 particles, like the thesis' canine LV (about 20,000), for
-# one beat from rest. Everything else is lv_beat's; docs/RESULTS.md has what it gives and
+# one beat from rest. The EP's d_f and ar are tuned to this spacing (tools/tune_cv.py, as
+# lv_beat's are to 5 mm); everything else is lv_beat's. docs/RESULTS.md has what it gives and
 # docs/BENCHMARKS.md where its time goes.
 scene: lv_beat_fine
 time: {end: 0.81 s}             # one beat, and a step into the next: it completes
-output: {fields: [x, e_fibre, sigma_1D, J], every: 40 ms, series_every: 1 ms}
+output: {fields: [x, e_fibre, sigma_1D, J, activation_time], every: 40 ms, series_every: 1 ms}
 geometry: {plugin: geometry/land_ellipsoid, scale: 3.5, resolution: 2 mm}
 fibres: {plugin: geometry/fibres_helix, endo_angle: 60 deg, epi_angle: -60 deg}
 sph: {kernel: wendland_c2, neighbours: 30}
+ep:
+  plugin: ep/mitchell_schaeffer
+  d_f: 3.03e-4 m^2/s             # tuned to 2 mm: tools/tune_cv.py --spacing 2mm --neighbours 30
+  ar: 0.374
+  cycle_length: 0.8 s
+  tau_close: 175 ms
+  regions: [{shape: set, set: endo, scale: 10}]
+  stimuli:
+    - {shape: apex, radius: 10 mm, amplitude: 5 1/ms, duration: 2 ms, start: 0.1 s}
 sarcomere:
   plugin: sarcomere/bestel_clement_sorine
-  activation: prescribed
-  onset: 0.1 s
-  period: 0.8 s
-  apd: 0.3 s
-  speed: 1 m/s
-  origin: [0 mm, 0 mm, -59.5 mm]   # the endocardial apex
+  activation: ep
   Es: 1 MPa
   sigma0: 450 kPa
 mech:

@@ -1,21 +1,19 @@
-# The beating left ventricle, coarse: sarcomere -> TL-SPH with Guccione <-> the thesis' valve law
+# scenes/lv_beat.yaml without the EP: the same beating left ventricle, with the activation
+# prescribed instead (sarcomere `activation: prescribed`: onset 0.1 s at the endocardial apex,
+# spreading at 1 m/s, APD 0.3 s). Sarcomere -> TL-SPH with Guccione <-> the thesis' valve law
 # and Windkessel, on a human-sized truncated ellipsoid (the Land et al. 2015 shape scaled by 3.5:
 # endocardium 24.5 x 59.5 mm, epicardium 35 x 70 mm, base at z = 17.5 mm; 107 mL at rest) with
 # helical fibres (+60 deg endocardium to -60 deg epicardium), the base fixed and the epicardium
-# inside a fitted ellipsoid pericardium. Two beats at 0.8 s.
+# inside a fitted ellipsoid pericardium. Two beats at 0.8 s. Use it where the activation
+# sequence is an input (a sweep over its speed or APD, or an activation map from data).
 #
-# Work in progress (issue 9): what this scene does not do yet, and why.
-#   * The activation is prescribed (sarcomere `activation: prescribed`: onset 0.1 s, spreading
-#     from the apex at 1 m/s, APD 0.3 s), not computed by the EP: at this spacing (5 mm, three
-#     particles across the wall) Mitchell-Schaeffer does not conduct (the front is 0.3 mm wide;
-#     from the endocardium only 66% of the wall activates within 300 ms). Accurate EP on coarse
-#     and irregular clouds is issue 10.
+# Calibration (as lv_beat's):
 #   * Es = 1 MPa (the thesis' range is 0.45-300 MPa): the default 10 MPa with mu = 70 Pa s relaxes
 #     at Es/mu = 1.4e5 1/s and limits the step to 7 us.
 #   * sigma0 = 450 kPa: the piecewise Starling factor is 0.22-0.3 at these strains.
 #   * poisson_ratio 0.499: J stays in [0.855, 1.062], not incompressible.
 # What it gives (1666 particles, 2 threads, 53-57 s; the metrics are those of the second beat,
-# 0.8-1.6 s; command: build/bin/cardiosph run scenes/lv_beat.yaml --threads 2):
+# 0.8-1.6 s; command: build/bin/cardiosph run scenes/lv_beat_prescribed.yaml --threads 2):
 #   EDV 138.8 mL, ESV 65.5 mL, EF 52.8%, peak pressure 18.35 kPa (137.6 mmHg), end-diastolic
 #   pressure 1.07 kPa; filling 0.348 s, isovolumetric contraction 0.069 s, ejection 0.264 s,
 #   isovolumetric relaxation 0.119 s; the loop closes to 0.02% of EDV (lv.cycle_change);
@@ -23,7 +21,7 @@
 # The step (72 us, the sarcomere's relaxation limit mu/Es; 6 sub-steps at most in systole) is
 #   converged: ESV 65.4616 mL here, 65.4620 with --set mech.cfl=0.35 (a 44 us step, 103 s),
 #   65.4618 with --set mech.integrator=rk4 (242 s); peak pressure within 0.002%.
-scene: lv_beat
+scene: lv_beat_prescribed
 time: {end: 1.61 s}             # two beats, and a step into a third: both beats complete
 output: {fields: [x, e_fibre, sigma_1D, J], every: 20 ms, series_every: 1 ms}
 geometry: {plugin: geometry/land_ellipsoid, scale: 3.5, resolution: 5 mm}

@@ -5,18 +5,22 @@
 # lv_beat's.
 scene: lv_beat_tagged
 time: {end: 1.61 s}
-output: {fields: [x, e_fibre, sigma_1D, J], every: 20 ms, series_every: 1 ms}
+output: {fields: [x, e_fibre, sigma_1D, J, activation_time], every: 20 ms, series_every: 1 ms}
 geometry: {plugin: geometry/land_ellipsoid, scale: 3.5, resolution: 5 mm}
 fibres: {plugin: geometry/fibres_helix, endo_angle: 60 deg, epi_angle: -60 deg}
 sph: {kernel: wendland_c2, neighbours: 30}
+ep:
+  plugin: ep/mitchell_schaeffer
+  d_f: 5.0e-4 m^2/s              # tuned to the spacing (lv_beat.yaml)
+  ar: 0.387
+  cycle_length: 0.8 s
+  tau_close: 175 ms
+  regions: [{shape: set, set: endo, scale: 10}]
+  stimuli:
+    - {shape: apex, radius: 10 mm, amplitude: 5 1/ms, duration: 2 ms, start: 0.1 s}
 sarcomere:
   plugin: sarcomere/bestel_clement_sorine
-  activation: prescribed
-  onset: 0.1 s
-  period: 0.8 s
-  apd: 0.3 s
-  speed: 1 m/s
-  origin: [0 mm, 0 mm, -59.5 mm]
+  activation: ep
   Es: 1 MPa
   sigma0: 450 kPa
 mech:

@@ -2,7 +2,8 @@
 """Pictures of a beating-heart run, from its output folder (series.csv, run.h5):
 
   pv_loop.png      pressure-volume loop of every cavity, one colour per beat
-  curves.png       cavity, arterial and atrial pressures (mmHg) and volumes (mL) over time
+  curves.png       cavity, arterial and atrial pressures (mmHg) and volumes (mL) over time,
+                   and the probes' EP potential and active stress where the run has them
   snapshots.png    a mid-plane slice of the particles at end-diastole and end-systole,
                    coloured by the fibre strain and, where the run has it, the activation time
   shape.json       wall thickening and long-axis shortening from end-diastole to end-systole
@@ -56,7 +57,10 @@ def pv_loop(series, out):
 
 def curves(series, out):
     t = series["time"]
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    probes = [n for n in series if n.endswith(".ep_v") or n.endswith(".sigma_1D")]
+    rows = 3 if probes else 2
+    fig, axes = plt.subplots(rows, 1, figsize=(7, 3 * rows), sharex=True)
+    a1, a2 = axes[0], axes[1]
     for name, col in series.items():
         if name.endswith(".pressure") or name.endswith(".p_ar") or name.endswith(".p_at"):
             a1.plot(t, col / MMHG, label=name)
@@ -64,8 +68,17 @@ def curves(series, out):
             a2.plot(t, col / ML, label=name)
     a1.set_ylabel("pressure (mmHg)")
     a2.set_ylabel("volume (mL)")
-    a2.set_xlabel("time (s)")
-    for a in (a1, a2):
+    if probes:  # the probes' potential (solid) and active stress (dashed, over its peak)
+        a3 = axes[2]
+        for name in probes:
+            col = series[name]
+            if name.endswith(".ep_v"):
+                a3.plot(t, col, label=name)
+            elif np.max(np.abs(col)) > 0:
+                a3.plot(t, col / np.max(np.abs(col)), "--", label=name + " / max")
+        a3.set_ylabel("probes")
+    axes[-1].set_xlabel("time (s)")
+    for a in axes:
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
     fig.tight_layout()
@@ -124,8 +137,10 @@ def snapshots(outdir, series, out):
 
 
 def shape(outdir, series):
-    """Wall thickening and long-axis shortening from end-diastole to end-systole of the last
-    beat (the thesis' Table 7.2), when the run has x and the sets endo, epi and base: the wall's
+    """Wall thickening and long-axis shortening from end-diastole (the inflow valve's first
+    closing, or the largest volume) to end-systole (the smallest volume) of the last beat (the
+    thesis' Table 7.2), at the nearest output steps, when the run has x and the sets endo, epi
+    and base: the wall's
     thickness is the mean distance from the long axis (z) of the epicardial particles minus that
     of the endocardial ones, in slabs 10% of the long axis thick at 80% (basal), 50% (mid) and
     25% (apical) of the reference height above the apex; the long axis runs from the base's
@@ -149,6 +164,11 @@ def shape(outdir, series):
         last = t > t[-1] - min(t[-1], 0.8)
         k_es = np.argmin(np.where(last, V, np.inf))
         k_ed = np.argmax(np.where(last & (t <= t[k_es]), V, -np.inf))
+        phase = series.get(cav[0] + ".phase")
+        if phase is not None:  # end-diastole: the inflow valve's first closing in the beat
+            shut = np.flatnonzero(last[1:] & (phase[1:] == 1) & (phase[:-1] == 0)) + 1
+            if len(shut) and t[shut[0]] <= t[k_es]:
+                k_ed = shut[0]
         X = steps[0]["x"][:] if times[0] == 0 else None
         if X is None:
             return None

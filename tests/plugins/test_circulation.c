@@ -390,6 +390,71 @@ START_TEST(closed_loop_with_a_3d_ventricle) {
 }
 END_TEST
 
+#ifndef CSPH_SANITIZED
+START_TEST(ep_drives_the_coupled_beat) {
+  /* The whole chain of scenes/lv_beat.yaml on a 7 mm LV: the EP's activation times drive the
+     sarcomere, whose stress contracts the wall against the Windkessel. Every particle
+     activates; at each probe the active stress stays at its passive level until the EP
+     activates the particle there, then rises; the base activates after the apex; and the
+     cavity shuts and ejects. The EP's d_f and ar are tools/tune_cv.py's for 7 mm. */
+  const char *yaml =
+      "time: {end: 0.19 s}\n"
+      "output: {series_every: 0.5 ms}\n"
+      "geometry: {plugin: geometry/land_ellipsoid, scale: 3.5, resolution: 7 mm}\n"
+      "fibres: {plugin: geometry/fibres_helix, endo_angle: 60 deg, epi_angle: -60 deg}\n"
+      "sph: {kernel: wendland_c2, neighbours: 30}\n"
+      "ep: {plugin: ep/mitchell_schaeffer, d_f: 6.9e-4 m^2/s, ar: 0.378, regions: [{shape: "
+      "set, set: endo, scale: 10}], stimuli: [{shape: apex, radius: 14 mm, start: 0.01 s}]}\n"
+      "sarcomere: {plugin: sarcomere/bestel_clement_sorine, activation: ep, Es: 1 MPa, "
+      "sigma0: 300 kPa}\n"
+      "mech: {plugin: mech/tlsph, viscosity_alpha: 1, law: {plugin: guccione, C: 1 kPa, "
+      "poisson_ratio: 0.499}}\n"
+      "lv: {plugin: mech/cavity, wall: endo, lid: base}\n"
+      "wk: {plugin: circulation/windkessel, cavity: lv, ventricular_onset: 0.01 s}\n"
+      "base: {plugin: bc/fixed, set: base}\n"
+      "pericardium: {plugin: bc/pericardium, set: epi, exclude: base}\n"
+      "probes:\n"
+      "  apex: {at: [0 mm, 0 mm, -64 mm], fields: [ep_v, sigma_1D]}\n"
+      "  base: {at: [29.5 mm, 0 mm, 12 mm], fields: [ep_v, sigma_1D]}\n";
+  tu_run r = tu_scene(yaml, NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  ck_assert_double_eq(tu_metric(r.s, "ep.not_activated"), 0);
+  const char *where[2] = {"apex", "base"};
+  double t_act[2];
+  for (int k = 0; k < 2; k++) {
+    char col[64];
+    snprintf(col, sizeof col, "%s.ep_v", where[k]);
+    tu_series v = tu_series_read(r.out, col);
+    snprintf(col, sizeof col, "%s.sigma_1D", where[k]);
+    tu_series sg = tu_series_read(r.out, col);
+    t_act[k] = -1;
+    double before = 0, after = 0;
+    for (int i = 0; i < v.n; i++) {
+      if (t_act[k] < 0 && v.v[i] >= 0.5) t_act[k] = v.t[i];
+      if (t_act[k] < 0) before = fmax(before, fabs(sg.v[i]));
+      else if (sg.t[i] < t_act[k] + 0.05) after = fmax(after, sg.v[i]);
+    }
+    fprintf(stderr, "EP-driven LV, %s: activated at %.4f s; |sigma_1D| up to %.3g Pa before, "
+            "%.3g Pa within 50 ms after\n", where[k], t_act[k], before, after);
+    /* the stimulus starts at 0.01 s; the EP's 2.2 ms step may place the crossing before it */
+    ck_assert_double_gt(t_act[k], 0.01 - 2.5e-3);
+    ck_assert_double_lt(before, 1e3);    /* passive: the series spring's viscous share only */
+    ck_assert_double_gt(after, 20 * 1e3); /* active */
+    tu_series_free(&v);
+    tu_series_free(&sg);
+  }
+  ck_assert_double_gt(t_act[1], t_act[0] + 0.01); /* apex to base */
+  tu_series ph = tu_series_read(r.out, "lv.phase");
+  int seen[4] = {0};
+  for (int i = 0; i < ph.n; i++) seen[(int)ph.v[i]] = 1;
+  ck_assert(seen[0] && seen[1] && seen[2]); /* it shut and ejected */
+  ck_assert_double_lt(tu_metric(r.s, "lv.volume") / tu_metric(r.s, "lv.volume_max"), 0.9);
+  tu_series_free(&ph);
+  tu_done(&r);
+}
+END_TEST
+#endif
+
 int main(void) {
   Suite *s = suite_create("plugins/circulation");
   TCase *tc = tcase_create("closed_loop");
@@ -410,6 +475,7 @@ int main(void) {
 #ifndef CSPH_SANITIZED /* the same code paths as above, each a coupled run: release only */
   tcase_add_test(coupled, windkessel_too_stiff_shut_valves_are_diagnosed);
   tcase_add_test(coupled, windkessel_coupled_extreme_cases);
+  tcase_add_test(coupled, ep_drives_the_coupled_beat); /* its parts: test_sarcomere, test_ep */
 #endif
   suite_add_tcase(s, coupled);
   return tu_main(s, NULL);

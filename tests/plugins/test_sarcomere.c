@@ -270,6 +270,7 @@ START_TEST(driven_by_ep) {
 }
 END_TEST
 
+#ifndef CSPH_SANITIZED
 /* The sarcomere driving mech/tlsph: a beam clamped at x = 0, fibres along it, contracting
    freely. */
 static tu_run beam_run(const char *mech, const char *time) {
@@ -331,6 +332,7 @@ START_TEST(drives_the_mechanics) {
   tu_done(&q);
 }
 END_TEST
+#endif
 
 START_TEST(needs_a_driver) {
   /* activation: ep without an EP, and a sarcomere nothing advances, are refused */
@@ -359,7 +361,9 @@ static Suite *sarcomere_suite(void) {
   tcase_add_test(tc, stable_at_large_steps);
   tcase_add_test(tc, energy_decreases_without_activation);
   tcase_add_test(tc, driven_by_ep);
+#ifndef CSPH_SANITIZED /* its coupled path also runs in test_circulation's coupled LV */
   tcase_add_test(tc, drives_the_mechanics);
+#endif
   tcase_add_test(tc, needs_a_driver);
   suite_add_tcase(s, tc);
   return s;

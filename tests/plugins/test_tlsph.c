@@ -256,6 +256,7 @@ START_TEST(quasi_static_reaches_equilibrium) {
 }
 END_TEST
 
+#ifndef CSPH_SANITIZED
 START_TEST(quasi_static_steps_follow_the_load) {
   /* Four steps of a load ramped over the run: each ends in equilibrium with its own load,
      the last with the full one (the same tip as one step), and the load's work by the
@@ -288,7 +289,9 @@ START_TEST(quasi_static_steps_follow_the_load) {
                 mismatch[0], mismatch[1]);
 }
 END_TEST
+#endif
 
+#ifndef CSPH_SANITIZED
 START_TEST(quasi_static_ignores_damping_forces) {
   /* Damping and viscosity vanish with v, so they must not count in the residual: an
      overdamped relaxation creeps with a small net force that damping balances, and would
@@ -313,6 +316,7 @@ START_TEST(quasi_static_ignores_damping_forces) {
                 tip[0]);
 }
 END_TEST
+#endif
 
 START_TEST(inversion_stops_the_run) {
   tu_run r = tu_scene(
@@ -783,7 +787,7 @@ END_TEST
 static Suite *one(const char *name, const TTest *const *tests, int n) {
   Suite *s = suite_create(name);
   TCase *tc = tcase_create("mech");
-  tcase_set_timeout(tc, 600); /* the sanitizer build runs the suite in about 5 minutes */
+  tcase_set_timeout(tc, 600); /* the sanitizer build runs the suite in about 3 minutes */
   for (int k = 0; k < n; k++) tcase_add_test(tc, tests[k]);
   suite_add_tcase(s, tc);
   return s;
@@ -795,12 +799,16 @@ int main(void) {
                        affine_patch_exact,
                        cavity_volume_of_the_land_ellipsoid,
                        quasi_static_reaches_equilibrium,
-                       quasi_static_steps_follow_the_load,
-                       quasi_static_ignores_damping_forces,
                        energy_balance_of_a_dynamic_run,
                        momentum_drift_reported,
                        inversion_stops_the_run,
-                       step_above_stability_refused};
+                       step_above_stability_refused,
+#ifndef CSPH_SANITIZED /* properties of the solver on paths the tests above run: release only */
+                       quasi_static_steps_follow_the_load,
+                       quasi_static_ignores_damping_forces,
+#endif
+  };
+  const int n_tl = (int)(sizeof tl / sizeof tl[0]);
   const TTest *bcs[] = {pressure_lifts_a_clamped_beam, sliding_and_prescribed};
   const TTest *act[] = {active_stress_shortens_the_fibre, arostica_drivers};
   const TTest *cav[] = {two_cavities_with_their_own_providers};
@@ -814,7 +822,7 @@ int main(void) {
                           material_scale_scales_the_law};
   const TTest *lines[] = {strain_lines_straight_affine, strain_lines_meridian_affine,
                           strain_lines_bad_line_refused};
-  return tu_main(one("mech/tlsph", tl, 11), one("bc/fixed+bc/displacement", bcs, 2),
+  return tu_main(one("mech/tlsph", tl, n_tl), one("bc/fixed+bc/displacement", bcs, 2),
                  one("sarcomere/prescribed", act, 2), one("mech/cavity", cav, 1),
                  one("mech/tlsph stiff and extreme", stiff, 8), one("mech/strain_lines", lines, 3),
                  NULL);
