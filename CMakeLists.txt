@@ -28,7 +28,9 @@ add_compile_options(${CSPH_WARNINGS})
 # __FILE__ in messages reads kernel/src/..., not the path of this checkout.
 add_compile_options(-fmacro-prefix-map=${CMAKE_SOURCE_DIR}/=)
 if(CSPH_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # -O1: AddressSanitizer's advice for a usable speed; every check stays in.
+  add_compile_options(-O1 -fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
   # Tests whose release run is long check the same code paths over a shorter span here.
   add_compile_definitions(CSPH_SANITIZED=1)

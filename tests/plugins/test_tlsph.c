@@ -787,7 +787,7 @@ END_TEST
 static Suite *one(const char *name, const TTest *const *tests, int n) {
   Suite *s = suite_create(name);
   TCase *tc = tcase_create("mech");
-  tcase_set_timeout(tc, 600); /* the sanitizer build runs the suite in about 3 minutes */
+  tcase_set_timeout(tc, 600); /* the sanitizer build runs the suite in about 1.5 minutes */
   for (int k = 0; k < n; k++) tcase_add_test(tc, tests[k]);
   suite_add_tcase(s, tc);
   return s;
