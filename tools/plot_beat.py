@@ -140,11 +140,10 @@ def shape(outdir, series):
     """Wall thickening and long-axis shortening from end-diastole (the inflow valve's first
     closing, or the largest volume) to end-systole (the smallest volume) of the last beat (the
     thesis' Table 7.2), at the nearest output steps, when the run has x and the sets endo, epi
-    and base: the wall's
-    thickness is the mean distance from the long axis (z) of the epicardial particles minus that
-    of the endocardial ones, in slabs 10% of the long axis thick at 80% (basal), 50% (mid) and
-    25% (apical) of the reference height above the apex; the long axis runs from the base's
-    mean z to the lowest epicardial particle."""
+    and base: the wall's thickness is the mean distance from the long axis (z) of the
+    epicardial particles minus that of the endocardial ones, in slabs 10% of the long axis
+    thick at 80% (basal), 50% (mid) and 25% (apical) of the reference height above the apex;
+    the long axis runs from the base's mean z to the lowest epicardial particle."""
     import h5py
 
     path = os.path.join(outdir, "run.h5")
