@@ -11,10 +11,13 @@
 # ar = 0.16 it does not conduct at all. d_f and ar are therefore tuned to the cloud, as cardiac
 # codes tune conductivities to a mesh: tools/tune_cv.py --spacing 5mm --neighbours 30 finds
 # d_f = 5.0e-4 m^2/s and ar = 0.387, with which a planar wave on a lattice slab of this spacing
-# travels at 0.592 m/s along and 0.237 m/s across the fibres, the converged velocities of the
-# default model (docs/VERIFICATION.md). The endocardial layer conducts 10 times faster, in
-# place of the Purkinje network: without it the apex-to-base activation takes 276 ms, with it
-# 121 ms (a human QRS is 80-120 ms). Each particle's APD is the model's own (256 ms).
+# travels at 0.591 m/s along and 0.250 m/s across the fibres; the converged velocities of the
+# default model are 0.592 and 0.237 (docs/VERIFICATION.md). At 30 and 60 degrees to the fibres
+# the slab's wave runs 13% faster and 8% slower than the continuum's (--angles): the lattice's
+# own anisotropy, which tuning two directions does not remove. The endocardial layer conducts
+# 10 times faster, in place of the Purkinje network: without it the apex-to-base activation
+# takes 276 ms, with it 121 ms (a human QRS is 80-120 ms). tau_close = 175 ms gives an APD of
+# 296 ms.
 #
 # Calibration of the mechanics:
 #   * Es = 1 MPa (the thesis' range is 0.45-300 MPa): the default 10 MPa with mu = 70 Pa s relaxes
@@ -34,7 +37,7 @@ ep:
   d_f: 5.0e-4 m^2/s              # tuned to the spacing (header)
   ar: 0.387
   cycle_length: 0.8 s
-  tau_close: 175 ms               # an APD of 296 ms, a human one at 75 bpm (default 150: 255 ms)
+  tau_close: 175 ms              # APD 296 ms, a human one at 75 bpm (the default 150: 255 ms)
   regions: [{shape: set, set: endo, scale: 10}]   # a fast endocardial layer (header)
   stimuli:
     - {shape: apex, radius: 10 mm, amplitude: 5 1/ms, duration: 2 ms, start: 0.1 s}

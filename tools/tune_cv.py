@@ -22,8 +22,10 @@ finite-difference solver (tools/ep_grid) gives 0.5698, 0.5861, 0.5904 m/s along 
 its differences fall by 3.8 and 3.4 per halving, second order, so the Richardson limits are
 0.5904 + 0.0043/3 = 0.592 m/s and 0.2354 + 0.0039/3 = 0.237 m/s.
 
-Usage: tools/tune_cv.py --spacing 5mm --neighbours 30 [--build build] [--threads 2]
-The last lines printed are the scene settings (ep.d_f, ep.ar) with the velocities they give.
+Usage: tools/tune_cv.py --spacing 5mm --neighbours 30 [--angles] [--build build] [--threads 2]
+The last two lines printed are the scene settings (ep.d_f, ep.ar), as found and rounded to
+three digits, each with the velocities it gives: the wave's velocity jumps with the
+parameters on a coarse cloud, so the rounded values may give a slightly different one.
 """
 import argparse
 import math
@@ -40,7 +42,7 @@ scene: tune_cv
 time: {{end: {end} s}}
 output: {{every: {end} s, fields: [X, activation_time]}}
 geometry: {{plugin: geometry/box, size: [{lx} m, {ly} m, {lz} m], spacing: {h} m}}
-fibres: {{plugin: geometry/fibres_constant, direction: [{fx}, {fy}, 0], sheet: [0, 0, 1]}}
+fibres: {{plugin: geometry/fibres_constant, direction: [{fx:.17g}, {fy:.17g}, 0], sheet: [0, 0, 1]}}
 sph: {{kernel: {kernel}, {support}}}
 ep:
   plugin: ep/mitchell_schaeffer
@@ -88,10 +90,16 @@ class Slab:
             self.support = "neighbours: %d" % args.neighbours
 
     def velocity(self, direction, d_f, ar, target):
-        """The planar wave's velocity (m/s) along x, with the fibres along x or y."""
+        """The planar wave's velocity (m/s) along x, with the fibres along x ("along"), y
+        ("across") or at an angle in degrees from x in the xy plane (a number)."""
         a = self.args
         self.runs += 1
-        fx, fy = (1, 0) if direction == "along" else (0, 1)
+        if direction == "along":
+            fx, fy = 1, 0
+        elif direction == "across":
+            fx, fy = 0, 1
+        else:
+            fx, fy = math.cos(math.radians(direction)), math.sin(math.radians(direction))
         end = 1.5 * self.lx / target + 0.02
         extra = "".join("  %s: %s\n" % tuple(kv.split("=", 1)) for kv in a.ep)
         scene = os.path.join(self.scratch, "slab%03d.yaml" % self.runs)
@@ -177,6 +185,9 @@ def main():
     p.add_argument("--tol", type=float, default=0.01, help="relative tolerance on each velocity")
     p.add_argument("--ep", action="append", default=[], metavar="KEY=VALUE",
                    help="another EP parameter of the scene (e.g. tau_in=0.3ms), repeatable")
+    p.add_argument("--angles", action="store_true",
+                   help="then the rounded values' plane-wave velocity at 0, 30, 45, 60 and 90 "
+                   "degrees to the fibres, against the continuum's sqrt(cf^2 cos^2 + ct^2 sin^2)")
     p.add_argument("--build", default="build")
     p.add_argument("--threads", type=int, default=2)
     a = p.parse_args()
@@ -199,10 +210,23 @@ def main():
                 break
         else:
             sys.exit("tune_cv: d_f and ar did not settle together")
+        # what the printed, rounded values give: near a jump they may differ
+        d_r, ar_r = float("%.3g" % d_f), float("%.3g" % ar)
+        cv_fr, _ = slab.velocity("along", d_r, ar_r, a.along)
+        cv_tr, _ = slab.velocity("across", d_r, ar_r, a.across)
         print("spacing %g m, %s, kernel %s: %d slab runs" % (a.spacing, slab.support, a.kernel,
                                                               slab.runs))
-        print("ep.d_f: %.3g m^2/s   ep.ar: %.3g   (velocities %.4f along, %.4f across, m/s)"
+        print("ep.d_f: %.6g m^2/s   ep.ar: %.6g   (velocities %.4f along, %.4f across, m/s)"
               % (d_f, ar, cv_f, cv_t))
+        print("ep.d_f: %.3g m^2/s   ep.ar: %.3g   (velocities %.4f along, %.4f across, m/s)"
+              % (d_r, ar_r, cv_fr, cv_tr))
+        if a.angles:
+            for deg in (0, 30, 45, 60, 90):
+                cv, _ = slab.velocity(deg, d_r, ar_r, a.across)
+                th = math.radians(deg)
+                ref = math.hypot(a.along * math.cos(th), a.across * math.sin(th))
+                print("  %2d deg to the fibres: %.4f m/s, continuum %.4f (%+.1f%%)"
+                      % (deg, cv, ref, 100 * (cv / ref - 1)))
 
 
 if __name__ == "__main__":
