@@ -350,6 +350,35 @@ START_TEST(step_above_stability_refused) {
 }
 END_TEST
 
+START_TEST(stable_step_field_is_the_wave_limit) {
+  /* The on-demand stable_step field: on a lattice with a linear law, every particle's limit
+     is cfl * spacing / c with c = sqrt((kappa + 4 mu / 3) / rho), and the smallest is the
+     mechanics' step (no sarcomere, no tissue viscosity here). */
+  tu_run r = tu_scene(
+      "geometry: {plugin: geometry/box, size: [4 mm, 2 mm, 2 mm], spacing: 0.5 mm}\n"
+      "sph: {support_radius: 1.01 mm}\n"
+      "time: {end: 0.1 ms}\n"
+      "output: {fields: [stable_step]}\n"
+      "mech: {plugin: mech/tlsph, integrator: verlet, cfl: 0.6, law: {plugin: linear, "
+      "youngs_modulus: 30 kPa, poisson_ratio: 0.4}}\n",
+      NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  double E = 30e3, nu = 0.4, mu = E / (2 * (1 + nu)), kappa = E / (3 * (1 - 2 * nu));
+  double want = 0.6 * 0.5e-3 / sqrt((kappa + 4 * mu / 3) / 1000);
+  const double *dt = tu_field(r.s, "stable_step");
+  double lo = INFINITY;
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
+    ck_assert_msg(fabs(dt[i] - want) < 1e-9 * want, "particle %d: %.12g s, want %.12g s", (int)i,
+                  dt[i], want);
+    lo = fmin(lo, dt[i]);
+  }
+  ck_assert_msg(fabs(tu_metric(r.s, "mech.stable_step") - lo) < 1e-12 * lo,
+                "mech.stable_step %.12g against the field's smallest %.12g",
+                tu_metric(r.s, "mech.stable_step"), lo);
+  tu_done(&r);
+}
+END_TEST
+
 /* ---- stiff and extreme cases (issue 3, section 7) ------------------------------------ */
 
 static double max_abs_J_minus_1(tu_run *r) {
@@ -803,6 +832,7 @@ int main(void) {
                        momentum_drift_reported,
                        inversion_stops_the_run,
                        step_above_stability_refused,
+                       stable_step_field_is_the_wave_limit,
 #ifndef CSPH_SANITIZED /* properties of the solver on paths the tests above run: release only */
                        quasi_static_steps_follow_the_load,
                        quasi_static_ignores_damping_forces,
