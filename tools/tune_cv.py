@@ -36,6 +36,9 @@ import tempfile
 
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "verify"))
+from verify_ep import read_map  # noqa: E402  (X and activation_time of a run folder)
+
 SCENE = """\
 # written by tools/tune_cv.py: a planar wave on a lattice slab
 scene: tune_cv
@@ -60,21 +63,6 @@ def length(text):
         if text.endswith(unit):
             return float(text[: -len(unit)]) * f
     return float(text)
-
-
-def read_map(out):
-    import h5py
-    with h5py.File(os.path.join(out, "run.h5"), "r") as f:
-        X, t = None, None
-        if "X" in f["static"]:
-            X = f["static"]["X"][:]
-        for s in sorted(f["steps"].keys()):
-            g = f["steps"][s]
-            if "X" in g:
-                X = g["X"][:]
-            if "activation_time" in g:
-                t = g["activation_time"][:]
-    return X.reshape(-1, 3), t
 
 
 class Slab:

@@ -291,7 +291,8 @@ static double total_volume(const state *s, const double *y) {
   double v = y[V_LA] + y[V_LV] + y[V_RA] + y[V_RV] + c->sys.C_AR * y[P_AR_SYS] +
              c->sys.C_VEN * y[P_VEN_SYS] + c->pul.C_AR * y[P_AR_PUL] + c->pul.C_VEN * y[P_VEN_PUL];
   for (int k = 0; k < N_3D; k++)
-    if (s->v3[k].name && s->v3[k].branch == VALVES_SHUT) v += s->v3[k].V_shut - y[V_LA + s->v3[k].x];
+    if (s->v3[k].name && s->v3[k].branch == VALVES_SHUT)
+      v += s->v3[k].V_shut - y[V_LA + s->v3[k].x];
   return v;
 }
 
