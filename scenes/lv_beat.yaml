@@ -21,7 +21,8 @@
 #
 # Calibration of the mechanics:
 #   * Es = 1 MPa (the thesis' range is 0.45-300 MPa): the default 10 MPa with mu = 70 Pa s relaxes
-#     at Es/mu = 1.4e5 1/s and limits the step to 7 us.
+#     at Es/mu = 1.4e5 1/s, which limits the step to 7 us with mech.sarcomere_scheme: explicit
+#     (the default implicit scheme steps at 33-70 us with it).
 #   * sigma0 = 450 kPa: the piecewise Starling factor is 0.22-0.3 at these strains.
 #   * poisson_ratio 0.499: J stays in a band of about +-10%, not incompressible (RESULTS.md).
 # What it gives: docs/RESULTS.md (command: build/bin/cardiosph run scenes/lv_beat.yaml
@@ -52,7 +53,14 @@ mech:
   law: {plugin: guccione, C: 1 kPa, poisson_ratio: 0.499}
   viscosity_alpha: 1
 lv: {plugin: mech/cavity, wall: endo, lid: base}
-wk: {plugin: circulation/windkessel, cavity: lv, period: 0.8 s, ventricular_onset: 0.1 s}
+wk:
+  plugin: circulation/windkessel
+  cavity: lv
+  period: 0.8 s
+  ventricular_onset: 0.1 s
+  isovolumic_compliance: 4e-12 m^3/Pa   # RESULTS.md: 4 x the default halves the shut cavity's
+                                        # frequency, which limits the step; the volume then
+                                        # changes by 0.05 mL per 100 mmHg while shut
 base: {plugin: bc/fixed, set: base}
 pericardium: {plugin: bc/pericardium, set: epi, exclude: base}
 probes:                          # mid-wall: the apex, the lateral wall at mid height, the base

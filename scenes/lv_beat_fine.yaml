@@ -28,6 +28,13 @@ mech:
   law: {plugin: guccione, C: 1 kPa, poisson_ratio: 0.499}
   viscosity_alpha: 1
 lv: {plugin: mech/cavity, wall: endo, lid: base}
-wk: {plugin: circulation/windkessel, cavity: lv, period: 0.8 s, ventricular_onset: 0.1 s}
+wk:
+  plugin: circulation/windkessel
+  cavity: lv
+  period: 0.8 s
+  ventricular_onset: 0.1 s
+  isovolumic_compliance: 4e-12 m^3/Pa   # RESULTS.md: 4 x the default halves the shut cavity's
+                                        # frequency, which limits the step; the volume then
+                                        # changes by 0.05 mL per 100 mmHg while shut
 base: {plugin: bc/fixed, set: base}
 pericardium: {plugin: bc/pericardium, set: epi, exclude: base}

@@ -9,18 +9,19 @@
 #
 # Calibration (as lv_beat's):
 #   * Es = 1 MPa (the thesis' range is 0.45-300 MPa): the default 10 MPa with mu = 70 Pa s relaxes
-#     at Es/mu = 1.4e5 1/s and limits the step to 7 us.
+#     at Es/mu = 1.4e5 1/s, which limits the step to 7 us with mech.sarcomere_scheme: explicit
+#     (the default implicit scheme steps at 33-70 us with it).
 #   * sigma0 = 450 kPa: the piecewise Starling factor is 0.22-0.3 at these strains.
 #   * poisson_ratio 0.499: J stays in [0.855, 1.062], not incompressible.
-# What it gives (1666 particles, 2 threads, 53-57 s; the metrics are those of the second beat,
+# What it gives (1666 particles, 2 threads, 41 s; the metrics are those of the second beat,
 # 0.8-1.6 s; command: build/bin/cardiosph run scenes/lv_beat_prescribed.yaml --threads 2):
 #   EDV 138.8 mL, ESV 65.5 mL, EF 52.8%, peak pressure 18.35 kPa (137.6 mmHg), end-diastolic
 #   pressure 1.07 kPa; filling 0.348 s, isovolumetric contraction 0.069 s, ejection 0.264 s,
-#   isovolumetric relaxation 0.119 s; the loop closes to 0.02% of EDV (lv.cycle_change);
+#   isovolumetric relaxation 0.120 s; the loop closes to 0.02% of EDV (lv.cycle_change);
 #   arterial pressure 72-133 mmHg.
-# The step (72 us, the sarcomere's relaxation limit mu/Es; 6 sub-steps at most in systole) is
-#   converged: ESV 65.4616 mL here, 65.4620 with --set mech.cfl=0.35 (a 44 us step, 103 s),
-#   65.4618 with --set mech.integrator=rk4 (242 s); peak pressure within 0.002%.
+# The step (the tissue's wave limit, with the sarcomere's implicit step; 3 sub-steps at most in
+#   systole) is converged: ESV 65.4762 mL here (41 s), 65.4766 with --set mech.cfl=0.35 (76 s);
+#   peak pressure within 0.001%.
 scene: lv_beat_prescribed
 time: {end: 1.61 s}             # two beats, and a step into a third: both beats complete
 output: {fields: [x, e_fibre, sigma_1D, J], every: 20 ms, series_every: 1 ms}
@@ -43,6 +44,13 @@ mech:
   law: {plugin: guccione, C: 1 kPa, poisson_ratio: 0.499}
   viscosity_alpha: 1
 lv: {plugin: mech/cavity, wall: endo, lid: base}
-wk: {plugin: circulation/windkessel, cavity: lv, period: 0.8 s, ventricular_onset: 0.1 s}
+wk:
+  plugin: circulation/windkessel
+  cavity: lv
+  period: 0.8 s
+  ventricular_onset: 0.1 s
+  isovolumic_compliance: 4e-12 m^3/Pa   # RESULTS.md: 4 x the default halves the shut cavity's
+                                        # frequency, which limits the step; the volume then
+                                        # changes by 0.05 mL per 100 mmHg while shut
 base: {plugin: bc/fixed, set: base}
 pericardium: {plugin: bc/pericardium, set: epi, exclude: base}

@@ -1,8 +1,9 @@
 # The Bestel-Clement-Sorine sarcomere driving TL-SPH mechanics: the Land beam (10 x 1 x 1 mm,
 # fibres along x) clamped at x = 0 contracts freely under a prescribed activation at 5 ms.
-# The sarcomere's state is integrated with the mechanics at every RK4 stage; its series
-# element (Es) and viscosity (mu) set the step (summary.json: mech.stable_step).
-# tests/plugins/test_sarcomere.c runs the same beam at two steps (they agree to 0.03%).
+# At every RK4 stage the sarcomere takes its own implicit step to the stage's strain (the
+# mechanics' default sarcomere_scheme); its series element (Es) stiffens the fibre and enters
+# the step (summary.json: mech.stable_step). tests/plugins/test_sarcomere.c runs the same beam
+# with the explicit scheme at two steps, and both schemes against each other.
 scene: sarcomere_beam
 time: {end: 50 ms}
 output: {series_every: 1 ms, every: 10 ms, fields: [x, e_fibre, sigma_1D, e_c]}

@@ -33,8 +33,14 @@ def read_series(path):
 
 
 def cavities(series):
-    return [c[: -len(".volume")] for c in series
-            if c.endswith(".volume") and c[: -len(".volume")] + ".pressure" in series]
+    """Every name with a volume and a pressure; a circulation's chamber that only mirrors a 3D
+    cavity of the scene (the closed loop's circulation.lv for the cavity lv) is left out."""
+    names = [c[: -len(".volume")] for c in series
+             if c.endswith(".volume") and c[: -len(".volume")] + ".pressure" in series]
+    return [c for c in names
+            if not any(d != c and np.array_equal(series[d + ".volume"], series[c + ".volume"])
+                       and np.array_equal(series[d + ".pressure"], series[c + ".pressure"])
+                       and "." not in d for d in names)]
 
 
 def pv_loop(series, out):
@@ -102,12 +108,8 @@ def snapshots(outdir, series, out):
         times = np.array([s[0] for s in steps])
         picks = []
         if cav:  # end-diastole and end-systole of the last beat with both
-            V = series[cav[0] + ".volume"]
+            k_ed, k_es = ed_es(series, cav[0])
             t = series["time"]
-            last = t > t[-1] - min(t[-1], 0.8)
-            k_es = np.argmin(np.where(last, V, np.inf))
-            before = t <= t[k_es]
-            k_ed = np.argmax(np.where(last & before, V, -np.inf))
             picks = [("end-diastole", t[k_ed]), ("end-systole", t[k_es])]
         else:
             picks = [("last", times[-1])]
@@ -136,10 +138,35 @@ def snapshots(outdir, series, out):
     return True
 
 
+def ed_es(series, cav):
+    """The series' indices of end-diastole and end-systole in the last 0.8 s: the inflow
+    valve's first closing (phase 0 -> 1) and the outflow valve's last closing after it (2 -> 3;
+    the last, as a valve may flicker shut and open again mid-ejection) when
+    the series has the cavity's phase, else the largest volume and the smallest. The volume
+    alone cannot date end-systole: it stays at its smallest through the isovolumetric
+    relaxation, while the wall relaxes."""
+    t, V = series["time"], series[cav + ".volume"]
+    last = t > t[-1] - min(t[-1], 0.8)
+    k_es = int(np.argmin(np.where(last, V, np.inf)))
+    k_ed = int(np.argmax(np.where(last & (t <= t[k_es]), V, -np.inf)))
+    phase = series.get(cav + ".phase")
+    if phase is not None:
+        step = last[1:]
+        shut = np.flatnonzero(step & (phase[1:] == 1) & (phase[:-1] == 0)) + 1
+        ends = np.flatnonzero(step & (phase[1:] == 3) & (phase[:-1] == 2)) + 1
+        if len(shut):
+            ends = ends[ends > shut[0]]
+            if len(ends):
+                k_ed, k_es = int(shut[0]), int(ends[-1])
+            elif t[shut[0]] <= t[k_es]:
+                k_ed = int(shut[0])
+    return k_ed, k_es
+
+
 def shape(outdir, series):
-    """Wall thickening and long-axis shortening from end-diastole (the inflow valve's first
-    closing, or the largest volume) to end-systole (the smallest volume) of the last beat (the
-    thesis' Table 7.2), at the nearest output steps, when the run has x and the sets endo, epi
+    """Wall thickening and long-axis shortening from end-diastole to end-systole (ed_es) of the
+    last beat (the thesis' Table 7.2), at the nearest output steps, when the run has x and the
+    sets endo, epi
     and base: the wall's thickness is the mean distance from the long axis (z) of the
     epicardial particles minus that of the endocardial ones, in slabs 10% of the long axis
     thick at 80% (basal), 50% (mid) and 25% (apical) of the reference height above the apex;
@@ -159,15 +186,8 @@ def shape(outdir, series):
         if "x" not in steps[0]:
             return None
         times = np.array([g.attrs["time"] for g in steps])
-        t, V = series["time"], series[cav[0] + ".volume"]
-        last = t > t[-1] - min(t[-1], 0.8)
-        k_es = np.argmin(np.where(last, V, np.inf))
-        k_ed = np.argmax(np.where(last & (t <= t[k_es]), V, -np.inf))
-        phase = series.get(cav[0] + ".phase")
-        if phase is not None:  # end-diastole: the inflow valve's first closing in the beat
-            shut = np.flatnonzero(last[1:] & (phase[1:] == 1) & (phase[:-1] == 0)) + 1
-            if len(shut) and t[shut[0]] <= t[k_es]:
-                k_ed = shut[0]
+        t = series["time"]
+        k_ed, k_es = ed_es(series, cav[0])
         X = steps[0]["x"][:] if times[0] == 0 else None
         if X is None:
             return None

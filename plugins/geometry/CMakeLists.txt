@@ -1,9 +1,9 @@
 # Shared helpers, linked into each geometry plug-in (not part of the kernel).
-add_library(csph_geo_common STATIC common/geo.c)
+add_library(csph_geo_common STATIC common/geo.c common/shell.c)
 set_target_properties(csph_geo_common PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
 target_link_libraries(csph_geo_common PUBLIC cardiosph::plugin m)
 
-foreach(g box land_beam land_ellipsoid point_cloud)
+foreach(g box land_beam land_ellipsoid point_cloud biventricle)
   cardiosph_add_plugin(geometry/${g} SOURCES ${g}/${g}.c)
   target_link_libraries(${CARDIOSPH_LAST_PLUGIN_TARGET} PRIVATE csph_geo_common)
 endforeach()

@@ -406,6 +406,74 @@ START_TEST(cloud_ply) {
 }
 END_TEST
 
+/* ---- geometry/biventricle ------------------------------------------------------------ */
+
+static double spheroid_F(const double x[3], double cx, double a, double c) {
+  return ((x[0] - cx) * (x[0] - cx) + x[1] * x[1]) / (a * a) + x[2] * x[2] / (c * c);
+}
+
+START_TEST(biventricle_cloud) {
+  /* Every particle in the tissue: in the LV's shell, or in the RV's outside the LV's
+     epicardium; the volumes sum to the tissue's (a grid count here); the surface sets lie on
+     their spheroids with unit normals; the septum's RV side is LV particles; the LV's
+     endocardial area is the spheroid cap's. */
+  tu_run r = ok_scene("g: {plugin: geometry/biventricle}\n"
+                      "output: {fields: [transmural]}\n");
+  const double *X = tu_field(r.s, "X"), *V = tu_field(r.s, "volume"),
+               *t = tu_field(r.s, "transmural");
+  csph_index n = r.s->reg.n_owned;
+  const double d = 25e-3, zb = 17.5e-3, tol = 1e-9;
+  for (csph_index i = 0; i < n; i++) {
+    const double *x = X + 3 * i;
+    int in_lv = spheroid_F(x, 0, 24.5e-3, 59.5e-3) >= 1 - tol &&
+                spheroid_F(x, 0, 35e-3, 70e-3) <= 1 + tol;
+    int in_rv = spheroid_F(x, d, 40e-3, 55e-3) >= 1 - tol &&
+                spheroid_F(x, d, 44e-3, 59e-3) <= 1 + tol && spheroid_F(x, 0, 35e-3, 70e-3) > 1;
+    ck_assert_msg(in_lv || in_rv, "particle %d at (%g, %g, %g) outside the tissue", (int)i, x[0],
+                  x[1], x[2]);
+    ck_assert(x[2] <= zb + tol && t[i] >= 0 && t[i] <= 1);
+  }
+  double tissue = 0, h = 0.25e-3, hz = (zb + 70e-3) / ceil((zb + 70e-3) / h);
+  for (double z = -70e-3 + hz / 2; z < zb; z += hz)
+    for (double y = -44e-3 + h / 2; y < 44e-3; y += h)
+      for (double x = -35e-3 + h / 2; x < d + 44e-3; x += h) {
+        double p[3] = {x, y, z};
+        int lv = spheroid_F(p, 0, 24.5e-3, 59.5e-3) > 1 && spheroid_F(p, 0, 35e-3, 70e-3) < 1;
+        int rv = spheroid_F(p, d, 40e-3, 55e-3) > 1 && spheroid_F(p, d, 44e-3, 59e-3) < 1 &&
+                 spheroid_F(p, 0, 35e-3, 70e-3) > 1;
+        if (lv || rv) tissue += h * h * hz;
+      }
+  double vsum = sum(V, n);
+  fprintf(stderr, "biventricle: %d particles, volume %.4g mL against %.4g (%+.2f%%)\n", (int)n,
+          1e6 * vsum, 1e6 * tissue, 100 * (vsum / tissue - 1));
+  ck_assert_msg(fabs(vsum / tissue - 1) < 0.03, "volume %g, tissue %g", vsum, tissue);
+  const char *names[3] = {"lv_endo", "rv_endo", "epi"};
+  int septum = 0;
+  for (int k = 0; k < 3; k++) {
+    const csk_pset *s = set(&r, names[k]);
+    ck_assert_int_gt(s->n, 10);
+    for (csph_index q = 0; q < s->n; q++) {
+      const double *nq = s->normal + 3 * q, *x = X + 3 * s->index[q];
+      ck_assert_double_eq_tol(nq[0] * nq[0] + nq[1] * nq[1] + nq[2] * nq[2], 1, 1e-12);
+      double on_lv = k == 0 ? spheroid_F(x, 0, 24.5e-3, 59.5e-3) : spheroid_F(x, 0, 35e-3, 70e-3);
+      double on_rv = k == 1 ? spheroid_F(x, d, 40e-3, 55e-3) : spheroid_F(x, d, 44e-3, 59e-3);
+      ck_assert(fabs(on_lv - 1) < 1e-9 || (k > 0 && fabs(on_rv - 1) < 1e-9));
+      if (k == 1 && fabs(on_lv - 1) < 1e-9) septum++;
+    }
+  }
+  ck_assert_int_gt(septum, 10);
+  double lv_area = sum(set(&r, "lv_endo")->area, set(&r, "lv_endo")->n);
+  ck_assert_double_eq_tol(lv_area, spheroid_area(24.5e-3, 59.5e-3, zb), 1e-6 * lv_area);
+  ck_assert_int_gt(set(&r, "rv")->n, 100);
+  ck_assert_int_eq(set(&r, "lv")->n + set(&r, "rv")->n, n);
+  tu_done(&r);
+  r = tu_scene("g: {plugin: geometry/biventricle, rv_offset: 80 mm}\n", NULL, 0);
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "must cross the LV's epicardium");
+  tu_done(&r);
+}
+END_TEST
+
 START_TEST(ellipsoid_angle_base_along_x) {
   /* The monoventricle of Arostica et al. 2025: 25/90 and 35/97 mm, the base cut at
      u = -acos(5/17) on the endocardium and -acos(5/20) on the epicardium, long axis x. The
@@ -472,7 +540,8 @@ int main(void) {
                         ellipsoid_indicator_surfaces,
                         ellipsoid_angle_base_along_x};
   const TTest *cloud[] = {cloud_csv, cloud_csv_errors, cloud_fibres_on_demand, cloud_ply};
+  const TTest *biv[] = {biventricle_cloud};
   return tu_main(suite("geometry/land_beam", beam, 2), suite("geometry/box", box, 2),
                  suite("geometry/land_ellipsoid", ell, 6), suite("geometry/point_cloud", cloud, 4),
-                 NULL);
+                 suite("geometry/biventricle", biv, 1), NULL);
 }

@@ -273,7 +273,7 @@ END_TEST
 #ifndef CSPH_SANITIZED
 /* The sarcomere driving mech/tlsph: a beam clamped at x = 0, fibres along it, contracting
    freely. */
-static tu_run beam_run(const char *mech, const char *time) {
+static tu_run beam_run_with(const char *mech, const char *time, const char *sarc) {
   char yaml[2048];
   snprintf(yaml, sizeof yaml,
            "time: {%s}\n"
@@ -281,14 +281,18 @@ static tu_run beam_run(const char *mech, const char *time) {
            "fibres: {plugin: geometry/fibres_constant}\n"
            "sph: {kernel: wendland_c2, support_radius: 1.01 mm}\n"
            "sarc: {plugin: sarcomere/bestel_clement_sorine, activation: prescribed, onset: 5 ms, "
-           "apd: 150 ms, sigma0: 40 kPa, Es: 2 MPa}\n"
+           "apd: 150 ms, sigma0: 40 kPa, Es: 2 MPa%s%s}\n"
            "mech: {plugin: mech/tlsph, law: {plugin: guccione, poisson_ratio: 0.45}, %s}\n"
            "clamp: {plugin: bc/fixed, set: x0}\n"
            "probes:\n  tip: {at: [10 mm, 0.5 mm, 0.5 mm], fields: [x, e_fibre, sigma_1D]}\n",
-           time, mech);
+           time, sarc ? ", " : "", sarc ? sarc : "", mech);
   tu_run r = tu_scene(yaml, NULL, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   return r;
+}
+
+static tu_run beam_run(const char *mech, const char *time) {
+  return beam_run_with(mech, time, NULL);
 }
 
 static double tip_x(const tu_run *r) {
@@ -299,11 +303,12 @@ static double tip_x(const tu_run *r) {
 }
 
 START_TEST(drives_the_mechanics) {
-  /* RK4 at its default step (the tu_series element's stiffness sets it) and at half of it: the
-     tip's shortening agrees to 0.1%, the energy balance closes to 1e-8, and the fibre
-     shortens under a positive tension. */
+  /* RK4 with the sarcomere integrated explicitly, at its default step (the series element's
+     stiffness sets it) and at half of it: the tip's shortening agrees to 0.1%, the energy
+     balance closes to 1e-8, and the fibre shortens under a positive tension. */
   double tip[2], mis[2];
-  const char *mech[2] = {"integrator: rk4, damping: 0.2", "integrator: rk4, damping: 0.2, cfl: 0.5"};
+  const char *mech[2] = {"integrator: rk4, damping: 0.2, sarcomere_scheme: explicit",
+                         "integrator: rk4, damping: 0.2, sarcomere_scheme: explicit, cfl: 0.5"};
   for (int k = 0; k < 2; k++) {
     tu_run r = beam_run(mech[k], "end: 20 ms");
     tip[k] = tip_x(&r);
@@ -312,11 +317,31 @@ START_TEST(drives_the_mechanics) {
     tu_done(&r);
   }
   double short0 = 10e-3 - tip[0], short1 = 10e-3 - tip[1];
-  fprintf(stderr, "beam: tip shortening %.5f / %.5f mm (cfl 1 / 0.5), energy mismatch %.2g / %.2g\n",
+  fprintf(stderr,
+          "beam: tip shortening %.5f / %.5f mm (cfl 1 / 0.5), energy mismatch %.2g / %.2g\n",
           1e3 * short0, 1e3 * short1, mis[0], mis[1]);
   ck_assert(short0 > 0.1e-3);
   ck_assert_double_eq_tol(short0, short1, 1e-3 * short1);
   ck_assert(mis[0] < 1e-8 && mis[1] < 1e-8);
+
+  /* sarcomere_scheme implicit: a fast series element (mu 10 Pa s, Es / mu = 2e5 1/s) limits
+     the explicit scheme's step; the implicit one steps at the tissue's limit and gives the
+     same shortening as the explicit one at its step. */
+  const char *schemes[2] = {"integrator: verlet, damping: 0.2, sarcomere_scheme: explicit",
+                            "integrator: verlet, damping: 0.2, sarcomere_scheme: implicit"};
+  double step[2];
+  for (int k = 0; k < 2; k++) {
+    tu_run r = beam_run_with(schemes[k], "end: 20 ms", "mu: 10 Pa*s");
+    tip[k] = tip_x(&r);
+    step[k] = tu_metric(r.s, "mech.stable_step");
+    tu_done(&r);
+  }
+  short0 = 10e-3 - tip[0], short1 = 10e-3 - tip[1];
+  fprintf(stderr, "beam, mu 10 Pa s: tip shortening %.5f / %.5f mm, stable step %.3g / %.3g s "
+          "(explicit / implicit)\n", 1e3 * short0, 1e3 * short1, step[0], step[1]);
+  ck_assert(short0 > 0.1e-3);
+  ck_assert_double_eq_tol(short1, short0, 5e-3 * short0);
+  ck_assert(step[1] > 1.5 * step[0]);
 
   /* The quasi-static solve cannot drive it yet, and says so. */
   char yaml[1024];
@@ -336,9 +361,10 @@ END_TEST
 
 START_TEST(needs_a_driver) {
   /* activation: ep without an EP, and a sarcomere nothing advances, are refused */
-  tu_run r = tu_scene("geometry: {plugin: geometry/box, size: [1 mm, 1 mm, 1 mm], spacing: 0.5 mm}\n"
-                      "sarc: {plugin: sarcomere/bestel_clement_sorine}\n",
-                      NULL, 0);
+  tu_run r =
+      tu_scene("geometry: {plugin: geometry/box, size: [1 mm, 1 mm, 1 mm], spacing: 0.5 mm}\n"
+               "sarc: {plugin: sarcomere/bestel_clement_sorine}\n",
+               NULL, 0);
   ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
   tu_assert_error_has(r.s, "activation: ep needs the fields activation_time");
   tu_done(&r);

@@ -140,6 +140,57 @@ START_TEST(cavity_volume_of_the_land_ellipsoid) {
 }
 END_TEST
 
+/* The crescent between the RV's endocardial spheroid (centre (d, 0, 0), radii a, c) and the
+   LV's epicardial one (radii A, C), below z = zb: counted on a grid of cells of side h. */
+static double crescent_volume(double a, double c, double d, double A, double C, double zb,
+                              double h) {
+  double vol = 0, hz = (zb + c) / ceil((zb + c) / h); /* cells end on the base */
+  for (double z = -c + hz / 2; z < zb; z += hz)
+    for (double y = -a + h / 2; y < a; y += h)
+      for (double x = d - a + h / 2; x < d + a; x += h) {
+        double rv = ((x - d) * (x - d) + y * y) / (a * a) + z * z / (c * c);
+        double lv = (x * x + y * y) / (A * A) + z * z / (C * C);
+        if (rv < 1 && lv > 1) vol += h * h * hz;
+      }
+  return vol;
+}
+
+START_TEST(cavity_volumes_of_the_biventricle) {
+  /* Two cavities in one cloud: the LV's, and the RV's crescent, whose lid's rim wraps around
+     the septum (not star-shaped about its centroid). Their volumes at rest against the
+     spheroids' (a grid count here), converging with the spacing. */
+  double rv_exact = crescent_volume(40e-3, 55e-3, 25e-3, 35e-3, 70e-3, 17.5e-3, 0.2e-3);
+  double lv_exact = TU_PI * 24.5e-3 * 24.5e-3 * (17.5e-3 + 59.5e-3) -
+                    TU_PI * 24.5e-3 * 24.5e-3 / (3 * 59.5e-3 * 59.5e-3) *
+                        (pow(17.5e-3, 3) + pow(59.5e-3, 3));
+  const char *res[2] = {"5 mm", "2.5 mm"};
+  double err[2][2];
+  for (int k = 0; k < 2; k++) {
+    char yaml[1024];
+    snprintf(yaml, sizeof yaml,
+             "geometry: {plugin: geometry/biventricle, resolution: %s}\n"
+             "fibres: {plugin: geometry/fibres_helix}\n"
+             "sph: {neighbours: 30}\n"
+             "mech: {plugin: mech/tlsph, law: guccione}\n"
+             "lv: {plugin: mech/cavity, wall: lv_endo, lid: base}\n"
+             "rv: {plugin: mech/cavity, wall: rv_endo, lid: base}\n",
+             res[k]);
+    tu_run r = run_ok(yaml);
+    err[k][0] = tu_metric(r.s, "lv.volume_reference") / lv_exact - 1;
+    err[k][1] = tu_metric(r.s, "rv.volume_reference") / rv_exact - 1;
+    fprintf(stderr, "biventricle at %s: LV cavity %+.3f%%, RV cavity %+.3f%% (RV exact %.4g mL; "
+            "the plug-in's own %.4g)\n", res[k], 100 * err[k][0], 100 * err[k][1], 1e6 * rv_exact,
+            1e6 * tu_metric(r.s, "geometry.rv_cavity_volume_exact"));
+    ck_assert_double_eq_tol(tu_metric(r.s, "geometry.rv_cavity_volume_exact"), rv_exact,
+                            2e-3 * rv_exact);
+    tu_done(&r);
+  }
+  ck_assert(fabs(err[0][0]) < 0.01 && fabs(err[1][0]) < 0.01);
+  ck_assert(fabs(err[0][1]) < 0.02 && fabs(err[1][1]) < 0.006);
+  ck_assert(fabs(err[1][1]) < fabs(err[0][1]));
+}
+END_TEST
+
 static const char *beam = "geometry: {plugin: geometry/land_beam, divisions: 2}\n"
                           "fibres: {plugin: geometry/fibres_constant}\n"
                           "sph: {kernel: wendland_c2, support_radius: 1.01 mm}\n";
@@ -827,6 +878,7 @@ int main(void) {
                        rigid_rotation_no_force,
                        affine_patch_exact,
                        cavity_volume_of_the_land_ellipsoid,
+                       cavity_volumes_of_the_biventricle,
                        quasi_static_reaches_equilibrium,
                        energy_balance_of_a_dynamic_run,
                        momentum_drift_reported,

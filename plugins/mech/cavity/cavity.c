@@ -7,7 +7,9 @@
  *   V = 1/3 [ sum_{i in wall} x_i . (-J F^-T N_i A0_i)  +  flux of x through the lid ],
  * with N the wall's outward normals (so -N points out of the cavity). The lid is the fan of
  * triangles from the centroid of the rim (the wall particles that are also in the lid set,
- * ordered by angle around the lid's normal) to consecutive rim particles. The flow Q = dV/dt
+ * ordered as a closed tour along the lid's edge, rim_tour) to consecutive rim particles; the
+ * flux of x through the fan does not depend on where in the rim's plane its centre lies, so a
+ * crescent (an RV's lid), whose centroid may lie outside it, is closed as well. The flow Q = dV/dt
  * is the time derivative of that formula (with dF/dt where the mechanics gives it; else the
  * flux of v through the same surface); in a quasi-static solve, whose velocities are
  * pseudo-velocities, it is (V - V_last) / dt over the scene step instead.
@@ -92,12 +94,57 @@ typedef struct state {
 
 typedef struct rim_key {
   double angle;
+  double p[2]; /* in the lid's plane, about the rim's centroid */
   csph_index i;
 } rim_key;
 
 static int cmp_key(const void *a, const void *b) {
   double x = ((const rim_key *)a)->angle, y = ((const rim_key *)b)->angle;
   return (x > y) - (x < y);
+}
+
+static double rim_dist(const rim_key *a, const rim_key *b) {
+  return hypot(a->p[0] - b->p[0], a->p[1] - b->p[1]);
+}
+
+/* The rim as a closed tour along the lid's edge. Sorted by angle about the centroid it is
+   right for a rim that is star-shaped about it (an LV's), not for a crescent (an RV's, which
+   wraps around the septum): there the angle order zigzags between the two arcs. 2-opt moves
+   (reverse a stretch wherever that shortens the tour) untangle it: a tour along a densely
+   sampled closed curve is the shortest through its points, and shortening removes every
+   crossing. Then counter-clockwise seen from the lid's normal. */
+static void rim_tour(rim_key *k, csph_index m) {
+  qsort(k, (size_t)m, sizeof *k, cmp_key);
+  for (int pass = 0; pass < 100; pass++) {
+    int moved = 0;
+    for (csph_index a = 0; a + 2 < m; a++)
+      for (csph_index b = a + 2; b < m; b++) {
+        csph_index b1 = (b + 1) % m;
+        if (b1 == a) continue;
+        double now = rim_dist(&k[a], &k[a + 1]) + rim_dist(&k[b], &k[b1]);
+        double swapped = rim_dist(&k[a], &k[b]) + rim_dist(&k[a + 1], &k[b1]);
+        if (swapped < now * (1 - 1e-12)) {
+          for (csph_index x = a + 1, y = b; x < y; x++, y--) {
+            rim_key t = k[x];
+            k[x] = k[y];
+            k[y] = t;
+          }
+          moved = 1;
+        }
+      }
+    if (!moved) break;
+  }
+  double area2 = 0;
+  for (csph_index a = 0; a < m; a++) {
+    const double *p = k[a].p, *q = k[(a + 1) % m].p;
+    area2 += p[0] * q[1] - p[1] * q[0];
+  }
+  if (area2 < 0)
+    for (csph_index x = 0, y = m - 1; x < y; x++, y--) {
+      rim_key t = k[x];
+      k[x] = k[y];
+      k[y] = t;
+    }
 }
 
 static int setup(csph_ctx *ctx, state *s) {
@@ -165,10 +212,11 @@ static int setup(csph_ctx *ctx, state *s) {
   for (csph_index k = 0; k < m; k++) {
     const double *x = s->X + 3 * keys[k].i;
     double r[3] = {x[0] - c[0], x[1] - c[1], x[2] - c[2]};
-    keys[k].angle = atan2(r[0] * t2[0] + r[1] * t2[1] + r[2] * t2[2],
-                          r[0] * t1[0] + r[1] * t1[1] + r[2] * t1[2]);
+    keys[k].p[0] = r[0] * t1[0] + r[1] * t1[1] + r[2] * t1[2];
+    keys[k].p[1] = r[0] * t2[0] + r[1] * t2[1] + r[2] * t2[2];
+    keys[k].angle = atan2(keys[k].p[1], keys[k].p[0]);
   }
-  qsort(keys, (size_t)m, sizeof *keys, cmp_key); /* counter-clockwise seen from +nrm */
+  rim_tour(keys, m); /* counter-clockwise seen from +nrm */
   for (csph_index k = 0; k < m; k++) s->rim[k] = keys[k].i;
   s->n_rim = m;
   free(keys);

@@ -96,6 +96,8 @@ int tl_active_stress(tl_state *s, double t) {
   const csph_active_fn *fn = s->act.fn;
   tl_work *w = &s->w;
   tl_fibre_strain(s);
+  if (s->act.implicit) /* the step's own tangent as dsig: no relaxation limit on the step */
+    return fn->implicit(a->ctx, a->state, t, s->n, w->e1d, w->e1d_rate, w->sig, w->dsig);
   return fn->rates(a->ctx, a->state, t, s->n, w->e1d, w->e1d_rate, s->act.y, w->sig, s->act.dy,
                    w->dsig, &s->act.rate_max);
 }

@@ -10,7 +10,9 @@
  * A sarcomere with a state (csph_active) is one more ODE per particle: RK4 integrates its
  * state with the same stages as x and v, Verlet with explicit Euler from the last
  * evaluation, and after every step the sarcomere takes the result (the quasi-static solve
- * refuses it for now).
+ * refuses it for now). With sarcomere_scheme implicit, every stage asks the sarcomere for its
+ * own implicit step from the committed state to the stage's time instead, and the step's end
+ * commits it.
  */
 #include <math.h>
 #include <stdio.h>
@@ -58,7 +60,7 @@ static int rk4(tl_state *s, double t, double h, double dt) {
          *kv = s->w.kv, *xs = s->w.xs, *vs = s->w.vs;
   memcpy(x0, x, sizeof *x * n3);
   memcpy(v0, v, sizeof *v * n3);
-  tl_active *ac = s->act.fn ? &s->act : NULL;
+  tl_active *ac = s->act.fn && !s->act.implicit ? &s->act : NULL;
   if (ac) memcpy(ac->y0, ac->y, sizeof *ac->y * ac->m);
   CSPH_TRY(tl_accel(s, t, dt, x, v, a)); /* k1 = (v, a) */
   accumulate(s, h / 6);
@@ -116,7 +118,7 @@ static int verlet(tl_state *s, double t_end, double h, double dt) {
     x[q] += h * v[q];
   }
   CSPH_TRY(tl_constrain(s, t_end, dt, x, v, NULL));
-  if (s->act.fn) { /* the sarcomere: explicit Euler */
+  if (s->act.fn && !s->act.implicit) { /* the sarcomere: explicit Euler */
     tl_active *ac = &s->act;
 #pragma omp parallel for schedule(static)
     for (size_t q = 0; q < ac->m; q++) ac->y[q] += h * ac->dy[q];
@@ -128,7 +130,7 @@ static int verlet(tl_state *s, double t_end, double h, double dt) {
 }
 
 /* After every integrator step the sarcomere (csph_active) takes the state integrated with the
-   mechanics, with the final fibre strain. */
+   mechanics (implicit: its own step to t_end), with the final fibre strain. */
 static int commit_active(tl_state *s, double t_end) {
   const csph_instance_view *a = &s->fd.active;
   if (s->cfg.integrator == TL_RK4) tl_deformation(s, s->fd.x, s->fd.v); /* F of the final x */

@@ -25,6 +25,16 @@ static const csph_param params[] = {
                       "rk4 (the thesis), velocity Verlet, or quasi_static: at the end of each "
                       "kernel step, dynamic relaxation (Verlet in pseudo-time with kinetic "
                       "damping) to the static state of that time's loads, within the step."),
+    CSPH_PARAM_CHOICE("sarcomere_scheme", tl_cfg, active_scheme, "implicit", "implicit|explicit",
+                      "rk4 and verlet with a sarcomere that has a state (bestel_clement_sorine): "
+                      "implicit takes the sarcomere's own backward-Euler step from its committed "
+                      "state to every stage's time with that stage's fibre strain (first order, "
+                      "stable at any step), so that only the tissue's wave limit sets the step; "
+                      "explicit integrates its ODE with the mechanics' own rule at every stage "
+                      "and keeps the step below the inverse of its fastest relaxation (the "
+                      "series element's, Es / mu at rest and up to 30 times that when the "
+                      "contractile element shortens). On lv_beat they agree to 0.02% in the "
+                      "ESV, and implicit is 1.6 times faster (docs/RESULTS.md)."),
     CSPH_PARAM_REAL("cfl", tl_cfg, cfl, "0", NULL, 0, 4,
                     "Stable step = cfl * min_i(spacing_i / c_i), c the tangent wave speed, "
                     "spacing the nearest neighbour's distance. 0: 1.0 for rk4, 0.7 for verlet "
@@ -178,6 +188,7 @@ static int fetch_fields(csph_ctx *ctx, tl_state *s) {
     CSPH_TRY(ctx->api->provider(ctx, "sigma_1D", CSPH_ACTIVE_IFACE, CSPH_ACTIVE_IFACE_VERSION,
                                 &f->active));
     s->act.fn = f->active.iface;
+    s->act.implicit = s->cfg.active_scheme == TL_ACTIVE_IMPLICIT;
     if (s->act.fn && !(s->act.fn->n_state > 0))
       return ctx->api->error(ctx, CSPH_ERR_INTERNAL, "%s: a csph_active provider without state",
                              f->active.name);
@@ -224,11 +235,13 @@ static int alloc_work(tl_state *s) {
       if ((*act[k] = alloc_n(n, 1)) == NULL) return CSPH_ERR_NOMEM;
     int m = s->act.fn->n_state;
     s->act.m = (size_t)n * (size_t)m;
-    if ((s->act.y = alloc_n(n, m)) == NULL || (s->act.dy = alloc_n(n, m)) == NULL)
-      return CSPH_ERR_NOMEM;
-    if (s->cfg.integrator == TL_RK4 &&
-        ((s->act.y0 = alloc_n(n, m)) == NULL || (s->act.ky = alloc_n(n, m)) == NULL))
-      return CSPH_ERR_NOMEM;
+    if (!s->act.implicit) { /* the state integrated here */
+      if ((s->act.y = alloc_n(n, m)) == NULL || (s->act.dy = alloc_n(n, m)) == NULL)
+        return CSPH_ERR_NOMEM;
+      if (s->cfg.integrator == TL_RK4 &&
+          ((s->act.y0 = alloc_n(n, m)) == NULL || (s->act.ky = alloc_n(n, m)) == NULL))
+        return CSPH_ERR_NOMEM;
+    }
   }
   if (s->cfg.integrator == TL_QUASI_STATIC) {
     if ((s->acc.f_prev = alloc_n(n, 3)) == NULL || (s->acc.x_prev = alloc_n(n, 3)) == NULL)
@@ -327,7 +340,8 @@ static int init(csph_ctx *ctx, void *state) {
   tl_terms_setup(s);
   if (s->act.fn) { /* the sarcomere's state, and its stiffness at rest for the stable step */
     double tc;
-    memcpy(s->act.y, s->act.fn->state(s->fd.active.state, &tc), sizeof(double) * s->act.m);
+    const double *y = s->act.fn->state(s->fd.active.state, &tc);
+    if (s->act.y) memcpy(s->act.y, y, sizeof(double) * s->act.m);
     CSPH_TRY(tl_active_stress(s, tc));
   }
   s->st.dt_limit = s->st.dt_limit0 = tl_stable_step(s);

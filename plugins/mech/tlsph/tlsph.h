@@ -17,11 +17,15 @@
 #include <cardiosph/plugin.h>
 
 enum { TL_RK4 = 0, TL_VERLET = 1, TL_QUASI_STATIC = 2 };
+/* How a sarcomere with a state (csph_active) is integrated: as an ODE with the mechanics'
+   rule, or by its own implicit step to each stage's time with the stage's strain. */
+enum { TL_ACTIVE_IMPLICIT = 0, TL_ACTIVE_EXPLICIT = 1 };
 
 typedef struct tl_cfg {
   csph_sub *law;
   double density;
   int integrator;
+  int active_scheme; /* TL_ACTIVE_* */
   double cfl;
   double av_alpha, av_beta;
   double hourglass;
@@ -115,9 +119,11 @@ typedef struct tl_stability {
   double res_floor; /* the scale below which there is no load */
 } tl_stability;
 
-/* A sarcomere with a state (csph_active), integrated with the mechanics. */
+/* A sarcomere with a state (csph_active), integrated with the mechanics (explicit), or
+   stepped by itself to each stage (implicit: y, dy, y0 and ky are then not allocated). */
 typedef struct tl_active {
   const csph_active_fn *fn; /* NULL: none (sigma_1D, if any, read as a field) */
+  int implicit;             /* the provider's implicit step at every stage */
   size_t m;                 /* n * n_state */
   double *y;                /* the stage's state, handed to `rates` */
   double *dy;               /* its rates at the last evaluated stage */

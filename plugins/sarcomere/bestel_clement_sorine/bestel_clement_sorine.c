@@ -24,11 +24,14 @@
  *   as the cloud's highest elastic modes, and any lag between the two made a contracting beam
  *   depend on the step by a factor of two. Integrated together they converge; the mechanics
  *   keeps its step below the inverse of the fastest relaxation rate (reported by `rates`).
- * - For a static solve, and on its own, backward Euler in (e_c, k_c, tau_c) together, with the
- *   control u integrated exactly over the step (a switch inside a step counts from its time
- *   on) and the Starling factor taken at the step's start, solved per particle as one scalar
- *   equation in e_c by Newton's method safeguarded by a bracket: stable at any step (tested at
- *   700 times mu / Es), first order.
+ * - On its own, and inside the mechanics' stages when the mechanics asks for it
+ *   (mech/tlsph sarcomere_scheme: implicit), backward Euler in (e_c, k_c, tau_c) together, with
+ *   the control u integrated exactly over the step (a switch inside a step counts from its
+ *   time on) and the Starling factor taken at the step's start, solved per particle as one
+ *   scalar equation in e_c by Newton's method safeguarded by a bracket: stable at any step
+ *   (tested at 700 times mu / Es), first order. Each stage steps from the committed state to
+ *   the stage's time with the stage's own strain, so nothing lags the mechanics, and the
+ *   tangent it returns (the series element in series with mu / h) enters the wave limit.
  */
 #include <math.h>
 #include <stddef.h>
