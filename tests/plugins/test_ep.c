@@ -165,6 +165,72 @@ START_TEST(quadratic_on_random_cloud) {
 }
 END_TEST
 
+/* correction: positive. Every interior row gets non-negative weights exact for quadratic
+   fields, on a lattice and on a random cloud, for fibres along an axis and oblique. */
+START_TEST(positive_stencils_exact) {
+  const double dirs[2][3] = {{1, 0, 0}, {1, 2, 3}};
+  const char *fills[2] = {"vertex", "random"};
+  for (int f = 0; f < 2; f++)
+    for (int d = 0; d < 2; d++) {
+      double e = quadratic_error_in(fills[f], 0.25e-3, 12, 1, 0.75e-3, "wendland_c2", "pair",
+                                    dirs[d], ", correction: positive", NULL);
+      fprintf(stderr, "positive, %s, fibre %d: relative error %.3e\n", fills[f], d, e);
+      ck_assert_msg(e < 1e-10, "%s, fibre %d: relative error %g", fills[f], d, e);
+    }
+}
+END_TEST
+
+/* The largest excursion out of [0, 1] of one forward-Euler diffusion step at the operator's
+   limit 1 / max_i sum_j |a_ij| from a random 0/1 field, with fibres at an angle (ar 0.16: the
+   natural weights of cross-fibre pairs are negative); and the rows left without a positive
+   stencil. */
+static double euler_overshoot(const char *fill, const char *correction, double ratio,
+                              double *infeasible) {
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "geometry: {plugin: geometry/box, size: [3 mm, 3 mm, 3 mm], spacing: 0.25 mm, "
+           "fill: %s, seed: 4}\n"
+           "fibres: {plugin: geometry/fibres_constant, direction: [1, 2, 3]}\n"
+           "sph: {kernel: wendland_c2, support_radius: %g mm, volumes: %s}\n"
+           "init: {plugin: test/ep_initial, noise: 1, binary: 1}\n"
+           "ep: {plugin: ep/mitchell_schaeffer, d_f: 1e-4, ar: 0.16, correction: %s}\n"
+           "time: {end: 0 s}\n" /* no step: the fields at the start, and the metrics */
+           "output: {fields: [diffusion]}\n",
+           fill, ratio * 0.25, strcmp(fill, "random") ? "geometry" : "shepard", correction);
+  tu_run r = tu_scene(yaml, NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  const double *v = tu_field(r.s, "v_initial"), *L = tu_field(r.s, "diffusion");
+  double dt = tu_metric(r.s, "ep.dt_diffusion_limit"), worst = 0;
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
+    double v1 = v[i] + dt * L[i];
+    worst = fmax(worst, fmax(-v1, v1 - 1));
+  }
+  *infeasible = strcmp(correction, "tensor") ? tu_metric(r.s, "ep.operator_infeasible_rows") : -1;
+  tu_done(&r);
+  return worst;
+}
+
+START_TEST(positive_stencils_keep_the_maximum_principle) {
+  /* Every row non-negative: one step at the limit stays in [0, 1], on a lattice and a random
+     cloud, at 2 and 3 spacings of support; the tensor-corrected natural weights leave it. The
+     rows with no consistent positive stencil (edges and corners of this oblique anisotropy)
+     are reported. */
+  const char *fills[2] = {"vertex", "random"};
+  for (int f = 0; f < 2; f++)
+    for (int k = 2; k <= 3; k++) {
+      double infeasible, e = euler_overshoot(fills[f], "positive", k, &infeasible);
+      fprintf(stderr,
+              "positive, %s, support %d spacings: overshoot %.3g, %g rows without a "
+              "consistent positive stencil\n",
+              fills[f], k, e, infeasible);
+      ck_assert_msg(e < 1e-12, "%s, support %d: overshoot %g", fills[f], k, e);
+    }
+  double none, e = euler_overshoot("vertex", "tensor", 3, &none);
+  fprintf(stderr, "tensor, lattice: overshoot %.3g\n", e);
+  ck_assert_msg(e > 1e-3, "the natural weights kept the bound too (%g)", e);
+}
+END_TEST
+
 START_TEST(variable_conductivity_second_order) {
   const char *ops[2] = {"pair", "hessian"};
   const double ratio[2] = {2.5, 2.5};
@@ -545,6 +611,8 @@ int main(void) {
   TCase *op = tcase_create("operator");
   tcase_add_test(op, quadratic_on_lattice);
   tcase_add_test(op, quadratic_on_random_cloud);
+  tcase_add_test(op, positive_stencils_exact);
+  tcase_add_test(op, positive_stencils_keep_the_maximum_principle);
   tcase_add_test(op, variable_conductivity_second_order);
   tcase_add_test(op, operators_conserve);
   suite_add_tcase(s, op);

@@ -1,7 +1,8 @@
 /*
  * Test inputs of the EP plug-in. Built twice:
  *   test/ep_initial   provides v_initial = c + g.X + X.H X / 2 + noise * uniform(-1, 1),
- *                     H symmetric with diagonal `hess_diag` and (xy, yz, xz) `hess_off`;
+ *                     H symmetric with diagonal `hess_diag` and (xy, yz, xz) `hess_off`
+ *                     (binary: 1 for that value > 0, else 0);
  *   test/fibre_twist  (FIBRE_TWIST) provides fibre = (cos k x, sin k x, 0), with its div D
  *                     known in closed form.
  */
@@ -14,7 +15,7 @@
 
 typedef struct cfg {
   double c, g[3], hd[3], ho[3], noise, k;
-  int64_t seed;
+  int64_t seed, binary;
 } cfg;
 
 #ifdef FIBRE_TWIST
@@ -35,6 +36,7 @@ static const csph_param params[] = {
      "H off-diagonal xy, yz, xz"},
     {"noise", CSPH_P_REAL, offsetof(cfg, noise), "0", NULL, 0, 0, NULL, "random amplitude"},
     {"seed", CSPH_P_INT, offsetof(cfg, seed), "1", NULL, 0, 1e9, NULL, "seed"},
+    {"binary", CSPH_P_INT, offsetof(cfg, binary), "0", NULL, 0, 1, NULL, "1: v > 0 ? 1 : 0"},
     {NULL},
 };
 static const csph_field_spec provides[] = {
@@ -75,6 +77,7 @@ static int init(csph_ctx *ctx, void *st) {
     r ^= r << 13, r ^= r >> 7, r ^= r << 17;
     double u = 2.0 * (double)(r >> 11) / 9007199254740992.0 - 1.0;
     out[i] = c->c + c->g[0] * p[0] + c->g[1] * p[1] + c->g[2] * p[2] + 0.5 * q + c->noise * u;
+    if (c->binary) out[i] = out[i] > 0 ? 1 : 0;
 #endif
   }
   return CSPH_OK;

@@ -97,12 +97,17 @@ static const csph_param params[] = {
      "Discrete div(D grad v): pair (Espanol-Revenga; any kernel) or hessian (the thesis' "
      "Hessian form; a kernel with second derivatives). Both conserve sum V v."},
     {"correction", CSPH_P_CHOICE, offsetof(ms_cfg, correct), "tensor", NULL, 0, 0,
-     "none|tensor|weights",
+     "none|tensor|weights|positive|entropic",
      "none: the kernel's analytic weights (a lattice keeps an error of a few percent whatever "
      "the resolution); tensor: each particle's kernel moments corrected, exact for quadratic "
      "fields on lattices away from the surface; weights: also the least change of the "
      "symmetric pair weights that makes them exact for quadratic fields on any cloud (a "
-     "global solve at the start)."},
+     "global solve at the start); positive: each particle's own row replaced, where one "
+     "exists, by non-negative weights exact for quadratic fields (a minimal positive stencil, "
+     "by non-negative least squares: a maximum principle on any cloud; rows not symmetric), "
+     "the other rows (the surface, region interfaces) tensor-corrected; entropic: the same "
+     "conditions met by the positive weights nearest the kernel's own (an entropic "
+     "projection: dense, smooth weights instead of a sparse stencil)."},
     {"scheme", CSPH_P_CHOICE, offsetof(ms_cfg, scheme), "split", NULL, 0, 0, "split|euler",
      "split: diffusion by forward Euler, then the reaction and stimulus sub-stepped below the "
      "reaction's limit, the gate by Rush-Larsen (the step is limited by diffusion only); "
@@ -413,13 +418,14 @@ static int init(csph_ctx *ctx, void *st) {
   s->dt_reaction = 2.0 / ((3 * v_s * v_s - 2 * v_s) / c->tau_in + 1.0 / c->tau_out);
   api->log(ctx, CSPH_LOG_INFO,
            "operator %s, kernel %s: %lld pairs (%.1f per particle, %.1f%% negative weights, "
-           "%lld of %lld particles moment-corrected, %lld constrained in %d iterations to %.1e); "
-           "limits: "
+           "%lld of %lld particles moment-corrected, %lld constrained in %d iterations to %.1e, "
+           "%lld positive rows (%lld at the surface), %lld without one); limits: "
            "diffusion %.4g ms, reaction %.4g ms%s",
            c->op == MS_HESSIAN ? "hessian" : "pair", nb->kernel, (long long)nb->pairs,
            nb->mean_count, nb->pairs ? 100.0 * (double)s->m.negative / (double)nb->pairs : 0.0,
            (long long)s->m.corrected, (long long)s->n, (long long)s->m.constrained,
-           s->m.cg_iterations, s->m.cg_residual, 1e3 * s->dt_diffusion, 1e3 * s->dt_reaction,
+           s->m.cg_iterations, s->m.cg_residual, (long long)s->m.positive, (long long)s->m.boundary,
+           (long long)s->m.infeasible, 1e3 * s->dt_diffusion, 1e3 * s->dt_reaction,
            c->scheme == MS_SPLIT ? " (sub-stepped)" : "");
   ms_apply(&s->m, s->v, s->lv);
   return CSPH_OK;
@@ -595,6 +601,10 @@ static int finalize(csph_ctx *ctx, void *st) {
   /* The operator's traffic per application: per pair the weight (8 bytes), the column (4)
      and the gathered v_j (8); per row its offset (8), v_i and the result (16). */
   double bytes = 20.0 * (double)s->m.row[s->m.n] + 24.0 * (double)s->m.n;
+  if (s->c.correct == MS_CORRECT_POSITIVE || s->c.correct == MS_CORRECT_ENTROPIC) {
+    CSPH_TRY(api->metric(ctx, "operator_positive_rows", (double)s->m.positive));
+    CSPH_TRY(api->metric(ctx, "operator_infeasible_rows", (double)s->m.infeasible));
+  }
   CSPH_TRY(api->metric(ctx, "operator_applies", (double)s->op_applies));
   CSPH_TRY(api->metric(ctx, "operator_seconds", s->op_seconds));
   CSPH_TRY(api->metric(ctx, "operator_bytes", bytes));

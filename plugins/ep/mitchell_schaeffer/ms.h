@@ -23,7 +23,9 @@
  * In both V_i a_ij is symmetric in i, j, so sum_i V_i (L v)_i = 0 to round-off (no flux
  * leaves the body: the natural no-flux boundary of SPH). The corrections that make them exact
  * for quadratic fields (`correction: tensor` on lattices, `weights` on any cloud) keep that
- * symmetry; operator.c describes them.
+ * symmetry; `positive` and `entropic` instead give each particle its own row of non-negative
+ * weights exact for quadratic fields (a maximum principle; not symmetric); operator.c
+ * describes them.
  *
  * Stability (the same rule as everywhere in cardiosph: a limit is either sub-stepped by the
  * plug-in or the kernel refuses a step above it, with the number):
@@ -47,7 +49,13 @@
 enum { MS_PAIR = 0, MS_HESSIAN = 1 };
 enum { MS_SPLIT = 0, MS_EULER = 1 };
 enum { MS_HARMONIC = 0, MS_ARITHMETIC = 1 };
-enum { MS_CORRECT_NONE = 0, MS_CORRECT_TENSOR = 1, MS_CORRECT_WEIGHTS = 2 };
+enum {
+  MS_CORRECT_NONE = 0,
+  MS_CORRECT_TENSOR = 1,
+  MS_CORRECT_WEIGHTS = 2,
+  MS_CORRECT_POSITIVE = 3,
+  MS_CORRECT_ENTROPIC = 4
+};
 enum { MS_SET = 0, MS_SPHERE = 1, MS_BOX = 2, MS_APEX = 3 };
 
 /* A region of particles: a tag set, a sphere, a box, or a sphere around the apex (the
@@ -88,6 +96,9 @@ typedef struct ms_matrix {
   csph_index constrained; /* correction weights: particles whose moments were imposed */
   int cg_iterations;      /* correction weights: conjugate-gradient iterations */
   double cg_residual;     /* and the final relative residual */
+  csph_index positive;    /* correction positive: rows replaced by a positive stencil */
+  csph_index infeasible;  /* and rows for which none exists (kept as they were) */
+  csph_index boundary;    /* of the positive rows, those with the no-flux conditions */
 } ms_matrix;
 
 /* Assembles the operator from the neighbour list, the reference positions and volumes,

@@ -353,6 +353,311 @@ done:
   return rc;
 }
 
+/* ---- Positive stencils (correction: positive) ------------------------------------------
+
+   A row of its own for each particle: weights a_ij >= 0 over its neighbours with
+       sum_j a_ij y_ij = div D_i,   sum_j a_ij y_ij (x) y_ij = 2 D_i,   y_ij = X_j - X_i,
+   so that (L v)_i = sum_j a_ij (v_j - v_i) is exact for every quadratic v, and, the weights
+   being non-negative, forward Euler below 1 / sum_j a_ij keeps v between its neighbours'
+   values (a discrete maximum principle). Such a stencil is found by non-negative least
+   squares on the 9 conditions (Lawson and Hanson's active-set method): where one exists the
+   residual vanishes, and the solution is a vertex of the feasible set, a minimal positive
+   stencil of at most 9 neighbours (Seibold, CMAME 198 (2008) 592). Where none exists (a
+   surface particle: all its neighbours lie in a half-space) the row asks only what the
+   no-flux condition allows (below); where even that has no positive solution (an edge, a
+   corner) the second moments alone; and failing those, the row from above keeps only its
+   non-negative weights, and is counted (operator_infeasible_rows). Every row is then
+   non-negative, but at a region's interface (where the scales differ; those rows keep their
+   weights from above, and are not counted). The rows are no longer symmetric: sum_i V_i (L v)_i is
+   not conserved exactly. `entropic` finds the interior rows as the entropic projection of the
+   kernel's weights instead (entropic9), and the others as above. */
+
+enum { NN_ROWS = 9, NN_MAX = 256 };
+
+/* Least squares on the passive columns P (k of them) of the 9 x m matrix G (column-major,
+   9 per column): z = argmin |G_P z - t|, by the normal equations with partial pivoting.
+   Returns 0 when they are singular. */
+static int nn_ls(const double *G, const double *t, const int *P, int k, double *z) {
+  double M[NN_ROWS][NN_ROWS + 1];
+  for (int a = 0; a < k; a++) {
+    const double *ga = G + NN_ROWS * P[a];
+    for (int b = 0; b <= a; b++) {
+      const double *gb = G + NN_ROWS * P[b];
+      double s = 0;
+      for (int q = 0; q < NN_ROWS; q++) s += ga[q] * gb[q];
+      M[a][b] = M[b][a] = s;
+    }
+    double s = 0;
+    for (int q = 0; q < NN_ROWS; q++) s += ga[q] * t[q];
+    M[a][k] = s;
+  }
+  for (int c = 0; c < k; c++) {
+    int piv = c;
+    for (int r = c + 1; r < k; r++)
+      if (fabs(M[r][c]) > fabs(M[piv][c])) piv = r;
+    if (!(fabs(M[piv][c]) > 1e-13 * (fabs(M[0][0]) + 1e-300))) return 0;
+    if (piv != c)
+      for (int q = 0; q <= k; q++) {
+        double tmp = M[c][q];
+        M[c][q] = M[piv][q];
+        M[piv][q] = tmp;
+      }
+    for (int r = c + 1; r < k; r++) {
+      double f = M[r][c] / M[c][c];
+      for (int q = c; q <= k; q++) M[r][q] -= f * M[c][q];
+    }
+  }
+  for (int c = k - 1; c >= 0; c--) {
+    double v = M[c][k];
+    for (int q = c + 1; q < k; q++) v -= M[c][q] * z[q];
+    z[c] = v / M[c][c];
+  }
+  return 1;
+}
+
+/* min |G x - t| over x >= 0 (m columns, m <= NN_MAX), Lawson-Hanson; returns the residual's
+   norm, or -1 when the inner least squares fail. */
+static double nnls9(const double *G, const double *t, int m, double *x) {
+  int P[NN_ROWS], k = 0;
+  unsigned char in[NN_MAX] = {0};
+  double z[NN_ROWS], res[NN_ROWS], tnorm = 0;
+  for (int q = 0; q < NN_ROWS; q++) tnorm += t[q] * t[q];
+  tnorm = sqrt(tnorm);
+  for (int j = 0; j < m; j++) x[j] = 0;
+  memcpy(res, t, sizeof res);
+  for (int outer = 0; outer < 3 * m + 10; outer++) {
+    /* the most promising column outside P: the largest gradient G^T (t - G x) */
+    int best = -1;
+    double wmax = 1e-14 * tnorm;
+    for (int j = 0; j < m && k < NN_ROWS; j++) {
+      if (in[j]) continue;
+      double w = 0;
+      for (int q = 0; q < NN_ROWS; q++) w += G[NN_ROWS * j + q] * res[q];
+      if (w > wmax) wmax = w, best = j;
+    }
+    if (best < 0) break;
+    P[k++] = best;
+    in[best] = 1;
+    for (int inner = 0; inner < 3 * NN_ROWS; inner++) {
+      if (!nn_ls(G, t, P, k, z)) { /* the new column is dependent: drop it, and stop */
+        in[P[--k]] = 0;
+        if (k == 0) return -1;
+        outer = 3 * m + 10;
+        break;
+      }
+      double alpha = 1;
+      int clip = 0;
+      for (int a = 0; a < k; a++)
+        if (z[a] <= 0) {
+          double xa = x[P[a]], f = xa / (xa - z[a]);
+          if (f < alpha) alpha = f;
+          clip = 1;
+        }
+      if (!clip) {
+        for (int a = 0; a < k; a++) x[P[a]] = z[a];
+        break;
+      }
+      /* step towards z until a weight reaches zero, and free it */
+      for (int a = 0; a < k; a++) x[P[a]] += alpha * (z[a] - x[P[a]]);
+      int kk = 0;
+      for (int a = 0; a < k; a++) {
+        if (x[P[a]] > 1e-15 * tnorm)
+          P[kk++] = P[a];
+        else
+          x[P[a]] = 0, in[P[a]] = 0;
+      }
+      k = kk;
+      if (k == 0) break;
+    }
+    for (int q = 0; q < NN_ROWS; q++) {
+      double v = t[q];
+      for (int a = 0; a < k; a++) v -= G[NN_ROWS * P[a] + q] * x[P[a]];
+      res[q] = v;
+    }
+  }
+  double r2 = 0;
+  for (int q = 0; q < NN_ROWS; q++) r2 += res[q] * res[q];
+  return sqrt(r2);
+}
+
+/* The entropic projection of the prior weights w0 > 0 onto G x = t: x_j = w0_j exp(g_j . lam)
+   minimises sum_j x_j log(x_j / w0_j) - x_j + w0_j under the constraints; lam maximises the
+   concave dual lam . t - sum_j x_j(lam), by Newton's method with a backtracking line search.
+   Every weight stays positive and as close to the smooth prior as the constraints allow (not
+   a sparse vertex). Returns the residual's norm (not small when the constraints have no
+   positive solution: lam then diverges). */
+static double entropic9(const double *G, const double *t, const double *w0, int m, double *x) {
+  double lam[NN_ROWS] = {0}, tn = 0;
+  for (int q = 0; q < NN_ROWS; q++) tn += t[q] * t[q];
+  tn = sqrt(tn);
+  double res = INFINITY;
+  for (int it = 0; it < 60; it++) {
+    double grad[NN_ROWS], H[NN_ROWS * NN_ROWS] = {0}, dual = 0;
+    memcpy(grad, t, sizeof grad);
+    for (int q = 0; q < NN_ROWS; q++) dual += lam[q] * t[q];
+    for (int j = 0; j < m; j++) {
+      const double *g = G + NN_ROWS * j;
+      double e = 0;
+      for (int q = 0; q < NN_ROWS; q++) e += g[q] * lam[q];
+      x[j] = w0[j] * exp(e);
+      dual -= x[j];
+      for (int q = 0; q < NN_ROWS; q++) {
+        grad[q] -= x[j] * g[q];
+        for (int r = 0; r <= q; r++) H[NN_ROWS * q + r] += x[j] * g[q] * g[r];
+      }
+    }
+    res = 0;
+    for (int q = 0; q < NN_ROWS; q++) res += grad[q] * grad[q];
+    res = sqrt(res);
+    if (res < 1e-13 * tn) break;
+    for (int q = 0; q < NN_ROWS; q++)
+      for (int r = 0; r < q; r++) H[NN_ROWS * r + q] = H[NN_ROWS * q + r];
+    if (!invert9(H)) return res;
+    double step[NN_ROWS] = {0}, slope = 0;
+    for (int q = 0; q < NN_ROWS; q++) {
+      for (int r = 0; r < NN_ROWS; r++) step[q] += H[NN_ROWS * q + r] * grad[r];
+      slope += step[q] * grad[q];
+    }
+    double a = 1;
+    for (int ls = 0; ls < 40; ls++, a *= 0.5) { /* Armijo on the dual */
+      double trial[NN_ROWS], d2 = 0;
+      for (int q = 0; q < NN_ROWS; q++) {
+        trial[q] = lam[q] + a * step[q];
+        d2 += trial[q] * t[q];
+      }
+      for (int j = 0; j < m; j++) {
+        const double *g = G + NN_ROWS * j;
+        double e = 0;
+        for (int q = 0; q < NN_ROWS; q++) e += g[q] * trial[q];
+        d2 -= w0[j] * exp(e);
+      }
+      if (d2 >= dual + 1e-4 * a * slope || ls == 39) {
+        memcpy(lam, trial, sizeof lam);
+        break;
+      }
+    }
+  }
+  return res;
+}
+
+/* Replaces each row that has a positive stencil (and no region interface) by it. */
+static int correct_positive(ms_matrix *m, int entropic, const csph_neighbours *nb, const double *X,
+                            const double *V, const double *D, const double *scale) {
+  csph_index positive = 0, infeasible = 0, boundary = 0;
+  int oom = 0;
+#pragma omp parallel reduction(+ : positive, infeasible, boundary) reduction(| : oom)
+  {
+    double *G = malloc(sizeof *G * NN_ROWS * NN_MAX), *x = malloc(sizeof *x * NN_MAX);
+    double *w0 = entropic ? malloc(sizeof *w0 * NN_MAX) : NULL;
+    if (G == NULL || x == NULL || (entropic && w0 == NULL)) oom = 1;
+#pragma omp for schedule(dynamic, 64)
+    for (csph_index i = 0; i < nb->n; i++) {
+      if (oom) continue;
+      int64_t p0 = nb->offset[i], cnt = nb->offset[i + 1] - p0;
+      double si = scale ? scale[i] : 1;
+      int iface = !(si > 0);
+      for (int64_t p = p0; scale && p < p0 + cnt; p++) iface |= scale[nb->j[p]] != si;
+      if (iface || cnt > NN_MAX || cnt < NN_ROWS) {
+        if (!iface) {
+          for (int64_t c = 0; c < cnt; c++) m->a[p0 + c] = fmax(m->a[p0 + c], 0);
+          infeasible++;
+        }
+        continue;
+      }
+      /* in units of the support R and the mean diffusivity d: O(1) entries */
+      const double *Di = D + 6 * i;
+      double R = nb->support[i], d = si * (Di[0] + Di[1] + Di[2]) / 3, dv[3];
+      div_tensor(nb, X, V, D, i, dv);
+      double t[NN_ROWS] = {si * dv[0] * R / d, si * dv[1] * R / d, si * dv[2] * R / d,
+                           2 * si * Di[0] / d, 2 * si * Di[1] / d, 2 * si * Di[2] / d,
+                           2 * si * Di[3] / d, 2 * si * Di[4] / d, 2 * si * Di[5] / d};
+      for (int64_t c = 0; c < cnt; c++) {
+        csph_index j = nb->j[p0 + c];
+        double u[3] = {(X[3 * j] - X[3 * i]) / R, (X[3 * j + 1] - X[3 * i + 1]) / R,
+                       (X[3 * j + 2] - X[3 * i + 2]) / R};
+        double *g = G + NN_ROWS * c;
+        g[0] = u[0], g[1] = u[1], g[2] = u[2];
+        g[3] = u[0] * u[0], g[4] = u[1] * u[1], g[5] = u[2] * u[2];
+        g[6] = u[0] * u[1], g[7] = u[1] * u[2], g[8] = u[0] * u[2];
+      }
+      double tn = 0;
+      for (int q = 0; q < NN_ROWS; q++) tn += t[q] * t[q];
+      double r;
+      if (w0) { /* the prior: the isotropic kernel weight V_j |W'| / r, in the same units */
+        for (int64_t c = 0; c < cnt; c++) {
+          int64_t p = p0 + c;
+          w0[c] = V[nb->j[p]] * fabs(nb->dwdr[p]) / nb->r[p] * R * R;
+        }
+        r = entropic9(G, t, w0, (int)cnt, x);
+      } else {
+        r = nnls9(G, t, (int)cnt, x);
+      }
+      if (!(r >= 0 && r < 1e-11 * sqrt(tn))) {
+        /* A surface row: ask only what the no-flux condition allows. Exactness for the
+           quadratics whose flux D grad v . n vanishes here needs the first moment only
+           orthogonally to D n (its component along D n meets grad v . D n = 0), with n the
+           outward normal -sum_j V_j grad W_ij. Solved by least squares (a stencil). */
+        double nrm[3] = {0, 0, 0}, mv[3], b1[3], b2[3];
+        for (int64_t c = 0; c < cnt; c++)
+          for (int q = 0; q < 3; q++) nrm[q] -= V[nb->j[p0 + c]] * nb->grad_w[3 * (p0 + c) + q];
+        for (int q = 0; q < 3; q++)
+          mv[q] = Di[q] * nrm[q] + (q == 0   ? Di[3] * nrm[1] + Di[5] * nrm[2]
+                                    : q == 1 ? Di[3] * nrm[0] + Di[4] * nrm[2]
+                                             : Di[5] * nrm[0] + Di[4] * nrm[1]);
+        double mn = csph_v3_norm(mv);
+        if (!(mn > 0) || csph_v3_norm(nrm) * R < 0.05) { /* not a surface: no such row */
+          for (int64_t c = 0; c < cnt; c++) m->a[p0 + c] = fmax(m->a[p0 + c], 0);
+          infeasible++;
+          continue;
+        }
+        for (int q = 0; q < 3; q++) mv[q] /= mn;
+        double e0[3] = {fabs(mv[0]) < 0.9 ? 1 : 0, fabs(mv[0]) < 0.9 ? 0 : 1, 0};
+        csph_v3_cross(mv, e0, b1);
+        double b1n = csph_v3_norm(b1);
+        for (int q = 0; q < 3; q++) b1[q] /= b1n;
+        csph_v3_cross(mv, b1, b2);
+        double dvs[3] = {t[0], t[1], t[2]};
+        t[0] = csph_v3_dot(dvs, b1), t[1] = csph_v3_dot(dvs, b2), t[2] = 0;
+        for (int64_t c = 0; c < cnt; c++) {
+          double *g = G + NN_ROWS * c, u[3] = {g[0], g[1], g[2]};
+          g[0] = csph_v3_dot(u, b1), g[1] = csph_v3_dot(u, b2), g[2] = 0;
+        }
+        tn = 0;
+        for (int q = 0; q < NN_ROWS; q++) tn += t[q] * t[q];
+        r = nnls9(G, t, (int)cnt, x);
+        if (!(r >= 0 && r < 1e-11 * sqrt(tn))) {
+          /* An edge or a corner, where one normal does not say which first moments the flux
+             condition frees: the second moments alone (positive, first order at the surface,
+             as the natural rows). */
+          for (int64_t c = 0; c < cnt; c++) G[NN_ROWS * c] = G[NN_ROWS * c + 1] = 0;
+          t[0] = t[1] = 0;
+          tn = 0;
+          for (int q = 0; q < NN_ROWS; q++) tn += t[q] * t[q];
+          r = nnls9(G, t, (int)cnt, x);
+          if (!(r >= 0 && r < 1e-11 * sqrt(tn))) {
+            /* No positive row meets even those (a corner whose one octant of neighbours
+               cannot give D's off-diagonal moments): the row from above without its negative
+               weights, so that the maximum principle still holds. */
+            for (int64_t c = 0; c < cnt; c++) m->a[p0 + c] = fmax(m->a[p0 + c], 0);
+            infeasible++;
+            continue;
+          }
+        }
+        boundary++;
+      }
+      for (int64_t c = 0; c < cnt; c++) m->a[p0 + c] = x[c] * d / (R * R);
+      positive++;
+    }
+    free(G);
+    free(x);
+    free(w0);
+  }
+  m->positive = positive;
+  m->infeasible = infeasible;
+  m->boundary = boundary;
+  return oom ? CSPH_ERR_NOMEM : CSPH_OK;
+}
+
 int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, const double *X,
                 const double *V, const double *fibre, const double *scale, int arithmetic,
                 double d_f, double ar, csph_index *bad) {
@@ -411,6 +716,9 @@ int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, co
     for (csph_index i = 0; i < nb->n; i++) m->constrained += in[i];
     rc = correct_weights(m, nb, X, V, D, scale, in);
   }
+  m->positive = m->infeasible = 0;
+  if (correct == MS_CORRECT_POSITIVE || correct == MS_CORRECT_ENTROPIC)
+    rc = correct_positive(m, correct == MS_CORRECT_ENTROPIC, nb, X, V, D, scale);
   free(A), free(D), free(in);
   if (rc != CSPH_OK) return rc;
   double gersh = 0;
