@@ -21,6 +21,7 @@ import datetime
 import json
 import os
 import platform
+import shlex
 import shutil
 import subprocess
 import sys
@@ -35,6 +36,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import verify_ep  # noqa: E402
 import verify_elastodynamics  # noqa: E402
+import verify_ep_thin  # noqa: E402
 import verify_incompressible  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -62,7 +64,8 @@ class Runner:
         cli = os.path.relpath(self.cli, ROOT)
         if cli.startswith(".."):
             cli = self.cli
-        shown = " ".join([cli, "run", scene] + ["--set " + s for s in sets] +
+        shown = " ".join([cli, "run", scene] +
+                         ["--set " + (shlex.quote(s) if " " in s else s) for s in sets] +
                          ["--threads %d" % self.threads])
         print("  " + shown, flush=True)
         proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True)
@@ -292,7 +295,7 @@ def main():
     ap.add_argument("--docs", default=None,
                     help="where VERIFICATION.md and verification/*.png go (default: docs, or "
                     "BUILD/verify-quick with --quick)")
-    ap.add_argument("--only", choices=["mech", "ep", "elastodynamics"], default=None,
+    ap.add_argument("--only", choices=PARTS, default=None,
                     help="run one part only (written to BUILD/verify-<part> unless --docs)")
     ap.add_argument("--quick", action="store_true",
                     help="tiny resolutions into a scratch folder (a smoke test of this script)")
@@ -343,6 +346,10 @@ def main():
                 incomp)
     if a.only in (None, "ep"):
         ep = verify_ep.study(R, build, a.threads, a.quick, figdir, plt, table, order_of_three)
+    thin = None
+    if a.only in (None, "ep_thin"):
+        print("ep, thin fronts", flush=True)
+        thin = verify_ep_thin.study(R, build, a.threads, a.quick, figdir, plt, table)
     ed = None
     if a.only in (None, "elastodynamics"):
         print("elastodynamics", flush=True)
@@ -352,7 +359,7 @@ def main():
     # parts found there, so that one part can be regenerated alone (--only PART --docs docs).
     stamp = stamp_of(a, minutes)
     for name, text in (("mech", render(*mech) if mech else None), ("ep", ep),
-                       ("elastodynamics", ed)):
+                       ("ep_thin", thin), ("elastodynamics", ed)):
         if text:
             with open(os.path.join(figdir, name + ".md"), "w") as f:
                 f.write(stamp + "\n\n" + text)
@@ -376,7 +383,7 @@ def main():
 DYNAMIC = ("250ms", 0.032)
 
 
-PARTS = ["mech", "ep", "elastodynamics"]
+PARTS = ["mech", "ep", "ep_thin", "elastodynamics"]
 
 
 def header(a):

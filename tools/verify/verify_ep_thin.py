@@ -1,0 +1,124 @@
+"""The thin-front part of docs/VERIFICATION.md (called by verify.py): issue 10's slab.
+
+The slab of scenes/ep_slab.yaml with a realistic conductivity, d_f = 1e-4 m^2/s and ar = 0.16
+(a front about 0.2 mm wide), the corner cube stimulated at 0.5/ms for 2 ms, against tools/ep_grid
+(the independent finite-difference solver) with the same parameters, refined until converged.
+Compared: P8 - P1 (the far corner's activation after the stimulated corner's) and P9 - P1 (the
+centre's), for the default operator (correction tensor, a support of 3 spacings) and the
+positive one (correction positive, 2 spacings), each against its run time.
+"""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+import verify_ep
+
+SLAB = "scenes/ep_slab.yaml"
+D_F, AR = 1e-4, 0.16
+STIMULUS = ("[{shape: box, min: [0, 0, 0], max: [1.5 mm, 1.5 mm, 1.5 mm], amplitude: 0.5 1/ms, "
+            "duration: 2 ms}]")
+END = 0.12
+P1 = np.array([0.0, 0.0, 0.0])
+P8 = np.array([20e-3, 7e-3, 3e-3])
+P9 = np.array([10e-3, 3.5e-3, 1.5e-3])
+OPERATORS = [("tensor", 3, "the default: correction tensor, support 3 spacings"),
+             ("positive", 2, "correction positive, support 2 spacings")]
+
+
+def grid_run(build, threads, scratch, dx):
+    out = os.path.join(scratch, "thin_grid.npy")
+    args = ["--size", "0.02", "0.007", "0.003", "--dx", "%g" % dx, "--end", "%g" % END,
+            "--d_f", "%g" % D_F, "--ar", "%g" % AR, "--amplitude", "500", "--duration", "0.002",
+            "--stim-min", "0", "0", "0", "--stim-max", "0.0015", "0.0015", "0.0015"]
+    shown = " ".join(["build/bin/ep_grid"] + args + ["--threads %d" % threads])
+    print("  " + shown, flush=True)
+    proc = subprocess.run([os.path.join(build, "bin", "ep_grid"), "--out", out, "--threads",
+                           str(threads)] + args, capture_output=True, text=True)
+    if proc.returncode != 0:
+        sys.exit("verify: this run failed:\n  %s\n%s" % (shown, proc.stderr.strip()))
+    meta = json.loads(proc.stdout)
+    t = np.load(out)
+    os.remove(out)
+    h = np.array(meta["spacing"])
+    at = verify_ep.trilinear(t, h, np.array([P1, P8, P9]))
+    return {"dx": dx, "p8": 1e3 * (at[1] - at[0]), "p9": 1e3 * (at[2] - at[0]),
+            "wall": meta.get("wall_seconds", float("nan")), "command": shown}
+
+
+def sph_run(R, h_mm, correction, ratio):
+    s = R.run(SLAB, ["ep.d_f=%g" % D_F, "ep.ar=%g" % AR, "ep.stimuli=%s" % STIMULUS,
+                     "time.end=%gms" % (1e3 * END), "geometry.spacing=%gmm" % h_mm,
+                     "sph.support_radius=%gmm" % (ratio * h_mm), "ep.correction=%s" % correction])
+    a = {p: s["probes"][p]["final"].get("activation_time", -1) for p in ("p1", "p8", "p9")}
+    ok = all(v is not None and v >= 0 for v in a.values())
+    m = s["metrics"]
+    return {"h": h_mm, "p8": 1e3 * (a["p8"] - a["p1"]) if ok else float("nan"),
+            "p9": 1e3 * (a["p9"] - a["p1"]) if ok else float("nan"),
+            "not_activated": int(m.get("ep.not_activated", 0)),
+            "infeasible": m.get("ep.operator_infeasible_rows"),
+            "wall": s["wall_seconds"], "particles": s["particles"], "command": s["command"]}
+
+
+def study(R, build, threads, quick, figdir, plt, table):
+    scratch = R.scratch
+    grids = [0.4e-3, 0.2e-3] if quick else [0.2e-3, 0.1e-3, 0.05e-3]
+    spacings = [0.5, 0.4] if quick else [0.25, 0.2, 0.15, 0.125]
+    ref = [grid_run(build, threads, scratch, dx) for dx in grids]
+    r8, r9 = ref[-1]["p8"], ref[-1]["p9"]
+    runs = {c: [sph_run(R, h, c, k) for h in spacings] for c, k, _ in OPERATORS}
+
+    out = []
+    out.append("# Electrophysiology with thin fronts (issue 10)\n")
+    out.append("`%s` with d_f = %g m^2/s and ar = %g (a front about 0.2 mm wide), the corner cube "
+               "stimulated at 0.5/ms for 2 ms, until %g ms. The reference is `tools/ep_grid` with "
+               "the same parameters, refined to %g mm; the SPH runs are vertex lattices. P8 - P1 "
+               "is the far corner's activation after the stimulated corner's, P9 - P1 the "
+               "centre's." % (SLAB, D_F, AR, 1e3 * END, 1e3 * grids[-1]))
+    out.append("\n## The reference\n")
+    out.append(table(["dx (mm)", "P8 - P1 (ms)", "P9 - P1 (ms)", "command"],
+                     [["%g" % (1e3 * g["dx"]), "%.3f" % g["p8"], "%.3f" % g["p9"],
+                      "`%s`" % g["command"]] for g in ref]))
+    out.append("\nThe finest grid changes P8 - P1 by %.2f%% and P9 - P1 by %.2f%% from the one "
+               "before: the reference values are those of the finest.\n" %
+               (100 * abs(ref[-1]["p8"] - ref[-2]["p8"]) / r8,
+                100 * abs(ref[-1]["p9"] - ref[-2]["p9"]) / r9))
+    out.append("## SPH, the default and the positive operator\n")
+    rows = []
+    for c, k, label in OPERATORS:
+        for r in runs[c]:
+            rows.append([label, "%g" % r["h"], r["particles"], "%.1f" % r["wall"],
+                         "%.2f" % r["p8"], "%+.2f%%" % (100 * (r["p8"] - r8) / r8),
+                         "%.2f" % r["p9"], "%+.2f%%" % (100 * (r["p9"] - r9) / r9),
+                         r["not_activated"],
+                         "-" if r["infeasible"] is None else "%d" % r["infeasible"],
+                         "`%s`" % r["command"]])
+    out.append(table(["operator", "spacing (mm)", "particles", "wall (s)", "P8 - P1 (ms)",
+                      "error", "P9 - P1 (ms)", "error", "not activated",
+                      "rows without a positive stencil", "command"], rows))
+    best = [r for r in runs["positive"] if r["wall"] <= 20 and not r["not_activated"] and
+            abs(r["p8"] - r8) <= 0.02 * r8 and abs(r["p9"] - r9) <= 0.02 * r9]
+    out.append("\nP8 and P9 within 2%% of the reference in a run of at most 20 s on %d threads, "
+               "with the positive operator on a lattice: %s. Not yet done: the relaxed random "
+               "cloud, and the positive operator as the default.\n" %
+               (threads, ("**yes**, at %g mm (%.1f s)" % (best[0]["h"], best[0]["wall"]))
+                if best else "**no**"))
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for c, k, label in OPERATORS:
+        w = [r["wall"] for r in runs[c]]
+        ax.loglog(w, [abs(r["p8"] - r8) / r8 for r in runs[c]], "o-", label=label + ", P8")
+        ax.loglog(w, [max(abs(r["p9"] - r9) / r9, 1e-5) for r in runs[c]], "s--",
+                  label=label + ", P9")
+    ax.axhline(0.02, color="gray", lw=0.8)
+    ax.set_xlabel("wall time (s, %d threads)" % threads)
+    ax.set_ylabel("|SPH - reference| / reference")
+    ax.set_title("Thin fronts: error against run time")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(figdir, "ep_thin_error_vs_time.png"), dpi=110)
+    plt.close(fig)
+    out.append("![Thin fronts: error against run time](verification/ep_thin_error_vs_time.png)\n")
+    return "\n".join(out)
