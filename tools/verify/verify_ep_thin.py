@@ -62,6 +62,29 @@ def sph_run(R, h_mm, correction, ratio):
             "wall": s["wall_seconds"], "particles": s["particles"], "command": s["command"]}
 
 
+def feasibility(R, table, quick):
+    """Rows without a consistent positive stencil, by cloud, support and anisotropy, on a
+    3 mm cube at 0.25 mm with oblique fibres (set-up only: time.end 0)."""
+    ratios = [2, 3] if quick else [1.5, 2, 2.5, 3]
+    ars = [0.16, 1.0] if quick else [0.16, 0.3, 1.0]
+    rows = []
+    for fill in ("vertex", "random"):
+        for k in ratios:
+            cells = []
+            for ar in ars:
+                s = R.run("scenes/ep_slab.yaml",
+                          ["geometry.size=[3 mm, 3 mm, 3 mm]", "geometry.fill=%s" % fill,
+                           "sph.volumes=%s" % ("shepard" if fill == "random" else "geometry"),
+                           "fibres.direction=[1, 2, 3]", "sph.support_radius=%gmm" % (0.25 * k),
+                           "ep.ar=%g" % ar, "ep.correction=positive", "time.end=0s"])
+                m = s["metrics"]
+                cells.append("%d of %d; %.3g ms" % (m["ep.operator_infeasible_rows"],
+                                                    s["particles"],
+                                                    1e3 * m["ep.dt_diffusion_limit"]))
+            rows.append([fill, "%g" % k] + cells)
+    return table(["cloud", "support (spacings)"] + ["ar %g" % a for a in ars], rows)
+
+
 def study(R, build, threads, quick, figdir, plt, table):
     scratch = R.scratch
     grids = [0.4e-3, 0.2e-3] if quick else [0.2e-3, 0.1e-3, 0.05e-3]
@@ -121,4 +144,15 @@ def study(R, build, threads, quick, figdir, plt, table):
     fig.savefig(os.path.join(figdir, "ep_thin_error_vs_time.png"), dpi=110)
     plt.close(fig)
     out.append("![Thin fronts: error against run time](verification/ep_thin_error_vs_time.png)\n")
-    return "\n".join(out)
+    out.append("## Where a positive stencil exists\n")
+    out.append("Rows without a consistent positive stencil (edges and corners; on random clouds "
+               "interior rows too; they keep only their non-negative weights), and the diffusion "
+               "step limit, on a 3 mm cube at 0.25 mm with fibres along (1, 2, 3), d_f 3e-4: "
+               "`build/bin/cardiosph run scenes/ep_slab.yaml --set \"geometry.size=[3 mm, 3 mm, "
+               "3 mm]\" --set \"fibres.direction=[1, 2, 3]\" --set ep.correction=positive --set "
+               "time.end=0s` with the cloud (`geometry.fill`, and `sph.volumes=shepard` for "
+               "random), support and ar set. On a random cloud the step limit falls about ten "
+               "times below the lattice's (its points come close, and a stencil may weigh a "
+               "close pair heavily): a relaxed (blue-noise) cloud is still to come.\n")
+    out.append(feasibility(R, table, quick))
+    return "\n".join(out) + "\n"
