@@ -425,7 +425,8 @@ static double nnls9(const double *G, const double *t, int m, double *x) {
   tnorm = sqrt(tnorm);
   for (int j = 0; j < m; j++) x[j] = 0;
   memcpy(res, t, sizeof res);
-  for (int outer = 0; outer < 3 * m + 10; outer++) {
+  int dependent = 0; /* a column the passive ones already span: no better x exists */
+  for (int outer = 0; outer < 3 * m + 10 && !dependent; outer++) {
     /* the most promising column outside P: the largest gradient G^T (t - G x) */
     int best = -1;
     double wmax = 1e-14 * tnorm;
@@ -442,7 +443,7 @@ static double nnls9(const double *G, const double *t, int m, double *x) {
       if (!nn_ls(G, t, P, k, z)) { /* the new column is dependent: drop it, and stop */
         in[P[--k]] = 0;
         if (k == 0) return -1;
-        outer = 3 * m + 10;
+        dependent = 1;
         break;
       }
       double alpha = 1;

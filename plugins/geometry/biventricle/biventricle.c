@@ -116,13 +116,8 @@ static double spheroid_distance(const geo_shell *s, double t, const double x[3],
 }
 
 static csph_index push(geo_cloud *c, const geo_shell_point *p, const char *shell) {
-  csph_index i = geo_push(c, p->x, p->volume);
+  csph_index i = geo_shell_push(c, p);
   if (i < 0) return -1;
-  c->transmural[i] = p->t;
-  for (int q = 0; q < 3; q++) {
-    c->e_circ[3 * i + q] = p->e_circ[q];
-    c->e_long[3 * i + q] = p->e_long[q];
-  }
   if (geo_tag(c, shell, i, NULL, 0)) return -1;
   if ((p->on & GEO_SHELL_BASE) && geo_tag(c, "base", i, p->normal[2], p->area[2])) return -1;
   return i;

@@ -269,3 +269,14 @@ int geo_shell_lattice(const geo_shell *s, double res, geo_shell_emit emit, void 
   free(a);
   return rc;
 }
+
+csph_index geo_shell_push(geo_cloud *c, const geo_shell_point *p) {
+  csph_index i = geo_push(c, p->x, p->volume);
+  if (i < 0) return -1;
+  c->transmural[i] = p->t;
+  for (int q = 0; q < 3; q++) {
+    c->e_circ[3 * i + q] = p->e_circ[q];
+    c->e_long[3 * i + q] = p->e_long[q];
+  }
+  return i;
+}

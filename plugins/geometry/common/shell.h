@@ -14,6 +14,8 @@
 
 #include <cardiosph/plugin.h>
 
+#include "geo.h"
+
 typedef struct geo_shell {
   double rs0, rl0, rs1, rl1, zb; /* radii of the inner (0) and outer (1) surfaces; the base */
   int angles;                    /* the base is cut at u = mu0 + (mu1 - mu0) t, not at zb */
@@ -47,6 +49,10 @@ typedef struct geo_shell_point {
   unsigned on;
   double normal[3][3], area[3];
 } geo_shell_point;
+
+/* Adds a lattice particle to a cloud that has a transmural coordinate and a frame: its
+   position, volume, t, e_circ and e_long (no sets). Returns its index, or -1 out of memory. */
+csph_index geo_shell_push(geo_cloud *c, const geo_shell_point *p);
 
 /* Called for every lattice particle, in a fixed order; a non-zero return stops the fill. */
 typedef int (*geo_shell_emit)(void *ud, const geo_shell_point *p);

@@ -102,13 +102,8 @@ static void push_frame(geo_cloud *c, csph_index i, const geo_shell *s, double t,
 
 static int push_lattice(void *ud, const geo_shell_point *p) {
   geo_cloud *c = ud;
-  csph_index i = geo_push(c, p->x, p->volume);
+  csph_index i = geo_shell_push(c, p);
   if (i < 0) return -1;
-  c->transmural[i] = p->t;
-  for (int q = 0; q < 3; q++) {
-    c->e_circ[3 * i + q] = p->e_circ[q];
-    c->e_long[3 * i + q] = p->e_long[q];
-  }
   if ((p->on & GEO_SHELL_ENDO) && geo_tag(c, "endo", i, p->normal[0], p->area[0])) return -1;
   if ((p->on & GEO_SHELL_EPI) && geo_tag(c, "epi", i, p->normal[1], p->area[1])) return -1;
   if ((p->on & GEO_SHELL_BASE) && geo_tag(c, "base", i, p->normal[2], p->area[2])) return -1;

@@ -132,6 +132,11 @@ typedef struct state {
   double *sigma, *out_ec, *out_kc, *out_tc, *g_tension, *g_energy;
   double *y;   /* 3 per particle: e_c, k_c, tau_c at t_c */
   double *tmp; /* 3 per particle: the state of a trial step */
+  /* The last implicit trial, kept for the commit that usually follows it with the same time
+     and strain (Verlet's last stage is the step's end): its time and strains (allocated on
+     the first implicit call), and whether tmp still holds it. */
+  double trial_t, *trial_e;
+  int trial_valid;
   double t_c;
   int64_t commits, newton_max;
   double tension_max, tension_max_time, energy_max;
@@ -449,10 +454,18 @@ static int active_implicit(csph_ctx *ctx, void *st, double t, csph_index n, cons
   CSPH_TRY(check_n(ctx, s, n));
   if (t < s->t_c - 1e-12 * (1 + fabs(t)))
     return ctx->api->error(ctx, CSPH_ERR_INTERNAL,
-                           "asked for t = %.9g s, before its committed state at %.9g s", t,
-                           s->t_c);
-  csph_index bad = advance_all(s, fmax(t, s->t_c), e1d, s->tmp, sigma, dsigma, NULL);
-  return bad >= 0 ? fail_step(ctx, s, bad, t, e1d[bad]) : CSPH_OK;
+                           "asked for t = %.9g s, before its committed state at %.9g s", t, s->t_c);
+  if (s->trial_e == NULL && (s->trial_e = malloc(sizeof *s->trial_e * (size_t)(n ? n : 1))) == NULL)
+    return CSPH_ERR_NOMEM;
+  t = fmax(t, s->t_c);
+  int64_t it = 0;
+  csph_index bad = advance_all(s, t, e1d, s->tmp, sigma, dsigma, &it);
+  s->trial_valid = bad < 0;
+  if (bad >= 0) return fail_step(ctx, s, bad, t, e1d[bad]);
+  if (it > s->newton_max) s->newton_max = it;
+  s->trial_t = t;
+  memcpy(s->trial_e, e1d, sizeof *e1d * (size_t)n);
+  return CSPH_OK;
 }
 
 static int active_commit(csph_ctx *ctx, void *st, double t, csph_index n, const double *e1d,
@@ -463,7 +476,8 @@ static int active_commit(csph_ctx *ctx, void *st, double t, csph_index n, const 
   t = fmax(t, s->t_c);
   if (y) {
     memcpy(s->tmp, y, sizeof *s->tmp * 3 * (size_t)n);
-  } else {
+  } else if (!(s->trial_valid && s->trial_t == t &&
+               memcmp(s->trial_e, e1d, sizeof *e1d * (size_t)n) == 0)) {
     int64_t it = 0;
     csph_index bad = advance_all(s, t, e1d, s->tmp, NULL, NULL, &it);
     if (bad >= 0) return fail_step(ctx, s, bad, t, e1d[bad]);
@@ -472,6 +486,7 @@ static int active_commit(csph_ctx *ctx, void *st, double t, csph_index n, const 
   double *swap = s->y;
   s->y = s->tmp;
   s->tmp = swap;
+  s->trial_valid = 0;
   s->t_c = t;
   s->commits++;
   double sums[3] = {0, 0, 0};
@@ -568,6 +583,7 @@ static void destroy(void *st) {
   if (s) {
     free(s->y);
     free(s->tmp);
+    free(s->trial_e);
   }
   free(s);
 }
