@@ -16,8 +16,9 @@ geometry:
   fill: blue_noise
 frame: {plugin: geometry/laplace_frame}
 fibres: {plugin: geometry/fibres_helix}
-sph: {kernel: wendland_c2, support_radius: 3 mm}
+sph: {kernel: wendland_c2, support_radius: 2.5 mm}   # 2.5 spacings: keep it when refining
 ep:
   plugin: ep/mitchell_schaeffer
+  correction: entropic   # positive weights; the fill gives the walls for the no-flux rows
   stimuli:
     - {shape: apex, radius: 5 mm, amplitude: 5 1/ms, duration: 2 ms}

@@ -36,6 +36,7 @@ csph_test_plugin(surface_probe SOURCES test_plugins/surface_probe.c)
 csph_test_plugin(kick SOURCES test_plugins/kick.c)
 csph_test_plugin(ep_initial SOURCES test_plugins/ep_field.c)
 csph_test_plugin(fibre_twist SOURCES test_plugins/ep_field.c DEFINES FIBRE_TWIST)
+csph_test_plugin(fibre_tube SOURCES test_plugins/ep_field.c DEFINES FIBRE_TUBE)
 csph_test_plugin(fibre_driver SOURCES test_plugins/fibre_driver.c)
 csph_test_plugin(cavity_driver SOURCES test_plugins/cavity_driver.c)
 

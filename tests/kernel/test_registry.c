@@ -37,6 +37,11 @@ static const csph_field_spec x_as_scalar[] = {{"X", CSPH_SCALAR, CSPH_PER_PARTIC
 static const csph_field_spec maybe_p[] = {
     {"pressure", CSPH_SCALAR, CSPH_GLOBAL, NULL, NULL, CSPH_FF_OPTIONAL}, {NULL}};
 
+static const csph_field_spec wants_t[] = {
+    {"t", CSPH_SCALAR, CSPH_PER_PARTICLE, NULL, NULL, CSPH_FF_OPTIONAL | CSPH_FF_WANTED}, {NULL}};
+static const csph_field_spec maybe_t[] = {
+    {"t", CSPH_SCALAR, CSPH_PER_PARTICLE, NULL, NULL, CSPH_FF_OPTIONAL}, {NULL}};
+
 static void hint(void *user, const char *field, csk_buf *out) {
   (void)user;
   if (strcmp(field, "pressure") == 0) csk_buf_puts(out, "circulation/windkessel");
@@ -102,6 +107,30 @@ START_TEST(optional_requirement_may_stay_missing) {
   csk_reg_declare(&f.r, &owner_a, "probe", maybe_p, 0, &f.e);
   ck_assert_int_eq(csk_reg_resolve(&f.r, hint, NULL, &f.e), CSPH_OK);
   ck_assert(!csk_reg_find(&f.r, "pressure")->allocated);
+  teardown(&f);
+}
+END_TEST
+
+/* An optional requirement asks an on-demand provider for nothing; a wanted one does, and
+   stays missing without error where nobody can provide it. */
+START_TEST(wanted_requirement_asks_on_demand_provider) {
+  fx f;
+  setup(&f);
+  csk_reg_declare(&f.r, &owner_a, "geo", geo, 1, &f.e);
+  csk_reg_declare(&f.r, &owner_b, "ep", maybe_t, 0, &f.e);
+  ck_assert_int_eq(csk_reg_resolve(&f.r, hint, NULL, &f.e), CSPH_OK);
+  ck_assert(!csk_reg_find(&f.r, "t")->allocated);
+  teardown(&f);
+  setup(&f);
+  csk_reg_declare(&f.r, &owner_a, "geo", geo, 1, &f.e);
+  csk_reg_declare(&f.r, &owner_b, "ep", wants_t, 0, &f.e);
+  ck_assert_int_eq(csk_reg_resolve(&f.r, hint, NULL, &f.e), CSPH_OK);
+  ck_assert(csk_reg_find(&f.r, "t")->allocated);
+  teardown(&f);
+  setup(&f);
+  csk_reg_declare(&f.r, &owner_b, "ep", wants_t, 0, &f.e);
+  ck_assert_int_eq(csk_reg_resolve(&f.r, hint, NULL, &f.e), CSPH_OK);
+  ck_assert(!csk_reg_find(&f.r, "t")->allocated);
   teardown(&f);
 }
 END_TEST
@@ -173,6 +202,7 @@ static Suite *registry_suite(void) {
   tcase_add_test(tc, on_demand_yields_to_regular);
   tcase_add_test(tc, missing_provider_names_who_would);
   tcase_add_test(tc, optional_requirement_may_stay_missing);
+  tcase_add_test(tc, wanted_requirement_asks_on_demand_provider);
   tcase_add_test(tc, two_providers_conflict);
   tcase_add_test(tc, type_conflict);
   tcase_add_test(tc, demand_unknown_suggests);

@@ -440,6 +440,233 @@ START_TEST(neumann_eigenmode_converges) {
 }
 END_TEST
 
+/* A thick tube r_in < r < r_out, 0 < z < Lz, around the z axis, with helical fibres whose
+   helix angle turns from +60 deg at r_in to -60 deg at r_out. v = cos(k z) g(r), k = pi / Lz,
+   is a Neumann eigenmode when g solves the radial problem
+     -(1/r) (r d_t g')' + k^2 c(r) g = lambda g,   g'(r_in) = g'(r_out) = 0,
+   with c = d_t + (d_f - d_t) sin^2 a(r), D's zz entry (the e_theta part of D grad v has no
+   divergence on an axisymmetric tube). The radial problem is solved here by finite volumes on
+   4000 cells and inverse iteration, for the mode with one radial node: a mode that varies
+   through the wall and along the axis, so that it sees the fibres' rotation. The tube is an
+   STL surface filled by geometry/point_cloud (lattice with cut cells, or blue noise); the
+   mode replaces ep_v after the set-up, and 10 ms of pure diffusion follow. */
+enum { TUBE_CELLS = 4000 };
+static const double tube_in = 2e-3, tube_out = 3.5e-3, tube_len = 3e-3;
+
+typedef struct tube_mode {
+  double lambda, g[TUBE_CELLS];
+} tube_mode;
+
+static double tube_c(double r, double d_f, double ar) {
+  double a = TU_PI / 3 - 2 * TU_PI / 3 * (r - tube_in) / (tube_out - tube_in);
+  return ar * d_f + (1 - ar) * d_f * sin(a) * sin(a);
+}
+
+static void tube_solve(double d_f, double ar, tube_mode *m) {
+  const int n = TUBE_CELLS;
+  const double w = tube_out - tube_in, dr = w / n, k = TU_PI / tube_len, dt = ar * d_f;
+  static double diag[TUBE_CELLS], off[TUBE_CELLS], mass[TUBE_CELLS], y[TUBE_CELLS];
+  static double cp[TUBE_CELLS], dp[TUBE_CELLS];
+  for (int i = 0; i < n; i++) {
+    double r = tube_in + (i + 0.5) * dr, lo = tube_in + i * dr, hi = lo + dr;
+    mass[i] = r * dr;
+    off[i] = i + 1 < n ? -hi * dt / dr : 0; /* A(i, i+1) */
+    diag[i] = (i > 0 ? lo * dt / dr : 0) + (i + 1 < n ? hi * dt / dr : 0) +
+              k * k * tube_c(r, d_f, ar) * r * dr;
+    m->g[i] = cos(TU_PI * (i + 0.5) / n); /* one node: the start */
+  }
+  /* the shift: the mode's eigenvalue for a constant c, nearer to it than to its neighbours' */
+  double cbar = 0;
+  for (int i = 0; i < n; i++) cbar += tube_c(tube_in + (i + 0.5) * dr, d_f, ar) / n;
+  const double sigma = dt * (TU_PI / w) * (TU_PI / w) + k * k * cbar;
+  for (int it = 0; it < 30; it++) { /* (A - sigma M) y = M g, by the Thomas algorithm */
+    for (int i = 0; i < n; i++) {
+      double b = diag[i] - sigma * mass[i], a = i > 0 ? off[i - 1] : 0, rhs = mass[i] * m->g[i];
+      double den = b - (i > 0 ? a * cp[i - 1] : 0);
+      cp[i] = off[i] / den;
+      dp[i] = (rhs - (i > 0 ? a * dp[i - 1] : 0)) / den;
+    }
+    for (int i = n - 1; i >= 0; i--) y[i] = dp[i] - (i + 1 < n ? cp[i] * y[i + 1] : 0);
+    double big = 0;
+    for (int i = 0; i < n; i++) big = fmax(big, fabs(y[i]));
+    for (int i = 0; i < n; i++) m->g[i] = y[i] / big * (y[0] > 0 ? 1 : -1);
+  }
+  double num = 0, den = 0;
+  int nodes = 0;
+  for (int i = 0; i < n; i++) {
+    double Ag = diag[i] * m->g[i] + (i + 1 < n ? off[i] * m->g[i + 1] : 0) +
+                (i > 0 ? off[i - 1] * m->g[i - 1] : 0);
+    num += m->g[i] * Ag;
+    den += mass[i] * m->g[i] * m->g[i];
+    if (i > 0) nodes += (m->g[i] > 0) != (m->g[i - 1] > 0);
+  }
+  ck_assert_int_eq(nodes, 1);
+  m->lambda = num / den;
+}
+
+static double tube_g(const tube_mode *m, double r) { /* linear between the cell centres */
+  double s = (r - tube_in) / (tube_out - tube_in) * TUBE_CELLS - 0.5;
+  int i = (int)floor(s);
+  if (i < 0) return m->g[0];
+  if (i >= TUBE_CELLS - 1) return m->g[TUBE_CELLS - 1];
+  return m->g[i] + (s - i) * (m->g[i + 1] - m->g[i]);
+}
+
+/* The tube as a closed STL surface of 256 sectors (outward normals). */
+static const char *tube_surface(void) {
+  static char path[512];
+  if (path[0]) return path;
+  const int sectors = 256;
+  size_t cap = (size_t)sectors * 8 * 320 + 64, len = 0;
+  char *text = malloc(cap);
+  ck_assert_ptr_nonnull(text);
+  len += (size_t)snprintf(text + len, cap - len, "solid tube\n");
+  for (int k = 0; k < sectors; k++) {
+    double t0 = 2 * TU_PI * k / sectors, t1 = 2 * TU_PI * ((k + 1) % sectors) / sectors;
+    double c0 = cos(t0), s0 = sin(t0), c1 = cos(t1), s1 = sin(t1);
+    /* the corners of the sector: o/i outer/inner, 0/1 the two angles, b/t bottom/top */
+    double P[8][3] = {
+        {tube_out * c0, tube_out * s0, 0},        {tube_out * c1, tube_out * s1, 0},
+        {tube_out * c1, tube_out * s1, tube_len}, {tube_out * c0, tube_out * s0, tube_len},
+        {tube_in * c0, tube_in * s0, 0},          {tube_in * c1, tube_in * s1, 0},
+        {tube_in * c1, tube_in * s1, tube_len},   {tube_in * c0, tube_in * s0, tube_len}};
+    /* outer wall, inner wall, top, bottom: two triangles each, counter-clockwise seen from
+       outside */
+    const int tri[8][3] = {{0, 1, 2}, {0, 2, 3}, {4, 6, 5}, {4, 7, 6},
+                           {7, 3, 2}, {7, 2, 6}, {4, 1, 0}, {4, 5, 1}};
+    for (int q = 0; q < 8; q++) {
+      const double *a = P[tri[q][0]], *b = P[tri[q][1]], *c = P[tri[q][2]];
+      double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+      double v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+      double nrm[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
+                       u[0] * v[1] - u[1] * v[0]};
+      double nn = sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]);
+      len += (size_t)snprintf(text + len, cap - len, "facet normal %.17g %.17g %.17g\nouter loop\n",
+                              nrm[0] / nn, nrm[1] / nn, nrm[2] / nn);
+      for (int e = 0; e < 3; e++) {
+        const double *p = P[tri[q][e]];
+        len +=
+            (size_t)snprintf(text + len, cap - len, "vertex %.17g %.17g %.17g\n", p[0], p[1], p[2]);
+      }
+      len += (size_t)snprintf(text + len, cap - len, "endloop\nendfacet\n");
+      ck_assert(len < cap);
+    }
+  }
+  snprintf(text + len, cap - len, "endsolid tube\n");
+  snprintf(path, sizeof path, "%s", tu_write("tube.stl", text));
+  free(text);
+  return path;
+}
+
+static mode_error tube_error(const tube_mode *m, const char *fill, const char *corr, double k,
+                             double h, double d_f, double ar) {
+  const double T = 10e-3, skin = 0.4e-3, kz = TU_PI / tube_len;
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "geometry: {plugin: geometry/point_cloud, file: '%s', resolution: %g mm, fill: %s, "
+           "seed: 2}\n"
+           "fibres: {plugin: test/fibre_tube, r_in: %.17g, r_out: %.17g, angle_in: 60 deg, "
+           "angle_out: -60 deg}\n"
+           "sph: {kernel: wendland_c2, support_radius: %g mm}\n"
+           "ep: {plugin: ep/mitchell_schaeffer, d_f: %g, ar: %g, tau_in: 1e15 s, tau_out: 1e15 s, "
+           "correction: %s}\n"
+           "time: {end: %g s}\n",
+           tube_surface(), 1e3 * h, fill, tube_in, tube_out, 1e3 * k * h, d_f, ar, corr, T);
+  tu_run r = tu_scene(yaml, NULL, 0);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  csph_index n = r.s->reg.n_owned;
+  const double *X = tu_field(r.s, "X"), *V = tu_field(r.s, "volume");
+  double *v = csk_reg_find(&r.s->reg, "ep_v")->data; /* the mode, in place of v_initial */
+  for (csph_index i = 0; i < n; i++) {
+    const double *x = X + 3 * i;
+    v[i] = 0.5 + 0.1 * cos(kz * x[2]) * tube_g(m, hypot(x[0], x[1]));
+  }
+  ck_assert_int_eq(csph_session_run(r.s), CSPH_OK);
+  double amp = 0.1 * exp(-m->lambda * T);
+  double *e = malloc(sizeof *e * (size_t)n);
+  ck_assert_ptr_nonnull(e);
+  double se = 0, sv = 0;
+  for (csph_index i = 0; i < n; i++) {
+    const double *x = X + 3 * i;
+    e[i] = v[i] - (0.5 + amp * cos(kz * x[2]) * tube_g(m, hypot(x[0], x[1])));
+    se += V[i] * e[i];
+    sv += V[i];
+  }
+  double mean = se / sv, a2 = 0, s2 = 0, i2 = 0, iv = 0;
+  for (csph_index i = 0; i < n; i++) {
+    const double *x = X + 3 * i;
+    double rad = hypot(x[0], x[1]);
+    a2 += V[i] * e[i] * e[i];
+    s2 += V[i] * (e[i] - mean) * (e[i] - mean);
+    if (rad > tube_in + skin && rad < tube_out - skin && x[2] > skin && x[2] < tube_len - skin) {
+      i2 += V[i] * (e[i] - mean) * (e[i] - mean);
+      iv += V[i];
+    }
+  }
+  free(e);
+  tu_done(&r);
+  return (mode_error){sqrt(a2 / sv) / amp, fabs(mean) / amp, sqrt(s2 / sv) / amp,
+                      sqrt(i2 / iv) / amp};
+}
+
+START_TEST(helical_tube_eigenmode_converges) {
+  const double d_f = 1e-4, ar = 0.16;
+  static tube_mode m;
+  tube_solve(d_f, ar, &m);
+  /* lambda = 130.7044 1/s; the radial solve at 8000 cells moves it by 4e-8 relative, and for
+     ar = 1 it gives the annulus' Bessel-function eigenvalue to 1e-8 (checked with scipy) */
+  ck_assert_double_lt(fabs(m.lambda - 130.7044) / 130.7044, 1e-6);
+  /* Measured (0.3, 0.2, 0.15 mm), L2 error over the tube and, apart, the interior's (further
+     than 0.4 mm from the walls):
+       lattice, tensor, 3 spacings:      8.4%, 5.7%, 2.9%  (order 2.4); interior 0.90%
+       lattice, positive, 2 spacings:   15.0%, 11.6%, 10.5%;             interior 5.6%
+       lattice, positive, 2.5 spacings:  5.8%, 2.4%, 1.26% (order 2.2); interior 0.97%
+       lattice, entropic, 2.5 spacings:  4.7%, 1.6%, 1.29%;              interior 0.94%
+       blue noise, entropic, 2.5:        6.3%, 2.7%, 1.27% (order 2.3); interior 0.92%
+     The positive forms need the surface fill's wall_distance and wall_normal: their no-flux
+     rows then hold at the wall, not at the particle (without them, at 3 spacings, the
+     lattice's error stalls at 5.0% where it reaches 1.5% with them: the surface rows'
+     truncation error stays at 20-90% of D:H). At 2 spacings
+     about 10% of the lattice's rows, interior ones too, have no positive stencil for these
+     oblique fibres (at 2.5 spacings 0.9%, all at the walls), and the error stalls. */
+  struct {
+    const char *fill, *corr;
+    double k;
+  } cases[] = {{"lattice", "tensor", 3},
+               {"lattice", "positive", 2},
+               {"lattice", "positive", 2.5},
+               {"lattice", "entropic", 2.5},
+               {"blue_noise", "entropic", 2.5}};
+  double finest[5];
+  const double hs[3] = {0.3e-3, 0.2e-3, 0.15e-3};
+  for (int c = 0; c < 5; c++) {
+    mode_error e[3];
+    for (int q = 0; q < 3; q++)
+      e[q] = tube_error(&m, cases[c].fill, cases[c].corr, cases[c].k, hs[q], d_f, ar);
+    double rate = log(hs[1] / hs[2]);
+    fprintf(stderr,
+            "helical tube, %s, %s, support %g: L2 %.2e %.2e %.2e (order %.2f); mean %.2e %.2e "
+            "%.2e; shape %.2e %.2e %.2e (order %.2f); interior shape %.2e %.2e %.2e (order "
+            "%.2f)\n",
+            cases[c].fill, cases[c].corr, cases[c].k, e[0].all, e[1].all, e[2].all,
+            log(e[1].all / e[2].all) / rate, e[0].mean, e[1].mean, e[2].mean, e[0].shape,
+            e[1].shape, e[2].shape, log(e[1].shape / e[2].shape) / rate, e[0].interior,
+            e[1].interior, e[2].interior, log(e[1].interior / e[2].interior) / rate);
+    finest[c] = e[2].all;
+    ck_assert(e[2].interior < e[0].interior); /* the interior converges on every form */
+    ck_assert(e[2].all < e[0].all);
+    double order = log(e[0].all / e[2].all) / log(hs[0] / hs[2]);
+    if (cases[c].k != 2) { /* the consistent ones: monotone, and (from 0.3 to 0.15 mm) of
+                              order 1.55 (tensor) and 1.87-2.3 (the positive forms) */
+      ck_assert(e[2].all < e[1].all && e[1].all < e[0].all);
+      ck_assert_double_gt(order, strcmp(cases[c].corr, "tensor") ? 1.75 : 1.4);
+    }
+  }
+  /* at 2.5 spacings the positive forms beat the tensor form at 3 */
+  for (int c = 2; c < 5; c++) ck_assert_double_lt(finest[c], 0.6 * finest[0]);
+}
+END_TEST
+
 /* ---- Time integration against an independent ODE solution --------------------------- */
 
 typedef struct ode_times {
@@ -775,6 +1002,7 @@ int main(void) {
   tcase_add_test(op, operators_conserve);
   tcase_add_test(op, positive_forms_drift);
   tcase_add_test(op, neumann_eigenmode_converges);
+  tcase_add_test(op, helical_tube_eigenmode_converges);
   suite_add_tcase(s, op);
   TCase *t = tcase_create("time");
   tcase_set_timeout(t, 300);

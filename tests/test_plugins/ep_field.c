@@ -5,7 +5,10 @@
  *                     H symmetric with diagonal `hess_diag` and (xy, yz, xz) `hess_off`
  *                     (binary: 1 for that value > 0, else 0);
  *   test/fibre_twist  (FIBRE_TWIST) provides fibre = (cos k x, sin k x, 0), with its div D
- *                     known in closed form.
+ *                     known in closed form;
+ *   test/fibre_tube   (FIBRE_TUBE) provides the helical fibres of a thick tube around the z
+ *                     axis: fibre = cos a e_theta + sin a e_z, the helix angle a rotating
+ *                     linearly in r from `angle_in` at r_in to `angle_out` at r_out.
  */
 #include <math.h>
 #include <stddef.h>
@@ -16,10 +19,24 @@
 
 typedef struct cfg {
   double c, g[3], hd[3], ho[3], noise, k, amplitude, kc[3];
+  double r_in, r_out, angle_in, angle_out;
   int64_t seed, binary;
 } cfg;
 
-#ifdef FIBRE_TWIST
+#if defined FIBRE_TUBE
+static const csph_param params[] = {
+    {"r_in", CSPH_P_REAL, offsetof(cfg, r_in), "0", "m", 0, 0, NULL, "inner radius"},
+    {"r_out", CSPH_P_REAL, offsetof(cfg, r_out), "1", "m", 0, 0, NULL, "outer radius"},
+    {"angle_in", CSPH_P_REAL, offsetof(cfg, angle_in), "0", "rad", 0, 0, NULL, "inner helix angle"},
+    {"angle_out", CSPH_P_REAL, offsetof(cfg, angle_out), "0", "rad", 0, 0, NULL,
+     "outer helix angle"},
+    {NULL},
+};
+static const csph_field_spec provides[] = {
+    {"fibre", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "helical fibre of the tube"}, {NULL}};
+#define NAME "test/fibre_tube"
+#define OUT "fibre"
+#elif defined FIBRE_TWIST
 static const csph_param params[] = {
     {"k", CSPH_P_REAL, offsetof(cfg, k), "0", "1/m", 0, 0, NULL, "twist rate"},
     {NULL},
@@ -70,7 +87,15 @@ static int init(csph_ctx *ctx, void *st) {
   uint64_t r = (uint64_t)c->seed * 0x9E3779B97F4A7C15ull + 1;
   for (csph_index i = 0; i < o.n; i++) {
     const double *p = x + 3 * i;
-#ifdef FIBRE_TWIST
+#if defined FIBRE_TUBE
+    double rad = hypot(p[0], p[1]), s = (rad - c->r_in) / (c->r_out - c->r_in);
+    double a = c->angle_in + (c->angle_out - c->angle_in) * s;
+    double et[2] = {-p[1] / rad, p[0] / rad};
+    out[3 * i] = cos(a) * et[0];
+    out[3 * i + 1] = cos(a) * et[1];
+    out[3 * i + 2] = sin(a);
+    (void)r;
+#elif defined FIBRE_TWIST
     out[3 * i] = cos(c->k * p[0]);
     out[3 * i + 1] = sin(c->k * p[0]);
     out[3 * i + 2] = 0;

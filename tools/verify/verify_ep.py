@@ -109,9 +109,11 @@ class Grid:
         return t, np.array(meta["spacing"]), meta
 
 
-def corner_sets(dx, ratio, end):
+def corner_sets(dx, ratio, end, correction="tensor"):
+    """The slab at spacing dx with a support of `ratio` spacings; the operator's correction is
+    always named, so that a change of the scene's default does not change a study's runs."""
     return ["geometry.spacing=%.6gmm" % (dx * 1e3), "sph.support_radius=%.6gmm" % (ratio * dx * 1e3),
-            "time.end=%s" % end, "output.fields=[X, activation_time]"]
+            "time.end=%s" % end, "output.fields=[X, activation_time]", "ep.correction=%s" % correction]
 
 
 def slab_errors(X, t, ref, href):
@@ -178,6 +180,13 @@ def study(R, build, threads, quick, figdir, plt, table, order_of_three):
         X, t = read_map(s["out"])
         R.drop(s)
         runs.append((dx, 3.0, s, X, t))
+    # the scene's default since issue 10: correction positive, a support of 2 spacings
+    pos_runs = []
+    for dx in sph_dx:
+        s = R.run(SLAB, corner_sets(dx, 2.0, end, "positive"), keep=True)
+        X, t = read_map(s["out"])
+        R.drop(s)
+        pos_runs.append((dx, 2.0, s, X, t))
     ks_runs = []
     for dx in ks_dx:
         for ratio in ratios:
@@ -224,13 +233,14 @@ def study(R, build, threads, quick, figdir, plt, table, order_of_three):
     # the weights correction on a random cloud (consistent in the interior; a global solve)
     rw_runs = []
     for dx in rw_dx:
-        s = R.run(SLAB, corner_sets(dx, 3.0, end) + ["geometry.fill=random", "sph.volumes=shepard",
-                                                      "ep.correction=weights"], keep=True)
+        s = R.run(SLAB, corner_sets(dx, 3.0, end, "weights") +
+                  ["geometry.fill=random", "sph.volumes=shepard"], keep=True)
         X, t = read_map(s["out"])
         R.drop(s)
         rw_runs.append((dx, 3.0, s, X, t))
 
     res = [row(r) for r in runs]
+    pos = [row(r) for r in pos_runs]
 
     def lat_l2(dx):
         hit = [r["l2"] for r in res if abs(r["dx"] - dx) < 1e-12]
@@ -254,6 +264,9 @@ def study(R, build, threads, quick, figdir, plt, table, order_of_three):
     order_l2 = fit_order([r["dx"] for r in res[-3:]], [r["l2"] for r in res[-3:]])
     order_p8 = fit_order([r["dx"] for r in res[-3:]],
                          [abs(r["p8"] - ref[-1, -1, -1]) for r in res[-3:]])
+    pos_l2 = fit_order([r["dx"] for r in pos[-3:]], [r["l2"] for r in pos[-3:]])
+    pos_p8 = fit_order([r["dx"] for r in pos[-3:]],
+                       [abs(r["p8"] - ref[-1, -1, -1]) for r in pos[-3:]])
 
     # -- conduction velocities with planar stimuli
     print("EP: conduction velocities", flush=True)
@@ -282,8 +295,11 @@ def study(R, build, threads, quick, figdir, plt, table, order_of_three):
     # -- plot: error against wall time
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
     w = [r["s"]["wall_seconds"] for r in res]
-    ax[0].loglog(w, [1e3 * r["l2"] for r in res], "o-", label="L2, support = 3 spacings")
-    ax[0].loglog(w, [1e3 * r["mx"] for r in res], "^--", label="max, support = 3 spacings")
+    ax[0].loglog(w, [1e3 * r["l2"] for r in res], "o-", label="L2, tensor, support 3 spacings")
+    ax[0].loglog(w, [1e3 * r["mx"] for r in res], "^--", label="max, tensor, support 3 spacings")
+    wp = [r["s"]["wall_seconds"] for r in pos]
+    ax[0].loglog(wp, [1e3 * r["l2"] for r in pos], "D-", label="L2, positive, support 2 spacings")
+    ax[0].loglog(wp, [1e3 * r["mx"] for r in pos], "v--", label="max, positive, support 2 spacings")
     for dx in ks_dx:
         sel = [r for r in ks if abs(r["dx"] - dx) < 1e-12]
         ax[0].loglog([r["s"]["wall_seconds"] for r in sel], [1e3 * r["l2"] for r in sel], "s:",
@@ -292,9 +308,12 @@ def study(R, build, threads, quick, figdir, plt, table, order_of_three):
     ax[0].set_xlabel("wall time (s, %d threads)" % threads)
     ax[0].set_ylabel("activation time error (ms)")
     ax[0].set_title("EP slab: SPH against the %.3g mm grid" % (href[0] * 1e3))
-    ax[1].loglog([r["dx"] * 1e3 for r in res], [1e3 * r["l2"] for r in res], "o-", label="SPH L2")
-    ax[1].loglog([r["dx"] * 1e3 for r in res],
-                 [1e3 * abs(r["p8"] - ref[-1, -1, -1]) for r in res], "v-", label="SPH |p8 error|")
+    for sel, name, mk in ((res, "tensor 3", "o"), (pos, "positive 2", "D")):
+        ax[1].loglog([r["dx"] * 1e3 for r in sel], [1e3 * r["l2"] for r in sel], mk + "-",
+                     label="SPH L2, %s" % name)
+        ax[1].loglog([r["dx"] * 1e3 for r in sel],
+                     [1e3 * abs(r["p8"] - ref[-1, -1, -1]) for r in sel], mk + ":",
+                     label="SPH |p8 error|, %s" % name)
     gd = [h[0] * 1e3 for _, h, _ in grids[:-1]]
     ax[1].loglog(gd, [abs(p - gp8[-1]) for p in gp8[:-1]], "s--",
                  label="grid |p8 - finest grid|")
@@ -364,8 +383,11 @@ def study(R, build, threads, quick, figdir, plt, table, order_of_three):
              "`tools/ep_grid`, a separate finite-difference solver of the same equations (a "
              "7-point stencil on a vertex grid with mirror no-flux nodes, forward Euler at half "
              "its diffusion limit), which shares no code with the plug-in. SPH: the `pair` "
-             "operator with the moment correction, the Wendland C2 kernel, the `split` scheme "
-             "at its stable step, vertex lattices.\n" % SLAB)
+             "operator, the Wendland C2 kernel, the `split` scheme at its default step (cfl "
+             "0.5), vertex lattices; the correction is named in each command: `tensor` (the "
+             "moment correction, with a support of 3 spacings: the scene's default until issue "
+             "10) or `positive` (minimal positive stencils, 2 spacings: the scene's default "
+             "now).\n" % SLAB)
     L.append("## The reference's own convergence\n")
     L.append("The p8 column is the activation time of the far corner (20, 7, 3) mm; L2 and max "
              "compare the diagonal from (0, 0, 0) to p8 (41 points) with the finest grid.\n")
@@ -378,12 +400,24 @@ def study(R, build, threads, quick, figdir, plt, table, order_of_three):
                                                   abs(gp8[-1] - gp8[-2])))
     L.append("## SPH against the finest grid (%.3g mm)\n" % (href[0] * 1e3))
     L.append("L2 and max: every particle's activation time against the reference interpolated "
-             "(trilinearly) at its position; diagonal: along the diagonal as above. The support "
-             "radius is 3 spacings (about 110 neighbours).\n")
+             "(trilinearly) at its position; diagonal: along the diagonal as above. Correction "
+             "tensor, a support of 3 spacings (about 110 neighbours):\n")
     L.append(table(head, [fmt(r) for r in res]) + "\n")
     L.append("Observed order over the three finest spacings (least squares): L2 error %s, p8 "
              "error %s.\n" % ("%.2f" % order_l2 if order_l2 is not None else "n/a",
                               "%.2f" % order_p8 if order_p8 is not None else "n/a"))
+    L.append("Correction positive, a support of 2 spacings (about 30 neighbours; the scene's "
+             "default):\n")
+    L.append(table(head, [fmt(r) for r in pos]) + "\n")
+    L.append("Observed order over the three finest spacings (least squares): L2 error %s, p8 "
+             "error %s. At equal spacing the positive operator's run is %s times shorter "
+             "than the tensor one's (about 30 neighbours against 110).\n" %
+             ("%.2f" % pos_l2 if pos_l2 is not None else "n/a",
+              "%.2f" % pos_p8 if pos_p8 is not None else "n/a",
+              "%.1f-%.1f" % (min(a["s"]["wall_seconds"] / max(b["s"]["wall_seconds"], 1e-3)
+                                 for a, b in zip(res, pos)),
+                             max(a["s"]["wall_seconds"] / max(b["s"]["wall_seconds"], 1e-3)
+                                 for a, b in zip(res, pos)))))
     L.append("## Kernel size (the design of the thesis' Table 5.1)\n")
     L.append("Several support radii at %s spacings, with the same columns.\n" %
              " and ".join("%.3g mm" % (d * 1e3) for d in ks_dx))

@@ -2,8 +2,9 @@
 
 scenes/ep_lv.yaml scaled by 2 instead of 2.5 (endocardium 14 x 34 mm, epicardium 20 x 40 mm,
 base z = 10 mm) with d_f = 1e-4 m^2/s and ar = 0.16, stimulated at the apex. Refined at a fixed
-support of 2 spacings with the entropic positive operator, on the ellipsoid's lattice fill and
-on its relaxed random (blue-noise) fill, both with the same analytic fibres. Reported: the
+support of 2.5 spacings (the scene's) with the entropic positive operator, on the ellipsoid's
+lattice fill and on its relaxed random (blue-noise) fill, both with the same analytic fibres,
+and at 2 spacings on the lattice, where rows without a positive stencil remain. Reported: the
 latest and the mean (volume-weighted) activation, the observed order of the three finest, and
 the Richardson-extrapolated value; each run's wall time.
 """
@@ -14,7 +15,9 @@ import numpy as np
 
 SCENE = "scenes/ep_lv.yaml"
 D_F, AR, END_MS = 1e-4, 0.16, 320
-CLOUDS = [("lattice", "lattice fill"), ("blue_noise", "blue-noise fill")]
+# (fill, support in spacings, label)
+CLOUDS = [("lattice", 2.5, "lattice fill"), ("blue_noise", 2.5, "blue-noise fill"),
+          ("lattice", 2.0, "lattice fill, support 2")]
 
 
 def activation_summary(R, s):
@@ -35,7 +38,7 @@ def activation_summary(R, s):
             "command": s["command"]}
 
 
-def run(R, fill, h_mm, correction="entropic", ratio=2.0):
+def run(R, fill, h_mm, correction="entropic", ratio=2.5):
     s = R.run(SCENE, ["geometry.scale=2", "geometry.fill=%s" % fill,
                       "geometry.resolution=%gmm" % h_mm, "ep.d_f=%g" % D_F, "ep.ar=%g" % AR,
                       "ep.correction=%s" % correction,
@@ -57,19 +60,20 @@ def extrapolate(hs, zs, order_of_three):
 
 def study(R, quick, figdir, plt, table, order_of_three):
     spacings = [3.0, 2.5, 2.0] if quick else [1.0, 0.8, 0.65, 0.5]
-    runs = {f: [run(R, f, h) for h in spacings] for f, _ in CLOUDS}
+    runs = {(f, k): [run(R, f, h, ratio=k) for h in spacings] for f, k, _ in CLOUDS}
     out = ["# Electrophysiology of the LV with thin fronts (issue 10)\n"]
     out.append("`%s` with `geometry.scale=2` (endocardium 14 x 34 mm, epicardium 20 x 40 mm, "
                "base at z = 10 mm), d_f = %g m^2/s and ar = %g, the apex stimulated as in the "
-               "scene, until %d ms. Correction entropic with a support of 2 spacings, refined "
-               "on the ellipsoid's lattice fill and on its blue-noise fill (`geometry.fill="
-               "blue_noise`: a random cloud relaxed by a short-range repulsion, Voronoi "
-               "volumes); the fibres are the scene's analytic helix on both. The mean is the "
+               "scene, until %d ms. Correction entropic with a support of 2.5 spacings (the "
+               "scene's), refined on the ellipsoid's lattice fill and on its blue-noise fill "
+               "(`geometry.fill=blue_noise`: a random cloud relaxed by a short-range repulsion, "
+               "Voronoi volumes), and with 2 spacings on the lattice; the fibres are the scene's "
+               "analytic helix on all. The mean is the "
                "volume-weighted mean activation time. The order is that of the three finest "
                "runs, and the limit their Richardson extrapolation.\n" % (SCENE, D_F, AR, END_MS))
     rows, summary = [], []
-    for f, label in CLOUDS:
-        rs = runs[f]
+    for f, k, label in CLOUDS:
+        rs = runs[(f, k)]
         hs = [r["h"] for r in rs]
         for r in rs:
             rows.append([label, "%g" % r["h"], r["particles"], "%.1f" % r["wall"],
@@ -89,19 +93,23 @@ def study(R, quick, figdir, plt, table, order_of_three):
     out.append("")
     out.append(table(["cloud", "activation", "finest (ms)", "change, two finest", "order",
                       "extrapolated (ms)", "finest to the limit"], summary))
-    frac = 100.0 * runs["lattice"][-1]["infeasible"] / runs["lattice"][-1]["particles"]
-    out.append("\nNot converged at these resolutions. The issue's own sequence for the default "
-               "operator (correction tensor, the scene's 3 mm support) on the lattice, 293, 260, "
-               "243 and 230 ms from 1 to 0.5 mm, is first order at best, and so is this one. "
-               "Two reasons: the thin-front slab with the same d_f and ar comes within 2%% of "
-               "its converged value only at 0.15 mm (the part above), three to seven times "
-               "finer than these runs; and on the ellipsoid's layered lattice a support of 2 "
-               "spacings leaves %.1f%% of the rows without a consistent positive stencil at "
-               "0.5 mm (against a few edge rows on the slab's cubic lattice), rows that keep only "
-               "their non-negative weights and are first order.\n" % frac)
+    l25, l2 = runs[("lattice", 2.5)][-1], runs[("lattice", 2.0)][-1]
+    out.append("\nThe issue's own sequence for the former default (correction tensor, the "
+               "scene's 3 mm support) on the lattice, 293, 260, 243 and 230 ms from 1 to "
+               "0.5 mm, is first order at best. The thin-front slab with the same d_f and ar "
+               "comes within 2%% of its converged value only at 0.125-0.15 mm (the part above), "
+               "four to eight times finer than these runs. At 2 spacings %.1f%% of the "
+               "lattice's rows have no consistent positive stencil at %g mm (at 2.5 spacings "
+               "%d rows): they keep only their non-negative weights and are not consistent, "
+               "and the support of 2 gives earlier activations (%.2f against %.2f ms, "
+               "latest); which of the two lies nearer the limit, these resolutions cannot "
+               "tell. The helical tube of tests/plugins/test_ep.c, whose eigenmode is known, "
+               "converges at 2.5 spacings and stalls at 2.\n" %
+               (100.0 * l2["infeasible"] / l2["particles"], l2["h"], l25["infeasible"],
+                l2["latest"], l25["latest"]))
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    for f, label in CLOUDS:
-        rs = runs[f]
+    for f, k, label in CLOUDS:
+        rs = runs[(f, k)]
         for q, mk in (("latest", "o-"), ("mean", "s--")):
             zs = [r[q] for r in rs]
             p, lim = extrapolate([r["h"] for r in rs], zs, order_of_three)
@@ -127,7 +135,7 @@ IMAGING = "scenes/ep_imaging.yaml"
 
 def imaging_run(R, h_mm, fill):
     s = R.run(IMAGING, ["geometry.resolution=%gmm" % h_mm, "geometry.fill=%s" % fill,
-                        "ep.correction=entropic", "sph.support_radius=%gmm" % (2 * h_mm),
+                        "ep.correction=entropic", "sph.support_radius=%gmm" % (2.5 * h_mm),
                         "time.end=250ms", "output.every=250ms",
                         "output.fields=[activation_time, volume]"],
               keep=True)
@@ -144,7 +152,8 @@ def study_imaging(R, quick, table, order_of_three):
                "`tools/make_surface.py`) filled by geometry/point_cloud, the frame by "
                "geometry/laplace_frame on the cloud, helix fibres on it, the scene's EP "
                "(d_f 3e-4 m^2/s, ar 0.16; until 250 ms) with correction entropic and a support of "
-               "2 spacings, "
+               "2.5 spacings (the scene's; the surface fill gives the EP its wall distances and "
+               "normals), "
                "refined on the scene's blue-noise fill and on the lattice fill. Fill, frame and "
                "fibres are rebuilt at each resolution, so the whole chain converges together. "
                "Columns as in the LV study above; frame: the BiCGSTAB iterations of the "

@@ -28,8 +28,10 @@ P9 = np.array([10e-3, 3.5e-3, 1.5e-3])
 # (cloud, correction, support in spacings, label). The lattice is geometry/box's vertex fill,
 # whose particles sit on P1, P8 and P9; the relaxed random cloud is its blue_noise fill, read at
 # those points by MLS (`sample: mls`).
-OPERATORS = [("vertex", "tensor", 3, "lattice, the default: correction tensor, support 3"),
-             ("vertex", "positive", 2, "lattice, correction positive, support 2"),
+OPERATORS = [("vertex", "tensor", 3, "lattice, the former default: correction tensor, support 3"),
+             ("vertex", "positive", 2, "lattice, the scene's default: correction positive, "
+              "support 2"),
+             ("vertex", "positive", 2.5, "lattice, correction positive, support 2.5"),
              ("blue_noise", "positive", 2, "blue noise, correction positive, support 2"),
              ("blue_noise", "entropic", 2, "blue noise, correction entropic, support 2")]
 MLS_PROBES = ["probes.%s={at: [%g mm, %g mm, %g mm], sample: mls}" % (n, *(1e3 * p))
@@ -56,8 +58,8 @@ def grid_run(build, threads, scratch, dx):
             "wall": meta.get("wall_seconds", float("nan")), "command": shown}
 
 
-def sph_run(R, h_mm, fill, correction, ratio):
-    sets = ["ep.d_f=%g" % D_F, "ep.ar=%g" % AR, "ep.stimuli=%s" % STIMULUS,
+def sph_run(R, h_mm, fill, correction, ratio, extra=()):
+    sets = list(extra) + ["ep.d_f=%g" % D_F, "ep.ar=%g" % AR, "ep.stimuli=%s" % STIMULUS,
             "time.end=%gms" % (1e3 * END), "geometry.spacing=%gmm" % h_mm,
             "sph.support_radius=%gmm" % (ratio * h_mm), "ep.correction=%s" % correction]
     if fill != "vertex":
@@ -66,7 +68,8 @@ def sph_run(R, h_mm, fill, correction, ratio):
     a = {p: s["probes"][p]["final"].get("activation_time", -1) for p in ("p1", "p8", "p9")}
     ok = all(v is not None and v >= 0 for v in a.values())
     m = s["metrics"]
-    return {"h": h_mm, "p8": 1e3 * (a["p8"] - a["p1"]) if ok else float("nan"),
+    return {"h": h_mm, "dt": s["dt"], "setup": m.get("ep.operator_setup_seconds", float("nan")),
+            "p8": 1e3 * (a["p8"] - a["p1"]) if ok else float("nan"),
             "p9": 1e3 * (a["p9"] - a["p1"]) if ok else float("nan"),
             "not_activated": int(m.get("ep.not_activated", 0)),
             "infeasible": m.get("ep.operator_infeasible_rows"),
@@ -102,7 +105,12 @@ def study(R, build, threads, quick, figdir, plt, table):
     spacings = [0.5, 0.4] if quick else [0.25, 0.2, 0.15, 0.125]
     ref = [grid_run(build, threads, scratch, dx) for dx in grids]
     r8, r9 = ref[-1]["p8"], ref[-1]["p9"]
-    runs = {(f, c): [sph_run(R, h, f, c, k) for h in spacings] for f, c, k, _ in OPERATORS}
+    runs = {(f, c, k): [sph_run(R, h, f, c, k) for h in spacings] for f, c, k, _ in OPERATORS}
+    # the step: the scene's operator at 0.15 mm (0.4 mm quick) at cfl 0.5 (the default), 0.25
+    # and 0.125
+    h_step = 0.4 if quick else 0.15
+    steps = [(cfl, sph_run(R, h_step, "vertex", "positive", 2, ["ep.cfl=%g" % cfl]))
+             for cfl in (0.5, 0.25, 0.125)]
 
     out = []
     out.append("# Electrophysiology with thin fronts (issue 10)\n")
@@ -122,34 +130,65 @@ def study(R, build, threads, quick, figdir, plt, table):
                "before: the reference values are those of the finest.\n" %
                (100 * abs(ref[-1]["p8"] - ref[-2]["p8"]) / r8,
                 100 * abs(ref[-1]["p9"] - ref[-2]["p9"]) / r9))
-    out.append("## SPH, the default and the positive operators, on a lattice and a relaxed "
-               "random cloud\n")
+    out.append("## SPH, the former default and the positive operators, on a lattice and a "
+               "relaxed random cloud\n")
     rows = []
     for f, c, k, label in OPERATORS:
-        for r in runs[(f, c)]:
+        for r in runs[(f, c, k)]:
             rows.append([label, "%g" % r["h"], r["particles"], "%.1f" % r["wall"],
+                         "%.2f" % r["setup"],
                          "%.2f" % r["p8"], "%+.2f%%" % (100 * (r["p8"] - r8) / r8),
                          "%.2f" % r["p9"], "%+.2f%%" % (100 * (r["p9"] - r9) / r9),
                          r["not_activated"],
                          "-" if r["infeasible"] is None else "%d" % r["infeasible"],
                          "`%s`" % r["command"]])
-    out.append(table(["operator", "spacing (mm)", "particles", "wall (s)", "P8 - P1 (ms)",
+    out.append(table(["operator", "spacing (mm)", "particles", "wall (s)", "setup (s)",
+                      "P8 - P1 (ms)",
                       "error", "P9 - P1 (ms)", "error", "not activated",
                       "rows without a positive stencil", "command"], rows))
     def best(key):
-        ok = [r for r in runs[key] if r["wall"] <= 20 and not r["not_activated"] and
+        ok = [r for r in runs[key + (2,)] if r["wall"] <= 20 and not r["not_activated"] and
               abs(r["p8"] - r8) <= 0.02 * r8 and abs(r["p9"] - r9) <= 0.02 * r9]
         return ("**yes**, at %g mm (%.1f s)" % (ok[0]["h"], ok[0]["wall"])) if ok else "**no**"
 
+    r2, r25 = runs[("vertex", "positive", 2)][-1], runs[("vertex", "positive", 2.5)][-1]
+    eb = [r for r in runs[("blue_noise", "entropic", 2)] if r["h"] == spacings[-2]][0]
+
+    def err(r, q, ref_):
+        return "%+.2f%%" % (100 * (r[q] - ref_) / ref_)
+
     out.append("\nP8 and P9 within 2%% of the reference in a run of at most 20 s on %d threads: "
                "on the lattice with correction positive, %s; on the blue-noise cloud with "
-               "correction entropic, %s (positive: %s). Not yet done: a positive operator as "
-               "the scenes' default.\n" %
+               "correction entropic, %s (positive: %s). With fibres along a lattice axis, as "
+               "here, 2 spacings are the best support; 2.5, which oblique fibres need (the LV "
+               "below), costs accuracy at a given spacing here: at %g mm P8 %s and P9 %s, "
+               "against %s and %s at 2 spacings. The operator's set-up takes at most %.0f%% "
+               "of a run (the blue-noise cloud's entropic rows at %g mm: %.2f of %.1f s).\n" %
                (threads, best(("vertex", "positive")), best(("blue_noise", "entropic")),
-                best(("blue_noise", "positive"))))
+                best(("blue_noise", "positive")), r25["h"], err(r25, "p8", r8),
+                err(r25, "p9", r9), err(r2, "p8", r8), err(r2, "p9", r9),
+                100 * max(r["setup"] / r["wall"] for rs in runs.values() for r in rs),
+                eb["h"], eb["setup"], eb["wall"]))
+    out.append("## The time step\n")
+    out.append("The scene's operator (lattice, correction positive, support 2) at %g mm with "
+               "the step at `ep.cfl` times the diffusion limit; the default is 0.5. The "
+               "difference to cfl 0.125 is the default step's error; the scheme is first "
+               "order in the step (forward Euler for diffusion, the reaction sub-stepped).\n"
+               % h_step)
+    srows = []
+    for cfl, r in steps:
+        srows.append(["%g" % cfl, "%.3g" % (1e3 * r["dt"]), "%.1f" % r["wall"],
+                      "%.2f" % r["p8"], "%+.2f%%" % (100 * (r["p8"] - steps[-1][1]["p8"]) /
+                                                     steps[-1][1]["p8"]),
+                      "%.2f" % r["p9"], "%+.2f%%" % (100 * (r["p9"] - steps[-1][1]["p9"]) /
+                                                     steps[-1][1]["p9"]),
+                      "`%s`" % r["command"]])
+    out.append(table(["cfl", "step (ms)", "wall (s)", "P8 - P1 (ms)", "against cfl 0.125",
+                      "P9 - P1 (ms)", "against cfl 0.125", "command"], srows))
+    out.append("")
     fig, ax = plt.subplots(figsize=(6, 4.5))
     for f, c, k, label in OPERATORS:
-        rs = runs[(f, c)]
+        rs = runs[(f, c, k)]
         w = [r["wall"] for r in rs]
         ax.loglog(w, [abs(r["p8"] - r8) / r8 for r in rs], "o-", label=label + ", P8")
         ax.loglog(w, [max(abs(r["p9"] - r9) / r9, 1e-5) for r in rs], "s--", label=label + ", P9")

@@ -157,7 +157,11 @@ enum {
   /* On a field named after a `{key}` parameter that may be absent: declared only when the
      parameter has a value, and then as a regular field (with CSPH_FF_OPTIONAL too: on
      demand). E.g. a circulation's `{LV_cavity}.pressure`, needed only with a 3D ventricle. */
-  CSPH_FF_IF_SET = 1u << 1
+  CSPH_FF_IF_SET = 1u << 1,
+  /* With CSPH_FF_OPTIONAL on a required field: also asks an on-demand provider for it, so
+     that the field exists whenever a loaded plug-in can provide it (a NULL view when none
+     can). E.g. the EP's `wall_distance`, which only some geometries know. */
+  CSPH_FF_WANTED = 1u << 2
 };
 
 /* A field's name may hold templates that the kernel expands per instance: `{instance}` is

@@ -143,7 +143,7 @@ int csk_reg_resolve(csk_reg *r, void (*hint)(void *user, const char *field, csk_
   for (int i = 0; i < r->n_fields; i++) {
     csk_field *f = r->fields[i];
     const csk_decl *regular = NULL, *ondemand = NULL;
-    int n_regular = 0, n_ondemand = 0;
+    int n_regular = 0, n_ondemand = 0, wanted = 0;
     for (int k = 0; k < f->n_decls; k++) {
       const csk_decl *d = &f->decls[k];
       if (d->provides) {
@@ -163,9 +163,12 @@ int csk_reg_resolve(csk_reg *r, void (*hint)(void *user, const char *field, csk_
         }
       } else if (!(d->spec->flags & CSPH_FF_OPTIONAL)) {
         f->needed = 1;
+      } else if (d->spec->flags & CSPH_FF_WANTED) {
+        wanted = 1;
       }
     }
     f->provider = regular ? regular : ondemand;
+    if (wanted && f->provider) f->needed = 1;
     if (!regular && n_ondemand > 1 && f->needed) {
       csk_err_set(e, CSPH_ERR_INPUT,
                   "field '%s' could come from %d plug-ins (%s, ...): choose one, e.g. by adding "

@@ -8,7 +8,8 @@
  *  - a field has at most one regular provider; an on-demand (CSPH_FF_OPTIONAL) provider
  *    yields to a regular one, and two on-demand providers of a needed field conflict;
  *  - a field is allocated when its provider is regular, or when it is needed: required
- *    (not optionally) by a plug-in, or asked for by the output;
+ *    (not optionally, or optionally but CSPH_FF_WANTED) by a plug-in, or asked for by the
+ *    output;
  *  - a required field without provider is an error that names who would provide it.
  */
 #ifndef CSK_REGISTRY_H

@@ -78,9 +78,10 @@ static void describe_fields(FILE *out, const char *title, const csph_field_spec 
     fprintf(out, "  %s:\n", title);
   for (const csph_field_spec *f = t; f->name; f++) {
     const char *scope = f->scope == CSPH_GLOBAL ? "global" : "per particle";
-    const char *opt = (f->flags & CSPH_FF_OPTIONAL)  ? " (on demand)"
-                      : (f->flags & CSPH_FF_IF_SET) ? " (when its parameter is set)"
-                                                    : "";
+    const char *opt = (f->flags & CSPH_FF_WANTED)     ? " (used when provided)"
+                      : (f->flags & CSPH_FF_OPTIONAL) ? " (on demand)"
+                      : (f->flags & CSPH_FF_IF_SET)   ? " (when its parameter is set)"
+                                                      : "";
     if (markdown) {
       fprintf(out, "| `%s` | %s | %s%s | %s | ", f->name, csk_elem_name(f->elem), scope, opt,
               f->unit ? f->unit : "");

@@ -175,6 +175,13 @@ static const csph_field_spec requires[] = {
     {"v_initial", CSPH_SCALAR, CSPH_PER_PARTICLE, NULL,
      "Initial potential from another plug-in (a restart, a test), in place of v0.",
      CSPH_FF_OPTIONAL},
+    {"wall_distance", CSPH_SCALAR, CSPH_PER_PARTICLE, "m",
+     "Distance to the body's nearest surface point, from a geometry that knows its surface: "
+     "correction positive and entropic impose the no-flux condition there, not at the "
+     "particle.",
+     CSPH_FF_OPTIONAL | CSPH_FF_WANTED},
+    {"wall_normal", CSPH_VEC3, CSPH_PER_PARTICLE, NULL,
+     "Outward unit normal at that point (with wall_distance).", CSPH_FF_OPTIONAL | CSPH_FF_WANTED},
     {NULL},
 };
 
@@ -206,6 +213,7 @@ typedef struct state {
   double first_reactivation;
   double last_pulse; /* start of the latest pulse so far; -INFINITY before the first */
   double op_seconds; /* wall time in the operator's application, for the bandwidth */
+  double setup_seconds; /* wall time of the operator's assembly and its structure check */
   int64_t op_applies;
 } state;
 
@@ -299,6 +307,12 @@ static void write_vm(state *s) {
   double a = s->c.v_rest, b = s->c.v_peak - s->c.v_rest;
 #pragma omp parallel for schedule(static)
   for (csph_index i = 0; i < s->n; i++) s->vm[i] = a + b * s->v[i];
+}
+
+static double wall_seconds(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
 static int init(csph_ctx *ctx, void *st) {
@@ -398,8 +412,13 @@ static int init(csph_ctx *ctx, void *st) {
                       "none (use operator: pair, or another kernel)",
                       nb->kernel);
   csph_index bad = -1;
+  double t_setup = wall_seconds();
+  ms_wall wall = {csph_field_data(ctx, "wall_distance", 0, &rc),
+                  csph_field_data(ctx, "wall_normal", 0, &rc)};
+  if (rc != CSPH_OK) return rc;
   rc = ms_assemble(&s->m, c->op, c->correct, nb, s->X, s->V, c->ar < 1 ? s->fibre : NULL, s->scale,
-                   c->interface_mean == MS_ARITHMETIC, c->d_f, c->ar, &bad);
+                   wall.distance && wall.normal ? &wall : NULL, c->interface_mean == MS_ARITHMETIC,
+                   c->d_f, c->ar, &bad);
   if (rc == CSPH_ERR_INPUT)
     return api->fail_at(ctx, CSPH_ERR_INPUT, bad,
                         "a larger support_radius or neighbours, or remove the stray point from "
@@ -407,6 +426,7 @@ static int init(csph_ctx *ctx, void *st) {
                         "particle is isolated: no neighbour within the operator's support");
   if (rc != CSPH_OK) return rc;
   CSPH_TRY(ms_structure(&s->m, s->scale, &s->components, &s->weakest));
+  s->setup_seconds = wall_seconds() - t_setup;
   if (s->components > 1)
     api->log(ctx, CSPH_LOG_WARN,
              "the operator splits the tissue into %lld parts that exchange no current: a front "
@@ -490,12 +510,6 @@ static void stimulate(state *s, double t, double dt) {
     const csph_index *idx = s->stim[k].idx;
     for (csph_index m = 0; m < s->stim[k].n; m++) s->jstim[idx[m]] += q / dt;
   }
-}
-
-static double wall_seconds(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
 static int step(csph_ctx *ctx, void *st, double t, double dt) {
@@ -620,6 +634,7 @@ static int finalize(csph_ctx *ctx, void *st) {
   CSPH_TRY(api->metric(ctx, "operator_weakest_row", s->weakest));
   CSPH_TRY(api->metric(ctx, "operator_applies", (double)s->op_applies));
   CSPH_TRY(api->metric(ctx, "operator_seconds", s->op_seconds));
+  CSPH_TRY(api->metric(ctx, "operator_setup_seconds", s->setup_seconds));
   CSPH_TRY(api->metric(ctx, "operator_bytes", bytes));
   return CSPH_OK;
 }

@@ -101,14 +101,21 @@ typedef struct ms_matrix {
   csph_index boundary;    /* of the positive rows, those with the no-flux conditions */
 } ms_matrix;
 
+/* The body's surface as its geometry knows it, per particle: the distance (m) to the nearest
+   surface point and the outward unit normal there. Borrowed from the registry. */
+typedef struct ms_wall {
+  const double *distance, *normal;
+} ms_wall;
+
 /* Assembles the operator from the neighbour list, the reference positions and volumes,
    fibres (NULL: isotropic, which needs ar = 1) and conductivity scales s (NULL: all 1), with
-   the moment correction of operator.c when `correct` is set.
+   the moment correction of operator.c when `correct` is set; `wall` (NULL: unknown) places the
+   positive corrections' no-flux conditions on the surface rather than at the particle.
    Returns CSPH_OK, CSPH_ERR_NOMEM, or CSPH_ERR_INPUT with *bad the first particle without
    neighbours. */
 int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, const double *X,
-                const double *V, const double *fibre, const double *scale, int arithmetic,
-                double d_f, double ar, csph_index *bad);
+                const double *V, const double *fibre, const double *scale, const ms_wall *wall,
+                int arithmetic, double d_f, double ar, csph_index *bad);
 /* The operator's graph, over the conducting particles (scale > 0; all without scales): its
    connected components through positive weights, and the weakest row's sum of positive
    weights relative to the mean row's (a particle that barely exchanges current). */

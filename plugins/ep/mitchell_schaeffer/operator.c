@@ -370,8 +370,8 @@ done:
    non-negative, but at a region's interface (where the scales differ; those rows keep their
    weights from above, and are not counted). The rows are no longer symmetric: sum_i V_i (L v)_i is
    not conserved exactly. `entropic` finds the interior rows as the entropic projection of the
-   kernel's weights instead (entropic9), the minimal stencil where that projection fails, and
-   the others as above. */
+   kernel's weights instead (entropic9) where a minimal stencil exists, that stencil where the
+   projection fails, and the others as above. */
 
 enum { NN_ROWS = 9, NN_MAX = 256 };
 
@@ -489,19 +489,17 @@ static double nnls9(const double *G, const double *t, int m, double *x) {
    a sparse vertex). Returns the residual's norm (not small when the constraints have no
    positive solution: lam then diverges). */
 static double entropic9(const double *G, const double *t, const double *w0, int m, double *x) {
-  double lam[NN_ROWS] = {0}, tn = 0;
+  double lam[NN_ROWS] = {0}, tn = 0, hist[5];
   for (int q = 0; q < NN_ROWS; q++) tn += t[q] * t[q];
   tn = sqrt(tn);
-  double res = INFINITY;
+  double res = INFINITY, xt[NN_MAX];
+  memcpy(x, w0, sizeof *x * (size_t)m); /* x(lam) at lam = 0; later the line search's */
   for (int it = 0; it < 60; it++) {
     double grad[NN_ROWS], H[NN_ROWS * NN_ROWS] = {0}, dual = 0;
     memcpy(grad, t, sizeof grad);
     for (int q = 0; q < NN_ROWS; q++) dual += lam[q] * t[q];
     for (int j = 0; j < m; j++) {
       const double *g = G + NN_ROWS * j;
-      double e = 0;
-      for (int q = 0; q < NN_ROWS; q++) e += g[q] * lam[q];
-      x[j] = w0[j] * exp(e);
       dual -= x[j];
       for (int q = 0; q < NN_ROWS; q++) {
         grad[q] -= x[j] * g[q];
@@ -512,6 +510,11 @@ static double entropic9(const double *G, const double *t, const double *w0, int 
     for (int q = 0; q < NN_ROWS; q++) res += grad[q] * grad[q];
     res = sqrt(res);
     if (res < 1e-13 * tn) break;
+    /* Newton converges in under 15 iterations where the projection exists (measured on the
+       LV's lattice); a residual that has not halved over 5 iterations sits at the floor that
+       a thin feasible set's diverging multipliers leave, and will stay there. */
+    if (it >= 10 && res > 0.5 * hist[it % 5]) break;
+    hist[it % 5] = res;
     for (int q = 0; q < NN_ROWS; q++)
       for (int r = 0; r < q; r++) H[NN_ROWS * r + q] = H[NN_ROWS * q + r];
     if (!invert9(H)) return res;
@@ -531,12 +534,15 @@ static double entropic9(const double *G, const double *t, const double *w0, int 
         const double *g = G + NN_ROWS * j;
         double e = 0;
         for (int q = 0; q < NN_ROWS; q++) e += g[q] * trial[q];
-        d2 -= w0[j] * exp(e);
+        xt[j] = w0[j] * exp(e);
+        d2 -= xt[j];
       }
-      if (d2 >= dual + 1e-4 * a * slope || ls == 39) {
+      if (d2 >= dual + 1e-4 * a * slope) {
         memcpy(lam, trial, sizeof lam);
+        memcpy(x, xt, sizeof *x * (size_t)m);
         break;
       }
+      if (ls == 39) return res; /* no ascent left: the dual's roundoff floor */
     }
   }
   return res;
@@ -544,14 +550,16 @@ static double entropic9(const double *G, const double *t, const double *w0, int 
 
 /* Replaces each row that has a positive stencil (and no region interface) by it. */
 static int correct_positive(ms_matrix *m, int entropic, const csph_neighbours *nb, const double *X,
-                            const double *V, const double *D, const double *scale) {
+                            const double *V, const double *D, const double *scale,
+                            const ms_wall *wall) {
   csph_index positive = 0, infeasible = 0, boundary = 0;
   int oom = 0;
 #pragma omp parallel reduction(+ : positive, infeasible, boundary) reduction(| : oom)
   {
     double *G = malloc(sizeof *G * NN_ROWS * NN_MAX), *x = malloc(sizeof *x * NN_MAX);
     double *w0 = entropic ? malloc(sizeof *w0 * NN_MAX) : NULL;
-    if (G == NULL || x == NULL || (entropic && w0 == NULL)) oom = 1;
+    double *xs = entropic ? malloc(sizeof *xs * NN_MAX) : NULL;
+    if (G == NULL || x == NULL || (entropic && (w0 == NULL || xs == NULL))) oom = 1;
 #pragma omp for schedule(dynamic, 64)
     for (csph_index i = 0; i < nb->n; i++) {
       if (oom) continue;
@@ -590,10 +598,16 @@ static int correct_positive(ms_matrix *m, int entropic, const csph_neighbours *n
           int64_t p = p0 + c;
           w0[c] = V[nb->j[p]] * fabs(nb->dwdr[p]) / nb->r[p] * R * R;
         }
-        r = entropic9(G, t, w0, (int)cnt, x);
-        /* Where the feasible set is too thin for the entropic Newton iteration, a minimal
-           stencil may still exist. */
-        if (!(r >= 0 && r < 1e-11 * sqrt(tn))) r = nnls9(G, t, (int)cnt, x);
+        /* The minimal stencil first: it is cheap, says whether any positive row exists
+           (surface rows, whose neighbours lie in a half-space, have none, and would cost the
+           Newton iteration its whole budget), and is the row where the feasible set is too
+           thin for the entropic iteration. */
+        r = nnls9(G, t, (int)cnt, x);
+        if (r >= 0 && r < 1e-11 * sqrt(tn)) {
+          memcpy(xs, x, sizeof *x * (size_t)cnt);
+          double re = entropic9(G, t, w0, (int)cnt, x);
+          if (!(re >= 0 && re < 1e-11 * sqrt(tn))) memcpy(x, xs, sizeof *x * (size_t)cnt);
+        }
       } else {
         r = nnls9(G, t, (int)cnt, x);
       }
@@ -616,6 +630,43 @@ static int correct_positive(ms_matrix *m, int entropic, const csph_neighbours *n
           continue;
         }
         for (int q = 0; q < 3; q++) mv[q] /= mn;
+        /* The wall: where the geometry knows it (wall_distance, wall_normal), the no-flux
+           condition holds at the nearest surface point x_i + delta n, not at the particle;
+           otherwise at the particle, with the kernel's normal. */
+        double delta = 0, nn[3], nl = csph_v3_norm(nrm);
+        for (int q = 0; q < 3; q++) nn[q] = nrm[q] / nl;
+        if (wall && wall->distance[i] < R) {
+          const double *wn = wall->normal + 3 * i;
+          double wl = csph_v3_norm(wn);
+          if (wl > 0) {
+            delta = fmax(wall->distance[i], 0);
+            for (int q = 0; q < 3; q++) nn[q] = wn[q] / wl;
+            for (int q = 0; q < 3; q++)
+              mv[q] = Di[q] * nn[q] + (q == 0   ? Di[3] * nn[1] + Di[5] * nn[2]
+                                       : q == 1 ? Di[3] * nn[0] + Di[4] * nn[2]
+                                                : Di[5] * nn[0] + Di[4] * nn[1]);
+            mn = csph_v3_norm(mv);
+            for (int q = 0; q < 3; q++) mv[q] /= mn;
+          }
+        }
+        if (delta > 0) {
+          /* With g = grad v(x_i) and m = D n / |D n|, no flux at the wall is g . m =
+             -delta n.H.m for a quadratic v: the component of g along m is no longer free but
+             set by H, so each second-moment condition gains the first moment along m times
+             -2 delta/R sym(n m) (and its target the same times div D . m). */
+          double dl = delta / R, tdm = t[0] * mv[0] + t[1] * mv[1] + t[2] * mv[2];
+          double N[6] = {nn[0] * mv[0],
+                         nn[1] * mv[1],
+                         nn[2] * mv[2],
+                         0.5 * (nn[0] * mv[1] + nn[1] * mv[0]),
+                         0.5 * (nn[1] * mv[2] + nn[2] * mv[1]),
+                         0.5 * (nn[0] * mv[2] + nn[2] * mv[0])};
+          for (int64_t c = 0; c < cnt; c++) {
+            double *g = G + NN_ROWS * c, mu = g[0] * mv[0] + g[1] * mv[1] + g[2] * mv[2];
+            for (int q = 0; q < 6; q++) g[3 + q] -= 2 * dl * mu * N[q];
+          }
+          for (int q = 0; q < 6; q++) t[3 + q] -= 2 * dl * tdm * N[q];
+        }
         double e0[3] = {fabs(mv[0]) < 0.9 ? 1 : 0, fabs(mv[0]) < 0.9 ? 0 : 1, 0};
         csph_v3_cross(mv, e0, b1);
         double b1n = csph_v3_norm(b1);
@@ -656,6 +707,7 @@ static int correct_positive(ms_matrix *m, int entropic, const csph_neighbours *n
     free(G);
     free(x);
     free(w0);
+    free(xs);
   }
   m->positive = positive;
   m->infeasible = infeasible;
@@ -664,8 +716,8 @@ static int correct_positive(ms_matrix *m, int entropic, const csph_neighbours *n
 }
 
 int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, const double *X,
-                const double *V, const double *fibre, const double *scale, int arithmetic,
-                double d_f, double ar, csph_index *bad) {
+                const double *V, const double *fibre, const double *scale, const ms_wall *wall,
+                int arithmetic, double d_f, double ar, csph_index *bad) {
   m->n = nb->n;
   m->row = nb->offset;
   m->col = nb->j;
@@ -723,7 +775,7 @@ int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, co
   }
   m->positive = m->infeasible = 0;
   if (correct == MS_CORRECT_POSITIVE || correct == MS_CORRECT_ENTROPIC)
-    rc = correct_positive(m, correct == MS_CORRECT_ENTROPIC, nb, X, V, D, scale);
+    rc = correct_positive(m, correct == MS_CORRECT_ENTROPIC, nb, X, V, D, scale, wall);
   free(A), free(D), free(in);
   if (rc != CSPH_OK) return rc;
   double gersh = 0;

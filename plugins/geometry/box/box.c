@@ -43,6 +43,7 @@ static const csph_field_spec provides[] = {
     {"X", CSPH_VEC3, CSPH_PER_PARTICLE, "m", "Reference position."},
     {"volume", CSPH_SCALAR, CSPH_PER_PARTICLE, "m^3",
      "Reference volume (exact dual cells on lattices)."},
+    GEO_WALL_FIELDS,
     {NULL},
 };
 
@@ -70,6 +71,8 @@ static int create(csph_ctx *ctx, const void *config, void **state) {
     return ctx->api->error(ctx, CSPH_ERR_INPUT,
                            "cannot fill the box (out of memory or "
                            "spacing far too small)");
+  double hi[3] = {c->origin[0] + c->size[0], c->origin[1] + c->size[1], c->origin[2] + c->size[2]};
+  geo_box_wall(g, c->origin, hi);
   return ctx->api->particles_add(ctx, g->n);
 }
 

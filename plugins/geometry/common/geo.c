@@ -101,6 +101,36 @@ static int copy_field(csph_ctx *ctx, const char *name, const double *src, int nc
   return CSPH_OK;
 }
 
+static int write_wall(csph_ctx *ctx, const geo_cloud *c) {
+  csph_view dv, nv;
+  CSPH_TRY(ctx->api->field(ctx, "wall_distance", CSPH_READ | CSPH_WRITE, &dv));
+  CSPH_TRY(ctx->api->field(ctx, "wall_normal", CSPH_READ | CSPH_WRITE, &nv));
+  double *dist = dv.data, *nrm = nv.data;
+  if (dist == NULL && nrm == NULL) return CSPH_OK;
+  const geo_solid *w = &c->wall;
+  if (w->surface == NULL) { /* a plug-in that knows the surface of some of its bodies only */
+    for (csph_index i = 0; i < c->n; i++) {
+      if (dist) dist[i] = NAN;
+      for (int a = 0; nrm && a < 3; a++) nrm[3 * i + a] = NAN;
+    }
+    return CSPH_OK;
+  }
+  double ext = 0; /* below 1e-9 of the body's size a particle is on its surface */
+  for (int a = 0; a < 3; a++) ext = fmax(ext, w->hi[a] - w->lo[a]);
+#pragma omp parallel for schedule(dynamic, 256)
+  for (csph_index i = 0; i < c->n; i++) {
+    const double *x = c->X + 3 * i;
+    double cp[3], d = w->surface(w->ud, x, INFINITY, cp), n[3] = {0, 0, 0};
+    int in = !w->inside || w->inside(w->ud, x);
+    if (!(d < INFINITY)) d = 0;
+    if (d > 1e-9 * ext)
+      for (int a = 0; a < 3; a++) n[a] = (in ? cp[a] - x[a] : x[a] - cp[a]) / d;
+    if (dist) dist[i] = in ? d : 0;
+    if (nrm) memcpy(nrm + 3 * i, n, sizeof n);
+  }
+  return CSPH_OK;
+}
+
 int geo_write(csph_ctx *ctx, geo_cloud *c) {
   csph_particles p;
   CSPH_TRY(ctx->api->particles(ctx, &p));
@@ -114,6 +144,7 @@ int geo_write(csph_ctx *ctx, geo_cloud *c) {
     CSPH_TRY(copy_field(ctx, "e_circ", c->e_circ, 3, c->n));
     CSPH_TRY(copy_field(ctx, "e_long", c->e_long, 3, c->n));
   }
+  if (c->wall.surface || c->wall_unknown) CSPH_TRY(write_wall(ctx, c));
   for (int k = 0; k < c->n_sets; k++) {
     geo_set *s = &c->sets[k];
     CSPH_TRY(ctx->api->set_define(ctx, s->name, s->n, s->idx, s->surface ? s->normal : NULL,
@@ -181,6 +212,18 @@ static double box_surface(void *ud, const double x[3], double limit, double cp[3
       }
     }
   return best <= limit ? best : INFINITY;
+}
+
+void geo_box_wall(geo_cloud *c, const double lo[3], const double hi[3]) {
+  for (int a = 0; a < 3; a++) c->wall_box[a] = lo[a], c->wall_box[3 + a] = hi[a];
+  geo_solid s = {c->wall_box,
+                 {lo[0], lo[1], lo[2]},
+                 {hi[0], hi[1], hi[2]},
+                 (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]),
+                 NULL,
+                 box_surface,
+                 NULL};
+  c->wall = s;
 }
 
 int geo_box(geo_cloud *c, const double origin[3], const double size[3], const int cells[3],

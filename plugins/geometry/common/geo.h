@@ -25,6 +25,20 @@ enum {
   GEO_FRAME = 1u << 1       /* ... and a local circumferential/longitudinal frame  */
 };
 
+/* A solid (to fill, or whose surface a cloud reports): its bounding box, exact volume, an inside
+   test, and the distance from x to its surface when below `limit` (closest point into cp), else
+   INFINITY. Optionally (else NULL) the crossings of the line (., y, z) with its surface, ascending,
+   at most max of them (GEO_MAX_CROSSINGS): faster than inside tests along a line. */
+enum { GEO_MAX_CROSSINGS = 4096 };
+typedef struct geo_solid {
+  void *ud;
+  double lo[3], hi[3];
+  double volume;
+  int (*inside)(void *ud, const double x[3]);
+  double (*surface)(void *ud, const double x[3], double limit, double cp[3]);
+  int (*crossings)(void *ud, double y, double z, double *xs, int max);
+} geo_solid;
+
 typedef struct geo_cloud {
   csph_index n, cap;
   unsigned has;
@@ -32,6 +46,11 @@ typedef struct geo_cloud {
   double *transmural, *e_circ, *e_long;
   geo_set *sets;
   int n_sets;
+  /* The body's surface, when the plug-in knows it (wall.surface != NULL; its ud must live
+     until geo_write): geo_write then writes wall_distance and wall_normal where wanted. */
+  geo_solid wall;
+  int wall_unknown;   /* declared, but unknown for this body: NaN */
+  double wall_box[6]; /* storage for a box's wall (geo_box_wall) */
   /* Totals kept after the arrays are freed, for the metrics. */
   double volume_sum;
   csph_index particles;
@@ -46,9 +65,25 @@ geo_set *geo_find_set(geo_cloud *c, const char *name);
 void geo_free(geo_cloud *c);
 
 /* Writes X and volume, then transmural/e_circ/e_long when the cloud has them (the
-   plug-in must declare them then) and the kernel allocated them, and defines every set. Frees the
-   arrays afterwards (totals stay). */
+   plug-in must declare them then) and the kernel allocated them, and defines every set. With
+   a wall, also wall_distance (to the nearest surface point; 0 outside the solid) and
+   wall_normal (the outward unit normal there, from the particle to that point; zero for a
+   particle on the surface, whose consumer takes the normal from its neighbourhood) when they
+   are allocated (GEO_WALL_FIELDS in the plug-in's provides); NaN where the plug-in declares
+   them but sets wall_unknown (a cloud read as points). Frees the arrays afterwards (totals
+   stay). */
 int geo_write(csph_ctx *ctx, geo_cloud *c);
+/* The on-demand fields of a cloud with a wall, for a plug-in's provides[] table. */
+/* clang-format off */
+#define GEO_WALL_FIELDS                                                                    \
+  {"wall_distance", CSPH_SCALAR, CSPH_PER_PARTICLE, "m",                                 \
+   "Distance to the body's nearest surface point (for the EP's no-flux rows).",          \
+   CSPH_FF_OPTIONAL},                                                                      \
+  {"wall_normal", CSPH_VEC3, CSPH_PER_PARTICLE, NULL,                                    \
+   "Outward unit normal at that point (zero on the surface itself).", CSPH_FF_OPTIONAL}
+/* clang-format on */
+/* Gives the cloud the wall of the box [lo, hi]. */
+void geo_box_wall(geo_cloud *c, const double lo[3], const double hi[3]);
 /* Reports particles, volume and the area of each set as metrics. */
 int geo_metrics(csph_ctx *ctx, const geo_cloud *c, const char *const *set_names, int n_sets,
                 double *areas);

@@ -29,20 +29,6 @@ int geo_grid_cell(const geo_grid *g, double x, int a);
 int geo_grid_nearest(const geo_grid *g, const double *x, const double *p, int hint);
 void geo_grid_free(geo_grid *g);
 
-/* A solid to fill: its bounding box, exact volume, an inside test, and the distance from x to
-   its surface when below `limit` (closest point into cp), else INFINITY. Optionally (else
-   NULL) the crossings of the line (., y, z) with its surface, ascending, at most max of them
-   (GEO_MAX_CROSSINGS): faster than inside tests along a line. */
-enum { GEO_MAX_CROSSINGS = 4096 };
-typedef struct geo_solid {
-  void *ud;
-  double lo[3], hi[3];
-  double volume;
-  int (*inside)(void *ud, const double x[3]);
-  double (*surface)(void *ud, const double x[3], double limit, double cp[3]);
-  int (*crossings)(void *ud, double y, double z, double *xs, int max);
-} geo_solid;
-
 /* Fills the solid at spacing h with `sweeps` relaxation sweeps into c; *min_distance is the
    smallest particle distance over h. Returns CSPH_OK, CSPH_ERR_NOMEM, or CSPH_ERR_INPUT when
    volume/h^3 is below 1 or above 2e9, or random points of the box so rarely land inside

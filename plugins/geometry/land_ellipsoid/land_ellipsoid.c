@@ -87,6 +87,7 @@ static const csph_field_spec provides[] = {
      "Circumferential unit vector (d x/d v normalised).", CSPH_FF_OPTIONAL},
     {"e_long", CSPH_VEC3, CSPH_PER_PARTICLE, NULL,
      "Longitudinal unit vector, apex to base (d x/d u normalised).", CSPH_FF_OPTIONAL},
+    GEO_WALL_FIELDS, /* NaN with a base cut at angles or long_axis x */
     {NULL},
 };
 
@@ -317,6 +318,21 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
                            "cannot fill the ellipsoid (out of memory, or "
                            "no particle inside the wall)");
   if (c->axis == AXIS_X) turn_to_x(&st->cloud);
+  /* The wall for the EP's no-flux rows: the spheroids and the plane base, in the local
+     frame (the distance to a spheroid to first order, within a few percent over a wall's
+     thickness). */
+  double lo[3] = {-s->rs1, -s->rs1, -s->rl1}, hi[3] = {s->rs1, s->rs1, s->zb};
+  geo_solid wall = {s,
+                    {lo[0], lo[1], lo[2]},
+                    {hi[0], hi[1], hi[2]},
+                    st->exact_volume,
+                    wall_inside,
+                    wall_surface,
+                    NULL};
+  if (c->axis == AXIS_Z && !s->angles)
+    st->cloud.wall = wall;
+  else
+    st->cloud.wall_unknown = 1;
   return ctx->api->particles_add(ctx, st->cloud.n);
 }
 

@@ -193,7 +193,8 @@ static int init(csph_ctx *ctx, void *state_) {
 
   ms_matrix m = {0};
   csph_index bad = -1;
-  int rc = ms_assemble(&m, MS_PAIR, MS_CORRECT_POSITIVE, nb, x, vol, NULL, NULL, 0, 1.0, 1.0, &bad);
+  int rc = ms_assemble(&m, MS_PAIR, MS_CORRECT_POSITIVE, nb, x, vol, NULL, NULL, NULL, 0, 1.0, 1.0,
+                       &bad);
   if (rc == CSPH_ERR_INPUT)
     return api->fail_at(ctx, rc, bad, "check the cloud and the support radius",
                         "a particle has no neighbours");

@@ -88,6 +88,7 @@ static const csph_field_spec provides[] = {
     {"fibre", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Fibre direction.", CSPH_FF_OPTIONAL},
     {"sheet", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Sheet direction.", CSPH_FF_OPTIONAL},
     {"sheet_normal", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Sheet normal.", CSPH_FF_OPTIONAL},
+    GEO_WALL_FIELDS, /* from a filled surface; NaN for clouds and images */
     {NULL},
 };
 
@@ -415,6 +416,12 @@ static int ply_has_faces(const char *text, size_t size) {
   return 0;
 }
 
+static int wall_inside(void *ud, const double x[3]) { return pc_mesh_inside(ud, x); }
+
+static double wall_nearest(void *ud, const double x[3], double limit, double cp[3]) {
+  return pc_mesh_nearest(ud, x, limit, NULL, cp);
+}
+
 static int create_from_surface(csph_ctx *ctx, state *st, const cfg *c) {
   if (!(c->resolution > 0))
     return ctx->api->error(ctx, CSPH_ERR_INPUT,
@@ -438,7 +445,21 @@ static int create_from_surface(csph_ctx *ctx, state *st, const cfg *c) {
                 "particles (%s, spacing %g m)",
                 c->file, m->nt, m->n_names, m->volume, (int)st->n,
                 c->fill == PC_FILL_LATTICE ? "lattice" : "blue noise", c->resolution);
-  /* Keep only what the sets' names need. */
+  /* The surface stays until init, for wall_distance and wall_normal. */
+  geo_solid wall = {m,
+                    {m->lo[0], m->lo[1], m->lo[2]},
+                    {m->hi[0], m->hi[1], m->hi[2]},
+                    m->volume,
+                    wall_inside,
+                    wall_nearest,
+                    NULL};
+  st->cloud.wall = wall;
+  return ctx->api->particles_add(ctx, st->n);
+}
+
+/* Frees the surface but for what the sets' names need. */
+static void drop_surface(state *st) {
+  pc_mesh *m = &st->mesh;
   char **names = m->names;
   int n_names = m->n_names;
   double volume = m->volume;
@@ -448,7 +469,7 @@ static int create_from_surface(csph_ctx *ctx, state *st, const cfg *c) {
   m->names = names;
   m->n_names = n_names;
   m->volume = volume;
-  return ctx->api->particles_add(ctx, st->n);
+  st->cloud.wall.surface = NULL;
 }
 
 static int create_from_image(csph_ctx *ctx, state *st, const cfg *c) {
@@ -474,6 +495,7 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
   if (st == NULL) return CSPH_ERR_NOMEM;
   *out = st;
   st->c = c;
+  st->cloud.wall_unknown = 1; /* the surface fill knows its wall; clouds and images do not */
   size_t size = 0;
   int fmt = c->format;
   size_t flen = strlen(c->file);
@@ -592,7 +614,9 @@ static int init(csph_ctx *ctx, void *state_) {
     free(st->frames[k]);
     st->frames[k] = NULL;
   }
-  return geo_write(ctx, &st->cloud);
+  int rc = geo_write(ctx, &st->cloud);
+  if (st->surface) drop_surface(st);
+  return rc;
 }
 
 static int finalize(csph_ctx *ctx, void *state_) {
