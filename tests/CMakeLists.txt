@@ -85,6 +85,7 @@ csph_unit_test(test_bc plugins/test_bc.c)
 csph_unit_test(test_ep plugins/test_ep.c)
 csph_unit_test(test_circulation plugins/test_circulation.c)
 csph_unit_test(test_sarcomere plugins/test_sarcomere.c)
+csph_unit_test(test_sphere0d plugins/test_sphere0d.c)
 csph_unit_test(test_cli cli/test_cli.c)
 
 add_test(NAME plugin_symbols COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/plugin_symbols.sh ${CSPH_PLUGIN_BUILD_DIR})
