@@ -409,15 +409,13 @@ def study(R, build, threads, quick, figdir, plt, table, order_of_three):
     L.append("Correction positive, a support of 2 spacings (about 30 neighbours; the scene's "
              "default):\n")
     L.append(table(head, [fmt(r) for r in pos]) + "\n")
+    wall_ratio = [b["s"]["wall_seconds"] / max(a["s"]["wall_seconds"], 1e-3) for a, b in zip(res, pos)]
     L.append("Observed order over the three finest spacings (least squares): L2 error %s, p8 "
-             "error %s. At equal spacing the positive operator's run is %s times shorter "
-             "than the tensor one's (about 30 neighbours against 110).\n" %
+             "error %s. At equal spacing the positive operator's run takes %.2f to %.2f times "
+             "the tensor one's wall time (about 30 neighbours against 110, and a smaller "
+             "stable step).\n" %
              ("%.2f" % pos_l2 if pos_l2 is not None else "n/a",
-              "%.2f" % pos_p8 if pos_p8 is not None else "n/a",
-              "%.1f-%.1f" % (min(a["s"]["wall_seconds"] / max(b["s"]["wall_seconds"], 1e-3)
-                                 for a, b in zip(res, pos)),
-                             max(a["s"]["wall_seconds"] / max(b["s"]["wall_seconds"], 1e-3)
-                                 for a, b in zip(res, pos)))))
+              "%.2f" % pos_p8 if pos_p8 is not None else "n/a", min(wall_ratio), max(wall_ratio)))
     L.append("## Kernel size (the design of the thesis' Table 5.1)\n")
     L.append("Several support radii at %s spacings, with the same columns.\n" %
              " and ".join("%.3g mm" % (d * 1e3) for d in ks_dx))
