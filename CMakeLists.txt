@@ -88,10 +88,10 @@ add_library(csph_core STATIC $<TARGET_OBJECTS:csph_objects>)
 target_include_directories(csph_core PUBLIC kernel/include kernel/src)
 target_link_libraries(csph_core PUBLIC PkgConfig::YAML PkgConfig::HDF5 OpenMP::OpenMP_C ${CMAKE_DL_LIBS} m)
 
-add_executable(cardiosph_cli kernel/cli/main.c)
+add_executable(cardiosph_cli kernel/cli/main.c kernel/cli/sweep.c kernel/cli/design.c)
 set_target_properties(cardiosph_cli PROPERTIES OUTPUT_NAME cardiosph
   BUILD_RPATH "$ORIGIN/../lib" INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
-target_link_libraries(cardiosph_cli PRIVATE cardiosph)
+target_link_libraries(cardiosph_cli PRIVATE cardiosph PkgConfig::YAML PkgConfig::HDF5 m)
 
 # ---- plug-ins ---------------------------------------------------------------------------
 include(cmake/CardiosphPlugin.cmake)

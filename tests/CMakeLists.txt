@@ -87,6 +87,17 @@ csph_unit_test(test_circulation plugins/test_circulation.c)
 csph_unit_test(test_sarcomere plugins/test_sarcomere.c)
 csph_unit_test(test_sphere0d plugins/test_sphere0d.c)
 csph_unit_test(test_cli cli/test_cli.c)
+csph_unit_test(test_design cli/test_design.c ${CMAKE_SOURCE_DIR}/kernel/cli/design.c)
+target_link_libraries(test_design PRIVATE PkgConfig::YAML m)
+
+# cardiosph sweep: its table, failures, resuming, and a sweep killed mid-run.
+add_test(NAME test_sweep COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_sweep.py
+  $<TARGET_FILE:cardiosph_cli>)
+set_tests_properties(test_sweep PROPERTIES LABELS unit ENVIRONMENT "${CSPH_TEST_ENV}" TIMEOUT 300)
+
+# tools/sensitivity.py (the ANOVA of a sweep's table) against ANOVAs worked by hand.
+add_test(NAME test_sensitivity COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_sensitivity.py)
+set_tests_properties(test_sensitivity PROPERTIES LABELS unit)
 
 add_test(NAME plugin_symbols COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/plugin_symbols.sh ${CSPH_PLUGIN_BUILD_DIR})
 set_tests_properties(plugin_symbols PROPERTIES LABELS unit)

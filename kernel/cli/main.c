@@ -1,5 +1,5 @@
 /*
- * The cardiosph command: run, check, plugins, version.
+ * The cardiosph command: run, check, sweep (sweep.c), plugins, version.
  * Exit codes: 0 ok, 1 bad input, 2 numerical failure, 3 internal error.
  */
 #define _POSIX_C_SOURCE 200809L
@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "cardiosph/cardiosph.h"
+#include "sweep.h"
 
 static void usage(FILE *out) {
   fputs("usage: cardiosph <command> [options]\n"
@@ -17,13 +18,18 @@ static void usage(FILE *out) {
         "  run SCENE      run a scene and write its output\n"
         "  check SCENE    parse, load plug-ins, resolve fields, build particles and\n"
         "                 neighbours, schedule; print what a run would do, run nothing\n"
+        "  sweep SCENE --design DESIGN.yaml\n"
+        "                 run a design of experiments over scene parameters in parallel\n"
+        "                 worker processes, into one table (--out DIR, --jobs N; resumes)\n"
         "  plugins [NAME] list plug-ins (or one) with parameters, defaults and units\n"
         "  version        print the version and plug-in ABI\n"
         "\n"
         "options:\n"
         "  --set S.P=V       override a scene value (repeatable), e.g. --set time.end=2s\n"
         "  --out DIR         output folder (default: the scene's output.dir, else out/<scene>)\n"
-        "  --threads N       OpenMP threads (default: OMP_NUM_THREADS or all cores)\n"
+        "  --threads N       OpenMP threads (default: OMP_NUM_THREADS or all cores; sweep: 1\n"
+        "                    per run)\n"
+        "  --jobs N          sweep: runs at once (default: the cores)\n"
         "  --quiet           no progress line and no informational messages\n"
         "  --plugin-dir DIR  also search DIR for plug-ins (CARDIOSPH_PLUGIN_PATH works too)\n"
         "  --markdown        with plugins: write the Markdown of docs/PLUGINS.md\n"
@@ -54,6 +60,7 @@ int main(int argc, char **argv) {
     printf("cardiosph %s (plug-in ABI %u)\n", csph_version(), csph_abi_version());
     return 0;
   }
+  if (strcmp(cmd, "sweep") == 0) return sweep_main(argc, argv);
   if (strcmp(cmd, "run") != 0 && strcmp(cmd, "check") != 0 && strcmp(cmd, "plugins") != 0) {
     fprintf(stderr, "cardiosph: unknown command '%s'\n\n", cmd);
     usage(stderr);

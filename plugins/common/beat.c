@@ -38,7 +38,7 @@ void beat_record(beat_tracker *b, long k, double dt, double V, double p, int inl
     s->dpdt_max = s->dpdt_min = dpdt;
   }
   if (V > s->v_max) s->v_max = V, s->p_at_vmax = p;
-  s->v_min = fmin(s->v_min, V);
+  if (V < s->v_min || !b->started) s->v_min = V, s->p_at_vmin = p;
   s->p_max = fmax(s->p_max, p);
   s->dpdt_max = fmax(s->dpdt_max, dpdt);
   s->dpdt_min = fmin(s->dpdt_min, dpdt);
@@ -47,6 +47,7 @@ void beat_record(beat_tracker *b, long k, double dt, double V, double p, int inl
   } else { /* the phases from the valves: inlet open, both shut, outlet open */
     int phase = inlet_open ? 0 : outlet_open ? 2 : b->after_ejection ? 3 : 1;
     if (outlet_open) b->after_ejection = 1;
+    if (phase == 3 && b->last_phase == 2) s->p_es = p;      /* the outlet valve's closing */
     if (phase == 1 && (b->last_phase == 0 || s->v_ed == 0)) /* the end of filling */
       s->v_ed = V, s->p_ed = p;
     b->last_phase = phase;
@@ -72,6 +73,8 @@ int beat_metrics(csph_ctx *ctx, const beat_tracker *b, const char *prefix) {
   METRIC("ef", edv > 0 ? (edv - s->v_min) / edv : 0);
   METRIC("p_max", s->p_max);
   METRIC("p_ed", s->v_ed > 0 ? s->p_ed : s->p_at_vmax);
+  METRIC("v_max", s->v_max);
+  METRIC("p_es", b->ventricle && s->p_es > 0 ? s->p_es : s->p_at_vmin);
   METRIC("dpdt_max", s->dpdt_max);
   METRIC("dpdt_min", s->dpdt_min);
   if (b->ventricle)

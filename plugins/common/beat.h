@@ -10,8 +10,9 @@
 #include <cardiosph/plugin.h>
 
 typedef struct beat_stats {
-  double v_max, v_min, p_max, p_at_vmax, dpdt_max, dpdt_min;
+  double v_max, v_min, p_max, p_at_vmax, p_at_vmin, dpdt_max, dpdt_min;
   double v_ed, p_ed; /* a ventricle: at its inlet valve's closing; otherwise at v_max */
+  double p_es;       /* a ventricle: at its outlet valve's closing; otherwise at v_min */
   double phase[4];   /* filling, isovolumetric contraction, ejection, isovolumetric relaxation */
 } beat_stats;
 
@@ -34,8 +35,9 @@ void beat_init(beat_tracker *b, int ventricle, long index, double p0);
    completes the beat before. */
 void beat_record(beat_tracker *b, long index, double dt, double V, double p, int inlet_open,
                  int outlet_open);
-/* The metrics <prefix>.edv .esv .ef .p_max .p_ed .dpdt_max .dpdt_min (prefix NULL: without
-   it), and for a ventricle the phase durations, of the last complete beat (none before one). */
+/* The metrics <prefix>.edv .esv .ef .v_max .p_max .p_ed .p_es .dpdt_max .dpdt_min (prefix
+   NULL: without it), and for a ventricle the phase durations, of the last complete beat (none
+   before one). */
 int beat_metrics(csph_ctx *ctx, const beat_tracker *b, const char *prefix);
 
 #endif

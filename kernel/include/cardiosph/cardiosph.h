@@ -65,6 +65,11 @@ CSPH_PUBLIC int csph_session_plugin_count(const csph_session *s);
 CSPH_PUBLIC const char *csph_session_plugin_name(const csph_session *s, int i);
 CSPH_PUBLIC int csph_session_field_count(const csph_session *s);
 CSPH_PUBLIC const char *csph_session_field_name(const csph_session *s, int i);
+/* The run's metrics (summary.json's "metrics", "<instance>.<name>"), valid after a run;
+   the name is owned by the session. */
+CSPH_PUBLIC int csph_session_metric_count(const csph_session *s);
+CSPH_PUBLIC const char *csph_session_metric_name(const csph_session *s, int i);
+CSPH_PUBLIC double csph_session_metric_value(const csph_session *s, int i);
 
 /* Lists plug-ins found on the search path (all, or the one named), with parameters,
    defaults and units; markdown != 0 writes docs/PLUGINS.md's format. */

@@ -166,6 +166,16 @@ const char *csph_session_field_name(const csph_session *s, int i) {
   return NULL;
 }
 
+int csph_session_metric_count(const csph_session *s) { return s->n_metrics; }
+
+const char *csph_session_metric_name(const csph_session *s, int i) {
+  return i >= 0 && i < s->n_metrics ? s->metrics[i].name : NULL;
+}
+
+double csph_session_metric_value(const csph_session *s, int i) {
+  return i >= 0 && i < s->n_metrics ? s->metrics[i].value : NAN;
+}
+
 int csph_session_report(csph_session *s, FILE *out) {
   if (s->state < 2) return csk_err_set(&s->err, CSPH_ERR_INTERNAL, "report needs a prepared scene");
   int threads = 1;
