@@ -4,7 +4,9 @@
  *
  * The sweep folder (--out, default out/sweep-<design>):
  *   design.yaml      a copy of the design
+ *   settings.txt     the scene and the overrides of every run
  *   plan.csv         the runs and their factor values: a resumed sweep must have the same
+ *                    plan and settings
  *   runs/NNNN/       each run's output folder, with log.txt (its messages)
  *   runs/NNNN.result the run's outcome: status, exit code, wall time, message and metrics;
  *                    written to a temporary file and renamed, so that it is whole or absent
@@ -621,6 +623,35 @@ int sweep_main(int argc, char **argv) {
     code = 1;
     goto done;
   }
+  /* and the same scene and overrides for every run */
+  text settings = {0};
+  tprintf(&settings, "scene %s\n", o.scene);
+  for (int k = 0; k < d.n_sets; k++) tprintf(&settings, "set %s\n", d.sets[k]);
+  for (int k = 0; k < o.n_sets; k++) tprintf(&settings, "set %s\n", o.sets[k]);
+  snprintf(path, sizeof path, "%s/settings.txt", o.out);
+  char *old_settings = read_all(path);
+  int differs = old && (old_settings == NULL || strcmp(old_settings, settings.s) != 0);
+  free(old_settings);
+  if (differs) {
+    fprintf(stderr,
+            "cardiosph sweep: %s holds the same plan for another scene or other overrides "
+            "(settings.txt): choose another --out, or remove that folder\n",
+            o.out);
+    free(old);
+    free(plan.s);
+    free(settings.s);
+    code = 1;
+    goto done;
+  }
+  if (old == NULL && write_atomic(path, settings.s, settings.len)) {
+    fprintf(stderr, "cardiosph sweep: cannot write %s\n", path);
+    free(plan.s);
+    free(settings.s);
+    code = 1;
+    goto done;
+  }
+  free(settings.s);
+  snprintf(path, sizeof path, "%s/plan.csv", o.out);
   if (old == NULL && write_atomic(path, plan.s, plan.len)) {
     fprintf(stderr, "cardiosph sweep: cannot write %s\n", path);
     free(plan.s);

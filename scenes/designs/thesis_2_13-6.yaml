@@ -32,5 +32,5 @@ factors:
   - {key: wk.K_at, levels: [1e-6, 1e-4]}                     # L  m^3/(Pa s)
   - {key: wk.C_ar, levels: [3e-9, 1.5e-8]}                   # M  tau 0.4-2 s at R_p 1.33e8
 generators: [H = ABCDF, I = CDE, J = BDEG, K = BCD, L = CDG, M = ABEG]
-set: [output.every=1.61s, output.series_every=0]
+set: [time.end=3.21s, output.every=3.21s, output.series_every=0]   # four beats; the metrics: the fourth
 metrics: [lv.edv, lv.esv, lv.v_max, lv.p_ed, lv.p_es, lv.p_max, lv.ef, lv.cycle_change]

@@ -78,6 +78,10 @@ class Sweep(unittest.TestCase):
             self.assertIn("11 of 12 runs already done", p.stderr)
             self.assertEqual(os.path.getmtime(os.path.join(d, "out", "runs", "0001.result")), stamp)
             self.assertEqual(len(table(d)), 12)
+            # other overrides for the same plan are refused
+            p = sweep(d, "--set", "time.end=2s")
+            self.assertEqual(p.returncode, 1)
+            self.assertIn("other overrides", p.stderr)
             # another plan in the same folder is refused
             setup(d, design=DESIGN.replace("2 kPa", "3 kPa"))
             p = sweep(d)
