@@ -59,7 +59,7 @@ def extrapolate(hs, zs, order_of_three):
 
 
 def study(R, quick, figdir, plt, table, order_of_three):
-    spacings = [3.0, 2.5, 2.0] if quick else [1.0, 0.8, 0.65, 0.5]
+    spacings = [3.0, 2.5, 2.0] if quick else [1.0, 0.8, 0.65, 0.5, 0.4]
     runs = {(f, k): [run(R, f, h, ratio=k) for h in spacings] for f, k, _ in CLOUDS}
     out = ["# Electrophysiology of the LV with thin fronts (issue 10)\n"]
     out.append("`%s` with `geometry.scale=2` (endocardium 14 x 34 mm, epicardium 20 x 40 mm, "
@@ -98,7 +98,7 @@ def study(R, quick, figdir, plt, table, order_of_three):
                "scene's 3 mm support) on the lattice, 293, 260, 243 and 230 ms from 1 to "
                "0.5 mm, is first order at best. The thin-front slab with the same d_f and ar "
                "comes within 2%% of its converged value only at 0.125-0.15 mm (the part above), "
-               "four to eight times finer than these runs. At 2 spacings %.1f%% of the "
+               "three to eight times finer than these runs. At 2 spacings %.1f%% of the "
                "lattice's rows have no consistent positive stencil at %g mm (at 2.5 spacings "
                "%d rows): they keep only their non-negative weights and are not consistent, "
                "and the support of 2 gives earlier activations (%.2f against %.2f ms, "
@@ -107,6 +107,12 @@ def study(R, quick, figdir, plt, table, order_of_three):
                "converges at 2.5 spacings and stalls at 2.\n" %
                (100.0 * l2["infeasible"] / l2["particles"], l2["h"], l25["infeasible"],
                 l2["latest"], l25["latest"]))
+    la, bn = runs[("lattice", 2.5)], runs[("blue_noise", 2.5)]
+    gap = [100 * abs(a["latest"] - b["latest"]) / a["latest"] for a, b in zip(la, bn)]
+    closing = all(b < a for a, b in zip(gap, gap[1:]))
+    out.append("At 2.5 spacings the two fills' latest activations differ by %s%% from %g to %g "
+               "mm%s.\n" % (", ".join("%.1f" % g for g in gap), la[0]["h"], la[-1]["h"],
+                             ": they approach each other as both fall" if closing else ""))
     fig, ax = plt.subplots(figsize=(6, 4.5))
     for f, k, label in CLOUDS:
         rs = runs[(f, k)]
