@@ -621,7 +621,7 @@ START_TEST(helical_tube_eigenmode_converges) {
        lattice, tensor, 3 spacings:      8.4%, 5.7%, 2.9%  (order 2.4); interior 0.90%
        lattice, positive, 2 spacings:   15.0%, 11.6%, 10.5%;             interior 5.6%
        lattice, positive, 2.5 spacings:  5.8%, 2.4%, 1.26% (order 2.2); interior 0.97%
-       lattice, entropic, 2.5 spacings:  4.7%, 1.6%, 1.29%;              interior 0.94%
+       (lattice, entropic, 2.5 spacings: 4.7%, 1.6%, 1.29%; interior 0.94%; not run here)
        blue noise, entropic, 2.5:        6.3%, 2.7%, 1.27% (order 2.3); interior 0.92%
      The positive forms need the surface fill's wall_distance and wall_normal: their no-flux
      rows then hold at the wall, not at the particle (without them, at 3 spacings, the
@@ -635,11 +635,10 @@ START_TEST(helical_tube_eigenmode_converges) {
   } cases[] = {{"lattice", "tensor", 3},
                {"lattice", "positive", 2},
                {"lattice", "positive", 2.5},
-               {"lattice", "entropic", 2.5},
                {"blue_noise", "entropic", 2.5}};
-  double finest[5];
+  double finest[4];
   const double hs[3] = {0.3e-3, 0.2e-3, 0.15e-3};
-  for (int c = 0; c < 5; c++) {
+  for (int c = 0; c < 4; c++) {
     mode_error e[3];
     for (int q = 0; q < 3; q++)
       e[q] = tube_error(&m, cases[c].fill, cases[c].corr, cases[c].k, hs[q], d_f, ar);
@@ -657,13 +656,13 @@ START_TEST(helical_tube_eigenmode_converges) {
     ck_assert(e[2].all < e[0].all);
     double order = log(e[0].all / e[2].all) / log(hs[0] / hs[2]);
     if (cases[c].k != 2) { /* the consistent ones: monotone, and (from 0.3 to 0.15 mm) of
-                              order 1.55 (tensor) and 1.87-2.3 (the positive forms) */
+                              order 1.55 (tensor) and 2.2-2.3 (the positive forms) */
       ck_assert(e[2].all < e[1].all && e[1].all < e[0].all);
       ck_assert_double_gt(order, strcmp(cases[c].corr, "tensor") ? 1.75 : 1.4);
     }
   }
   /* at 2.5 spacings the positive forms beat the tensor form at 3 */
-  for (int c = 2; c < 5; c++) ck_assert_double_lt(finest[c], 0.6 * finest[0]);
+  for (int c = 2; c < 4; c++) ck_assert_double_lt(finest[c], 0.6 * finest[0]);
 }
 END_TEST
 

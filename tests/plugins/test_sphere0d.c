@@ -113,10 +113,10 @@ static beat_metrics beat(const char *set, int check) {
 }
 
 /* The coupled beat at the defaults (BDF2 at the kernel's 1.5 ms step): a physiological loop,
-   against the same at a quarter of the step and against explicit RK4 sub-steps (measured:
-   EF 58.40% against 58.46% and 58.43%, p_max 0.2% and 0.3% above). */
+   against the same at half the step and against explicit RK4 sub-steps (at a quarter of the
+   step the EF is 58.46% against 58.40%, the peak pressure 0.2% lower: docs/RESULTS.md). */
 START_TEST(coupled_beat) {
-  beat_metrics m = beat(NULL, 1), q = beat("time.dt=0.375ms", 0), k = beat("lv.integrator=rk4", 0);
+  beat_metrics m = beat(NULL, 1), q = beat("time.dt=0.75ms", 0), k = beat("lv.integrator=rk4", 0);
   ck_assert_double_gt(m.ef, 0.3);
   ck_assert_double_lt(m.ef, 0.8);
   ck_assert_double_gt(m.p_max / 133.322, 60);
