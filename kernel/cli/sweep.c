@@ -179,12 +179,33 @@ static void plan_text(const design *d, text *t) {
   }
 }
 
+/* A quiet session for design run r: the plug-in folders, the design's and the command's
+   overrides, then the run's factor values; loaded, not yet prepared. Returns the status; *out
+   is NULL only when out of memory. */
+static int session_for(const options *o, const design *d, int r, csph_session **out) {
+  char v[256], set[4400];
+  int rc = csph_session_create(out);
+  csph_session *s = *out;
+  if (rc == CSPH_OK) csph_session_set_quiet(s, 1);
+  for (int k = 0; rc == CSPH_OK && k < o->n_plugin_dirs; k++)
+    rc = csph_session_add_plugin_dir(s, o->plugin_dirs[k]);
+  for (int k = 0; rc == CSPH_OK && k < d->n_sets; k++)
+    rc = csph_session_add_override(s, d->sets[k]);
+  for (int k = 0; rc == CSPH_OK && k < o->n_sets; k++)
+    rc = csph_session_add_override(s, o->sets[k]);
+  for (int f = 0; rc == CSPH_OK && f < d->n_factors; f++) {
+    snprintf(set, sizeof set, "%s=%s", d->factor[f].key, design_value_text(d, r, f, v, sizeof v));
+    rc = csph_session_add_override(s, set);
+  }
+  return rc;
+}
+
 /* ---- a worker ------------------------------------------------------------------------- */
 
 /* Runs design run r in this (forked) process and writes its result file; returns the exit
    code of `cardiosph run`. */
 static int worker(const options *o, const design *d, int r) {
-  char dir[4096], path[4200], v[256];
+  char dir[4096], path[4200];
   run_dir(o->out, r, dir, sizeof dir);
   make_dirs(dir);
   snprintf(path, sizeof path, "%s/log.txt", dir);
@@ -196,21 +217,9 @@ static int worker(const options *o, const design *d, int r) {
   }
   double t0 = now();
   csph_session *s = NULL;
-  int rc = csph_session_create(&s);
-  if (rc == CSPH_OK) csph_session_set_quiet(s, 1);
+  int rc = session_for(o, d, r, &s);
   if (rc == CSPH_OK) rc = csph_session_set_threads(s, o->threads);
   if (rc == CSPH_OK) rc = csph_session_set_output_dir(s, dir);
-  for (int k = 0; rc == CSPH_OK && k < o->n_plugin_dirs; k++)
-    rc = csph_session_add_plugin_dir(s, o->plugin_dirs[k]);
-  for (int k = 0; rc == CSPH_OK && k < d->n_sets; k++)
-    rc = csph_session_add_override(s, d->sets[k]);
-  for (int k = 0; rc == CSPH_OK && k < o->n_sets; k++)
-    rc = csph_session_add_override(s, o->sets[k]);
-  for (int f = 0; rc == CSPH_OK && f < d->n_factors; f++) {
-    char set[4400];
-    snprintf(set, sizeof set, "%s=%s", d->factor[f].key, design_value_text(d, r, f, v, sizeof v));
-    rc = csph_session_add_override(s, set);
-  }
   if (rc == CSPH_OK) rc = csph_session_load(s, o->scene);
   if (rc == CSPH_OK) rc = csph_session_prepare(s);
   if (rc == CSPH_OK) rc = csph_session_run(s);
@@ -249,19 +258,7 @@ static int check_first(const options *o, const design *d, char *err, size_t size
   if (p == 0) {
     close(fds[0]);
     csph_session *s = NULL;
-    int rc = csph_session_create(&s);
-    char v[256], set[4400];
-    if (rc == CSPH_OK) csph_session_set_quiet(s, 1);
-    for (int k = 0; rc == CSPH_OK && k < o->n_plugin_dirs; k++)
-      rc = csph_session_add_plugin_dir(s, o->plugin_dirs[k]);
-    for (int k = 0; rc == CSPH_OK && k < d->n_sets; k++)
-      rc = csph_session_add_override(s, d->sets[k]);
-    for (int k = 0; rc == CSPH_OK && k < o->n_sets; k++)
-      rc = csph_session_add_override(s, o->sets[k]);
-    for (int f = 0; rc == CSPH_OK && f < d->n_factors; f++) {
-      snprintf(set, sizeof set, "%s=%s", d->factor[f].key, design_value_text(d, 0, f, v, sizeof v));
-      rc = csph_session_add_override(s, set);
-    }
+    int rc = session_for(o, d, 0, &s);
     if (rc == CSPH_OK) rc = csph_session_load(s, o->scene);
     const char *msg = rc != CSPH_OK && s ? csph_session_error(s) : "";
     ssize_t w = write(fds[1], msg, strlen(msg));

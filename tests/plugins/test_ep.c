@@ -365,6 +365,42 @@ typedef struct mode_error {
   double all, mean, shape, interior;
 } mode_error;
 
+/* The volume-weighted L2 norms of the error e of a mode of amplitude amp (taken over the
+   particles, over the interior ones, inner[i] != 0, for `interior`), relative to amp; frees
+   e and inner. */
+static mode_error mode_stats(csph_index n, const double *V, double *e, unsigned char *inner,
+                             double amp) {
+  double se = 0, sv = 0;
+  for (csph_index i = 0; i < n; i++) {
+    se += V[i] * e[i];
+    sv += V[i];
+  }
+  double mean = se / sv, a2 = 0, s2 = 0, i2 = 0, iv = 0;
+  for (csph_index i = 0; i < n; i++) {
+    double d = e[i] - mean;
+    a2 += V[i] * e[i] * e[i];
+    s2 += V[i] * d * d;
+    if (inner[i]) i2 += V[i] * d * d, iv += V[i];
+  }
+  free(e);
+  free(inner);
+  return (mode_error){sqrt(a2 / sv) / amp, fabs(mean) / amp, sqrt(s2 / sv) / amp,
+                      sqrt(i2 / iv) / amp};
+}
+
+/* Prints one form's errors at the three spacings hs. */
+static void print_modes(const char *what, const char *fill, const char *corr, double k,
+                        const mode_error m[3], const double hs[3]) {
+  double rate = log(hs[1] / hs[2]);
+  fprintf(stderr,
+          "%s, %s, %s, support %g: L2 %.2e %.2e %.2e (order %.2f); mean %.2e %.2e %.2e; shape "
+          "%.2e %.2e %.2e (order %.2f); interior shape %.2e %.2e %.2e (order %.2f)\n",
+          what, fill, corr, k, m[0].all, m[1].all, m[2].all, log(m[1].all / m[2].all) / rate,
+          m[0].mean, m[1].mean, m[2].mean, m[0].shape, m[1].shape, m[2].shape,
+          log(m[1].shape / m[2].shape) / rate, m[0].interior, m[1].interior, m[2].interior,
+          log(m[1].interior / m[2].interior) / rate);
+}
+
 static mode_error eigenmode_error(const char *fill, const char *corr, double k, double h) {
   const double Lx = 6e-3, Ly = 3e-3, d_f = 1e-4, ar = 0.16, T = 10e-3, skin = 0.9e-3;
   char yaml[2048];
@@ -385,29 +421,17 @@ static mode_error eigenmode_error(const char *fill, const char *corr, double k, 
       0.1 * exp(-(d_f * (TU_PI / Lx) * (TU_PI / Lx) + ar * d_f * (TU_PI / Ly) * (TU_PI / Ly)) * T);
   csph_index n = r.s->reg.n_owned;
   double *e = malloc(sizeof *e * (size_t)n);
-  ck_assert_ptr_nonnull(e);
-  double se = 0, sv = 0;
+  unsigned char *inner = malloc((size_t)n);
+  ck_assert(e && inner);
   for (csph_index i = 0; i < n; i++) {
     const double *x = X + 3 * i;
     e[i] = v[i] - (0.5 + amp * cos(TU_PI * x[0] / Lx) * cos(TU_PI * x[1] / Ly));
-    se += V[i] * e[i];
-    sv += V[i];
+    inner[i] = x[0] > skin && x[0] < Lx - skin && x[1] > skin && x[1] < Ly - skin &&
+               x[2] > skin && x[2] < Ly - skin;
   }
-  double mean = se / sv, a2 = 0, s2 = 0, i2 = 0, iv = 0;
-  for (csph_index i = 0; i < n; i++) {
-    const double *x = X + 3 * i;
-    a2 += V[i] * e[i] * e[i];
-    s2 += V[i] * (e[i] - mean) * (e[i] - mean);
-    if (x[0] > skin && x[0] < Lx - skin && x[1] > skin && x[1] < Ly - skin && x[2] > skin &&
-        x[2] < Ly - skin) {
-      i2 += V[i] * (e[i] - mean) * (e[i] - mean);
-      iv += V[i];
-    }
-  }
-  free(e);
+  mode_error m = mode_stats(n, V, e, inner, amp);
   tu_done(&r);
-  return (mode_error){sqrt(a2 / sv) / amp, fabs(mean) / amp, sqrt(s2 / sv) / amp,
-                      sqrt(i2 / iv) / amp};
+  return m;
 }
 
 START_TEST(neumann_eigenmode_converges) {
@@ -425,15 +449,7 @@ START_TEST(neumann_eigenmode_converges) {
     mode_error m[3];
     for (int q = 0; q < 3; q++)
       m[q] = eigenmode_error(cases[c].fill, cases[c].corr, cases[c].k, hs[q]);
-    double rate = log(hs[1] / hs[2]);
-    fprintf(stderr,
-            "eigenmode, %s, %s, support %g: L2 %.2e %.2e %.2e (order %.2f); mean %.2e %.2e "
-            "%.2e; shape %.2e %.2e %.2e (order %.2f); interior shape %.2e %.2e %.2e (order "
-            "%.2f)\n",
-            cases[c].fill, cases[c].corr, cases[c].k, m[0].all, m[1].all, m[2].all,
-            log(m[1].all / m[2].all) / rate, m[0].mean, m[1].mean, m[2].mean, m[0].shape,
-            m[1].shape, m[2].shape, log(m[1].shape / m[2].shape) / rate, m[0].interior,
-            m[1].interior, m[2].interior, log(m[1].interior / m[2].interior) / rate);
+    print_modes("eigenmode", cases[c].fill, cases[c].corr, cases[c].k, m, hs);
     ck_assert(m[2].shape < m[0].shape); /* the mode's shape converges on every form */
     if (!strcmp(cases[c].corr, "tensor")) ck_assert_double_lt(m[2].mean, 1e-10); /* conserved */
   }
@@ -584,29 +600,18 @@ static mode_error tube_error(const tube_mode *m, const char *fill, const char *c
   ck_assert_int_eq(csph_session_run(r.s), CSPH_OK);
   double amp = 0.1 * exp(-m->lambda * T);
   double *e = malloc(sizeof *e * (size_t)n);
-  ck_assert_ptr_nonnull(e);
-  double se = 0, sv = 0;
-  for (csph_index i = 0; i < n; i++) {
-    const double *x = X + 3 * i;
-    e[i] = v[i] - (0.5 + amp * cos(kz * x[2]) * tube_g(m, hypot(x[0], x[1])));
-    se += V[i] * e[i];
-    sv += V[i];
-  }
-  double mean = se / sv, a2 = 0, s2 = 0, i2 = 0, iv = 0;
+  unsigned char *inner = malloc((size_t)n);
+  ck_assert(e && inner);
   for (csph_index i = 0; i < n; i++) {
     const double *x = X + 3 * i;
     double rad = hypot(x[0], x[1]);
-    a2 += V[i] * e[i] * e[i];
-    s2 += V[i] * (e[i] - mean) * (e[i] - mean);
-    if (rad > tube_in + skin && rad < tube_out - skin && x[2] > skin && x[2] < tube_len - skin) {
-      i2 += V[i] * (e[i] - mean) * (e[i] - mean);
-      iv += V[i];
-    }
+    e[i] = v[i] - (0.5 + amp * cos(kz * x[2]) * tube_g(m, rad));
+    inner[i] = rad > tube_in + skin && rad < tube_out - skin && x[2] > skin &&
+               x[2] < tube_len - skin;
   }
-  free(e);
+  mode_error me = mode_stats(n, V, e, inner, amp);
   tu_done(&r);
-  return (mode_error){sqrt(a2 / sv) / amp, fabs(mean) / amp, sqrt(s2 / sv) / amp,
-                      sqrt(i2 / iv) / amp};
+  return me;
 }
 
 START_TEST(helical_tube_eigenmode_converges) {
@@ -642,15 +647,7 @@ START_TEST(helical_tube_eigenmode_converges) {
     mode_error e[3];
     for (int q = 0; q < 3; q++)
       e[q] = tube_error(&m, cases[c].fill, cases[c].corr, cases[c].k, hs[q], d_f, ar);
-    double rate = log(hs[1] / hs[2]);
-    fprintf(stderr,
-            "helical tube, %s, %s, support %g: L2 %.2e %.2e %.2e (order %.2f); mean %.2e %.2e "
-            "%.2e; shape %.2e %.2e %.2e (order %.2f); interior shape %.2e %.2e %.2e (order "
-            "%.2f)\n",
-            cases[c].fill, cases[c].corr, cases[c].k, e[0].all, e[1].all, e[2].all,
-            log(e[1].all / e[2].all) / rate, e[0].mean, e[1].mean, e[2].mean, e[0].shape,
-            e[1].shape, e[2].shape, log(e[1].shape / e[2].shape) / rate, e[0].interior,
-            e[1].interior, e[2].interior, log(e[1].interior / e[2].interior) / rate);
+    print_modes("helical tube", cases[c].fill, cases[c].corr, cases[c].k, e, hs);
     finest[c] = e[2].all;
     ck_assert(e[2].interior < e[0].interior); /* the interior converges on every form */
     ck_assert(e[2].all < e[0].all);

@@ -41,6 +41,13 @@ static void d_tensor(const double *f, double d_f, double ar, double t[6]) {
   t[5] = b * f[0] * f[2];
 }
 
+/* out = T e for the symmetric T stored as (xx, yy, zz, xy, yz, xz). */
+static void sym_apply(const double t[6], const double e[3], double out[3]) {
+  out[0] = t[0] * e[0] + t[3] * e[1] + t[5] * e[2];
+  out[1] = t[3] * e[0] + t[1] * e[1] + t[4] * e[2];
+  out[2] = t[5] * e[0] + t[4] * e[1] + t[2] * e[2];
+}
+
 static double quad(const double t[6], const double e[3]) {
   return t[0] * e[0] * e[0] + t[1] * e[1] * e[1] + t[2] * e[2] * e[2] +
          2 * (t[3] * e[0] * e[1] + t[4] * e[1] * e[2] + t[5] * e[0] * e[2]);
@@ -619,36 +626,31 @@ static int correct_positive(ms_matrix *m, int entropic, const csph_neighbours *n
         double nrm[3] = {0, 0, 0}, mv[3], b1[3], b2[3];
         for (int64_t c = 0; c < cnt; c++)
           for (int q = 0; q < 3; q++) nrm[q] -= V[nb->j[p0 + c]] * nb->grad_w[3 * (p0 + c) + q];
-        for (int q = 0; q < 3; q++)
-          mv[q] = Di[q] * nrm[q] + (q == 0   ? Di[3] * nrm[1] + Di[5] * nrm[2]
-                                    : q == 1 ? Di[3] * nrm[0] + Di[4] * nrm[2]
-                                             : Di[5] * nrm[0] + Di[4] * nrm[1]);
-        double mn = csph_v3_norm(mv);
-        if (!(mn > 0) || csph_v3_norm(nrm) * R < 0.05) { /* not a surface: no such row */
+        /* The wall: where the geometry knows it (wall_distance, wall_normal), the no-flux
+           condition holds at the nearest surface point x_i + delta n, not at the particle;
+           otherwise at the particle, with the kernel's normal. */
+        double nl = csph_v3_norm(nrm), delta = 0, nn[3], mn = 0;
+        int surface = nl * R >= 0.05;
+        if (surface) {
+          for (int q = 0; q < 3; q++) nn[q] = nrm[q] / nl;
+          if (wall && wall->distance[i] < R) {
+            const double *wn = wall->normal + 3 * i;
+            double wl = csph_v3_norm(wn);
+            if (wl > 0) {
+              delta = fmax(wall->distance[i], 0);
+              for (int q = 0; q < 3; q++) nn[q] = wn[q] / wl;
+            }
+          }
+          sym_apply(Di, nn, mv);
+          mn = csph_v3_norm(mv);
+          surface = mn > 0;
+        }
+        if (!surface) { /* not a surface: no such row */
           for (int64_t c = 0; c < cnt; c++) m->a[p0 + c] = fmax(m->a[p0 + c], 0);
           infeasible++;
           continue;
         }
         for (int q = 0; q < 3; q++) mv[q] /= mn;
-        /* The wall: where the geometry knows it (wall_distance, wall_normal), the no-flux
-           condition holds at the nearest surface point x_i + delta n, not at the particle;
-           otherwise at the particle, with the kernel's normal. */
-        double delta = 0, nn[3], nl = csph_v3_norm(nrm);
-        for (int q = 0; q < 3; q++) nn[q] = nrm[q] / nl;
-        if (wall && wall->distance[i] < R) {
-          const double *wn = wall->normal + 3 * i;
-          double wl = csph_v3_norm(wn);
-          if (wl > 0) {
-            delta = fmax(wall->distance[i], 0);
-            for (int q = 0; q < 3; q++) nn[q] = wn[q] / wl;
-            for (int q = 0; q < 3; q++)
-              mv[q] = Di[q] * nn[q] + (q == 0   ? Di[3] * nn[1] + Di[5] * nn[2]
-                                       : q == 1 ? Di[3] * nn[0] + Di[4] * nn[2]
-                                                : Di[5] * nn[0] + Di[4] * nn[1]);
-            mn = csph_v3_norm(mv);
-            for (int q = 0; q < 3; q++) mv[q] /= mn;
-          }
-        }
         if (delta > 0) {
           /* With g = grad v(x_i) and m = D n / |D n|, no flux at the wall is g . m =
              -delta n.H.m for a quadratic v: the component of g along m is no longer free but

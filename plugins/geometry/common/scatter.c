@@ -64,6 +64,17 @@ int geo_grid_build(geo_grid *g, const double *x, int n, double cell) {
   return CSPH_OK;
 }
 
+int geo_grid_near(const geo_grid *g, const double p[3], int64_t cells[27]) {
+  int c0[3], n = 0;
+  for (int a = 0; a < 3; a++) c0[a] = geo_grid_cell(g, p[a], a);
+  for (int k = c0[2] - 1; k <= c0[2] + 1; k++)
+    for (int j = c0[1] - 1; j <= c0[1] + 1; j++)
+      for (int l = c0[0] - 1; l <= c0[0] + 1; l++)
+        if (k >= 0 && j >= 0 && l >= 0 && k < g->dims[2] && j < g->dims[1] && l < g->dims[0])
+          cells[n++] = ((int64_t)k * g->dims[1] + j) * g->dims[0] + l;
+  return n;
+}
+
 int geo_grid_nearest(const geo_grid *g, const double *x, const double *p, int hint) {
   int c0[3];
   double outside = 0;
@@ -153,24 +164,18 @@ int geo_blue_noise(const geo_solid *m, double h, uint64_t seed, int relax, geo_c
     for (int i = 0; i < n; i++) {
       const double *p = x + 3 * i;
       double d[3] = {0, 0, 0};
-      int c0[3];
-      for (int a = 0; a < 3; a++) c0[a] = geo_grid_cell(&g, p[a], a);
-      for (int k = c0[2] - 1; k <= c0[2] + 1; k++)
-        for (int j = c0[1] - 1; j <= c0[1] + 1; j++)
-          for (int l = c0[0] - 1; l <= c0[0] + 1; l++) {
-            if (k < 0 || j < 0 || l < 0 || k >= g.dims[2] || j >= g.dims[1] || l >= g.dims[0])
-              continue;
-            int64_t cc = ((int64_t)k * g.dims[1] + j) * g.dims[0] + l;
-            for (int64_t q = g.first[cc]; q < g.first[cc + 1]; q++) {
-              int o = g.list[q];
-              if (o == i) continue;
-              double e[3] = {p[0] - x[3 * o], p[1] - x[3 * o + 1], p[2] - x[3 * o + 2]};
-              double rr = sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
-              if (rr >= R || rr == 0) continue;
-              double w = (1 - rr / R) * (1 - rr / R) / rr;
-              for (int a = 0; a < 3; a++) d[a] += w * e[a];
-            }
-          }
+      int64_t near[27];
+      int nc = geo_grid_near(&g, p, near);
+      for (int b = 0; b < nc; b++)
+        for (int64_t q = g.first[near[b]]; q < g.first[near[b] + 1]; q++) {
+          int o = g.list[q];
+          if (o == i) continue;
+          double e[3] = {p[0] - x[3 * o], p[1] - x[3 * o + 1], p[2] - x[3 * o + 2]};
+          double rr = sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+          if (rr >= R || rr == 0) continue;
+          double w = (1 - rr / R) * (1 - rr / R) / rr;
+          for (int a = 0; a < 3; a++) d[a] += w * e[a];
+        }
       /* The surface repels like the mirror image of the particle, so that the outer layer
          settles about h/2 inside instead of piling up against it. */
       double cp[3], ds = m->surface(m->ud, p, 0.5 * R, cp);
@@ -236,21 +241,15 @@ int geo_blue_noise(const geo_solid *m, double h, uint64_t seed, int relax, geo_c
 #pragma omp parallel for reduction(min : dmin) schedule(dynamic, 256)
     for (int i = 0; i < n; i++) {
       const double *p = x + 3 * i;
-      int c0[3];
-      for (int a = 0; a < 3; a++) c0[a] = geo_grid_cell(&g, p[a], a);
-      for (int k = c0[2] - 1; k <= c0[2] + 1; k++)
-        for (int j = c0[1] - 1; j <= c0[1] + 1; j++)
-          for (int l = c0[0] - 1; l <= c0[0] + 1; l++) {
-            if (k < 0 || j < 0 || l < 0 || k >= g.dims[2] || j >= g.dims[1] || l >= g.dims[0])
-              continue;
-            int64_t cc = ((int64_t)k * g.dims[1] + j) * g.dims[0] + l;
-            for (int64_t q = g.first[cc]; q < g.first[cc + 1]; q++) {
-              int o = g.list[q];
-              if (o == i) continue;
-              double e[3] = {p[0] - x[3 * o], p[1] - x[3 * o + 1], p[2] - x[3 * o + 2]};
-              dmin = fmin(dmin, sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]));
-            }
-          }
+      int64_t near[27];
+      int nc = geo_grid_near(&g, p, near);
+      for (int b = 0; b < nc; b++)
+        for (int64_t q = g.first[near[b]]; q < g.first[near[b] + 1]; q++) {
+          int o = g.list[q];
+          if (o == i) continue;
+          double e[3] = {p[0] - x[3 * o], p[1] - x[3 * o + 1], p[2] - x[3 * o + 2]};
+          dmin = fmin(dmin, sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]));
+        }
     }
     *min_distance = dmin / h;
   }

@@ -24,6 +24,9 @@ typedef struct geo_grid {
 
 int geo_grid_build(geo_grid *g, const double *x, int n, double cell);
 int geo_grid_cell(const geo_grid *g, double x, int a);
+/* The cells around p's own (the 27 of its 3 x 3 x 3 block inside the grid) into cells;
+   returns their number. With cell >= R, they hold every point within R of p. */
+int geo_grid_near(const geo_grid *g, const double p[3], int64_t cells[27]);
 /* The point of x (3 per point) nearest to p; ties go to the lower index, except that `hint`
    (a guess, or -1), when as near as any, is kept. */
 int geo_grid_nearest(const geo_grid *g, const double *x, const double *p, int hint);

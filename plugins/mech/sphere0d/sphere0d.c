@@ -140,6 +140,23 @@ static double cavity_volume(const state *s, double lam) {
   return 4.0 / 3.0 * CSPH_PI * s->c.radius * s->c.radius * s->c.radius * lam * lam * lam;
 }
 
+/* Q = dV/dt at the stretch lam and the wall's velocity v. */
+static double cavity_flow(const state *s, double lam, double v) {
+  return 4 * CSPH_PI * s->c.radius * s->c.radius * lam * lam * v;
+}
+
+/* The volume mode's mobility dV''/dp: the wall's acceleration per pressure, p lam^2 /
+   (rho d0), times dV/dy = 4 pi R0^2 lam^2. */
+static double mobility(const state *s, double lam) {
+  return 4 * CSPH_PI * s->c.radius * s->c.radius * pow(lam, 4) / (s->c.density * s->c.thickness);
+}
+
+/* The damping (Pa s/m^3) of the volume mode while the pressure is stiff in V (dp/dV < 0):
+   a fraction `volume_damping` of its critical 2 sqrt(|dp/dV| / mobility). */
+static double volume_damping(const state *s, double lam, double dpdV) {
+  return dpdV < 0 ? s->c.damping * 2 * sqrt(-dpdV / mobility(s, lam)) : 0;
+}
+
 /* The wall's passive dW/dlam (Pa) at lam, from the law. */
 static int passive(csph_ctx *ctx, const state *s, double lam, double *dwdl) {
   const double F[9] = {lam, 0, 0, 0, lam, 0, 0, 0, 1 / (lam * lam)};
@@ -190,11 +207,7 @@ static int pressure(csph_ctx *ctx, state *s, double t, double V, double Q, doubl
   if (s->provider.iface) {
     const csph_pressure_fn *fn = s->provider.iface;
     CSPH_TRY(fn->pressure(s->provider.ctx, s->provider.state, s->name, t, V, Q, p, &dV, &dQ));
-    if (dV < 0 && s->c.damping > 0) { /* mobility of the volume mode: dV''/dp */
-      double R0 = s->c.radius,
-             M = 4 * CSPH_PI * R0 * R0 * pow(lam, 4) / (s->c.density * s->c.thickness);
-      *p -= s->c.damping * 2 * sqrt(-dV / M) * Q;
-    }
+    *p -= volume_damping(s, lam, dV) * Q;
   }
   if (dpdV) *dpdV = dV;
   if (dpdQ) *dpdQ = dQ;
@@ -223,7 +236,7 @@ static int accel(csph_ctx *ctx, state *s, double t, double y, double v, double *
   CSPH_TRY(passive(ctx, s, lam, &dwdl));
   CSPH_TRY(active_mean(ctx, s, t, lam, lr, &sig));
   double Sigma = dwdl / lam + s->c.eta * (2 * lam + 4 * pow(lam, -11)) * lr + sig;
-  double V = cavity_volume(s, lam), Q = 4 * CSPH_PI * R0 * R0 * lam * lam * v;
+  double V = cavity_volume(s, lam), Q = cavity_flow(s, lam, v);
   CSPH_TRY(pressure(ctx, s, t, V, Q, lam, &p, NULL, NULL));
   *a = (p * lam * lam - d0 / R0 * lam * Sigma) / (s->c.density * d0);
   s->p_last = p;
@@ -235,7 +248,7 @@ static int accel(csph_ctx *ctx, state *s, double t, double y, double v, double *
 static int publish(csph_ctx *ctx, state *s) {
   const double R0 = s->c.radius, lam = 1 + s->y / R0;
   *s->g_volume = cavity_volume(s, lam);
-  *s->g_flow = 4 * CSPH_PI * R0 * R0 * lam * lam * s->v;
+  *s->g_flow = cavity_flow(s, lam, s->v);
   if (s->g_stretch) *s->g_stretch = lam;
   const double *c = s->c.centre, grow = R0 * R0 * R0 * (lam * lam * lam - 1);
   for (csph_index i = 0; i < s->n; i++) {
@@ -326,22 +339,21 @@ static int wall_step(csph_ctx *ctx, state *s, double t, double *dt, double *a_y,
   double w1, w2, sig, p, dpdV, dpdQ;
   CSPH_TRY(passive(ctx, s, lam + h, &w1));
   CSPH_TRY(passive(ctx, s, lam - h, &w2));
+  /* the active tension of the last evaluation: a step's bound needs no more */
   if (s->evaluated)
-    sig =
-        s->sigma_last; /* the active tension of the last evaluation: a step's bound needs no more */
+    sig = s->sigma_last;
   else
     CSPH_TRY(active_mean(ctx, s, t, lam, s->v / R0, &sig));
-  double V = cavity_volume(s, lam), Q = 4 * CSPH_PI * R0 * R0 * lam * lam * s->v;
+  double V = cavity_volume(s, lam), Q = cavity_flow(s, lam, s->v);
   CSPH_TRY(pressure(ctx, s, t, V, Q, lam, &p, &dpdV, &dpdQ));
   /* k = d/dy [(d0/R0) lam Sigma - p lam^2] per unit area; the active part as a string under
      the tension sigma (its own stiffness is the sarcomere's, which its implicit step bears) */
   double k_wall = d0 / (R0 * R0) * ((w1 - w2) / (2 * h) + fabs(sig));
-  double k_p = -dpdV * 4 * CSPH_PI * R0 * R0 * pow(lam, 4) + fabs(2 * p * lam / R0);
+  double mob = mobility(s, lam);
+  double k_p = -dpdV * mob * m + fabs(2 * p * lam / R0);
   double omega = sqrt(fmax(k_wall + k_p, 0) / m);
-  double mob = 4 * CSPH_PI * R0 * R0 * pow(lam, 4) / m; /* dV''/dp */
-  double c_damp = dpdV < 0 ? s->c.damping * 2 * sqrt(-dpdV / mob) : 0;
   double rate_v = s->c.eta * (2 * lam + 4 * pow(lam, -11)) * d0 / (R0 * R0) / m;
-  double rate_q = (fabs(dpdQ) + c_damp) * 4 * CSPH_PI * R0 * R0 * pow(lam, 4) / m;
+  double rate_q = (fabs(dpdQ) + volume_damping(s, lam, dpdV)) * mob;
   double rate = fmax(omega, rate_v + rate_q);
   *dt = rate > 0 ? s->c.cfl * 2.8 / rate : INFINITY;
   if (a_y) *a_y = -(k_wall + k_p) / m; /* the acceleration's derivatives, for Newton */
@@ -349,15 +361,13 @@ static int wall_step(csph_ctx *ctx, state *s, double t, double *dt, double *a_y,
   return CSPH_OK;
 }
 
-/* Advice only (the sphere sub-steps): the step at rest. */
+/* Advice only (the sphere sub-steps, or steps implicitly): RK4's step at rest. */
 static int stable_dt(csph_ctx *ctx, void *st, double *dt) {
   state *s = st;
   double t;
   int64_t step;
   CSPH_TRY(ctx->api->clock(ctx, &t, &step));
-  CSPH_TRY(wall_step(ctx, s, t, dt, NULL, NULL));
-  if (s->c.integrator == S0_BDF2) *dt = fmax(*dt, 1e-3); /* implicit: any step; advice only */
-  return CSPH_OK;
+  return wall_step(ctx, s, t, dt, NULL, NULL);
 }
 
 /* One RK4 step of the wall from t by h, then the sarcomere's own implicit step to t + h at
