@@ -16,6 +16,7 @@ include(GNUInstallDirs)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
 pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5)
+pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET nlopt)
 find_package(OpenMP REQUIRED COMPONENTS C)
 
 # Static tables end their rows early (trailing members are zero): that is the idiom here.
@@ -88,10 +89,11 @@ add_library(csph_core STATIC $<TARGET_OBJECTS:csph_objects>)
 target_include_directories(csph_core PUBLIC kernel/include kernel/src)
 target_link_libraries(csph_core PUBLIC PkgConfig::YAML PkgConfig::HDF5 OpenMP::OpenMP_C ${CMAKE_DL_LIBS} m)
 
-add_executable(cardiosph_cli kernel/cli/main.c kernel/cli/sweep.c kernel/cli/design.c)
+add_executable(cardiosph_cli kernel/cli/main.c kernel/cli/sweep.c kernel/cli/design.c
+  kernel/cli/fit.c kernel/cli/cliutil.c)
 set_target_properties(cardiosph_cli PROPERTIES OUTPUT_NAME cardiosph
   BUILD_RPATH "$ORIGIN/../lib" INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
-target_link_libraries(cardiosph_cli PRIVATE cardiosph PkgConfig::YAML PkgConfig::HDF5 m)
+target_link_libraries(cardiosph_cli PRIVATE cardiosph PkgConfig::YAML PkgConfig::HDF5 PkgConfig::NLOPT m)
 
 # ---- plug-ins ---------------------------------------------------------------------------
 include(cmake/CardiosphPlugin.cmake)

@@ -39,6 +39,7 @@ csph_test_plugin(fibre_twist SOURCES test_plugins/ep_field.c DEFINES FIBRE_TWIST
 csph_test_plugin(fibre_tube SOURCES test_plugins/ep_field.c DEFINES FIBRE_TUBE)
 csph_test_plugin(fibre_driver SOURCES test_plugins/fibre_driver.c)
 csph_test_plugin(cavity_driver SOURCES test_plugins/cavity_driver.c)
+csph_test_plugin(affine_motion SOURCES test_plugins/affine_motion.c)
 
 add_library(csph_testutil STATIC support/testutil.c)
 target_include_directories(csph_testutil PUBLIC support)
@@ -86,6 +87,7 @@ csph_unit_test(test_ep plugins/test_ep.c)
 csph_unit_test(test_circulation plugins/test_circulation.c)
 csph_unit_test(test_sarcomere plugins/test_sarcomere.c)
 csph_unit_test(test_sphere0d plugins/test_sphere0d.c)
+csph_unit_test(test_point_tracks plugins/test_point_tracks.c)
 csph_unit_test(test_cli cli/test_cli.c)
 csph_unit_test(test_design cli/test_design.c ${CMAKE_SOURCE_DIR}/kernel/cli/design.c)
 target_link_libraries(test_design PRIVATE PkgConfig::YAML m)
@@ -94,6 +96,12 @@ target_link_libraries(test_design PRIVATE PkgConfig::YAML m)
 add_test(NAME test_sweep COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_sweep.py
   $<TARGET_FILE:cardiosph_cli>)
 set_tests_properties(test_sweep PROPERTIES LABELS unit ENVIRONMENT "${CSPH_TEST_ENV}" TIMEOUT 300)
+
+# cardiosph fit: recovering known parameters, a killed fit resumed, refused input (release
+# only: each evaluation is a 3D run).
+add_test(NAME test_fit COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_fit.py
+  $<TARGET_FILE:cardiosph_cli> ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_fit PROPERTIES LABELS integration ENVIRONMENT "${CSPH_TEST_ENV}" TIMEOUT 300)
 
 # tools/sensitivity.py (the ANOVA of a sweep's table) against ANOVAs worked by hand.
 add_test(NAME test_sensitivity COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_sensitivity.py)

@@ -3,7 +3,7 @@
 # Does nothing when they are all present. Run as root (or it says what to run).
 set -eu
 
-packages="gcc make cmake pkg-config libyaml-dev libhdf5-dev check libsubunit-dev libnifti2-dev"
+packages="gcc make cmake pkg-config libyaml-dev libhdf5-dev check libsubunit-dev libnifti2-dev libnlopt-dev"
 [ "${1:-}" = "--verify" ] && packages="$packages python3 python3-numpy python3-matplotlib python3-h5py python3-scipy"
 
 missing=""

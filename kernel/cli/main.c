@@ -1,5 +1,5 @@
 /*
- * The cardiosph command: run, check, sweep (sweep.c), plugins, version.
+ * The cardiosph command: run, check, sweep (sweep.c), fit (fit.c), plugins, version.
  * Exit codes: 0 ok, 1 bad input, 2 numerical failure, 3 internal error.
  */
 #define _POSIX_C_SOURCE 200809L
@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "cardiosph/cardiosph.h"
+#include "fit.h"
 #include "sweep.h"
 
 static void usage(FILE *out) {
@@ -21,6 +22,9 @@ static void usage(FILE *out) {
         "  sweep SCENE --design DESIGN.yaml\n"
         "                 run a design of experiments over scene parameters in parallel\n"
         "                 worker processes, into one table (--out DIR, --jobs N; resumes)\n"
+        "  fit SCENE --data TRACKS.csv --params C,bf,bt,bfs\n"
+        "                 fit scene parameters to tracked points with NLopt (Nelder-Mead or\n"
+        "                 BOBYQA; --bounds, --log, --max-evals; resumes): docs/SCENES.md\n"
         "  plugins [NAME] list plug-ins (or one) with parameters, defaults and units\n"
         "  version        print the version and plug-in ABI\n"
         "\n"
@@ -61,6 +65,7 @@ int main(int argc, char **argv) {
     return 0;
   }
   if (strcmp(cmd, "sweep") == 0) return sweep_main(argc, argv);
+  if (strcmp(cmd, "fit") == 0) return fit_main(argc, argv);
   if (strcmp(cmd, "run") != 0 && strcmp(cmd, "check") != 0 && strcmp(cmd, "plugins") != 0) {
     fprintf(stderr, "cardiosph: unknown command '%s'\n\n", cmd);
     usage(stderr);

@@ -37,6 +37,7 @@
 #include <unistd.h>
 
 #include "cardiosph/cardiosph.h"
+#include "cliutil.h"
 #include "design.h"
 
 typedef struct options {
@@ -58,100 +59,6 @@ typedef struct result {
   int n;
 } result;
 
-static double now(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int make_dir(const char *path) {
-  if (mkdir(path, 0777) == 0 || errno == EEXIST) return 0;
-  return -1;
-}
-
-/* mkdir -p */
-static int make_dirs(const char *path) {
-  char buf[4096];
-  snprintf(buf, sizeof buf, "%s", path);
-  for (char *p = buf + 1; *p; p++)
-    if (*p == '/') {
-      *p = '\0';
-      if (make_dir(buf)) return -1;
-      *p = '/';
-    }
-  return make_dir(buf);
-}
-
-static char *read_all(const char *path) {
-  FILE *f = fopen(path, "rb");
-  if (f == NULL) return NULL;
-  fseek(f, 0, SEEK_END);
-  long n = ftell(f);
-  fseek(f, 0, SEEK_SET);
-  char *buf = n >= 0 ? malloc((size_t)n + 1) : NULL;
-  if (buf && fread(buf, 1, (size_t)n, f) != (size_t)n) {
-    free(buf);
-    buf = NULL;
-  }
-  if (buf) buf[n] = '\0';
-  fclose(f);
-  return buf;
-}
-
-/* Writes text to path through path.tmp and a rename: the file is whole or absent. */
-static int write_atomic(const char *path, const char *text, size_t len) {
-  char tmp[4300];
-  snprintf(tmp, sizeof tmp, "%s.tmp", path);
-  FILE *f = fopen(tmp, "wb");
-  if (f == NULL) return -1;
-  int ok = fwrite(text, 1, len, f) == len;
-  ok &= fflush(f) == 0;
-  ok &= fsync(fileno(f)) == 0;
-  ok &= fclose(f) == 0;
-  if (!ok || rename(tmp, path) != 0) {
-    unlink(tmp);
-    return -1;
-  }
-  return 0;
-}
-
-/* A growing text buffer. */
-typedef struct text {
-  char *s;
-  size_t len, cap;
-} text;
-
-static void tprintf(text *t, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-static void tprintf(text *t, const char *fmt, ...) {
-  for (;;) {
-    va_list ap;
-    va_start(ap, fmt);
-    int n = vsnprintf(t->s ? t->s + t->len : NULL, t->s ? t->cap - t->len : 0, fmt, ap);
-    va_end(ap);
-    if (n < 0) return;
-    if (t->s && t->len + (size_t)n < t->cap) {
-      t->len += (size_t)n;
-      return;
-    }
-    size_t cap = (t->cap ? 2 * t->cap : 4096) + (size_t)n;
-    char *s = realloc(t->s, cap);
-    if (s == NULL) return;
-    t->s = s;
-    t->cap = cap;
-  }
-}
-
-/* A CSV field: quoted when it holds a separator, a quote or a line break. */
-static void csv_field(text *t, const char *s) {
-  if (strpbrk(s, ",\"\n\r") == NULL) {
-    tprintf(t, "%s", s);
-    return;
-  }
-  tprintf(t, "\"");
-  for (const char *p = s; *p; p++) tprintf(t, *p == '"' ? "\"\"" : "%c", *p);
-  tprintf(t, "\"");
-}
-
 static void run_dir(const char *out, int r, char *buf, size_t size) {
   snprintf(buf, size, "%s/runs/%04d", out, r);
 }
@@ -161,21 +68,21 @@ static void result_path(const char *out, int r, char *buf, size_t size) {
 }
 
 /* The plan as CSV: run, then each factor's value as given to --set. */
-static void plan_text(const design *d, text *t) {
-  tprintf(t, "run");
+static void plan_text(const design *d, cli_text *t) {
+  cli_printf(t, "run");
   for (int f = 0; f < d->n_factors; f++) {
-    tprintf(t, ",");
-    csv_field(t, d->factor[f].key);
+    cli_printf(t, ",");
+    cli_csv_field(t, d->factor[f].key);
   }
-  tprintf(t, "\n");
+  cli_printf(t, "\n");
   for (int r = 0; r < d->n_runs; r++) {
     char v[256];
-    tprintf(t, "%d", r);
+    cli_printf(t, "%d", r);
     for (int f = 0; f < d->n_factors; f++) {
-      tprintf(t, ",");
-      csv_field(t, design_value_text(d, r, f, v, sizeof v));
+      cli_printf(t, ",");
+      cli_csv_field(t, design_value_text(d, r, f, v, sizeof v));
     }
-    tprintf(t, "\n");
+    cli_printf(t, "\n");
   }
 }
 
@@ -207,7 +114,7 @@ static int session_for(const options *o, const design *d, int r, csph_session **
 static int worker(const options *o, const design *d, int r) {
   char dir[4096], path[4200];
   run_dir(o->out, r, dir, sizeof dir);
-  make_dirs(dir);
+  cli_make_dirs(dir);
   snprintf(path, sizeof path, "%s/log.txt", dir);
   int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0666);
   if (fd >= 0) {
@@ -215,7 +122,7 @@ static int worker(const options *o, const design *d, int r) {
     dup2(fd, STDERR_FILENO);
     close(fd);
   }
-  double t0 = now();
+  double t0 = cli_now();
   csph_session *s = NULL;
   int rc = session_for(o, d, r, &s);
   if (rc == CSPH_OK) rc = csph_session_set_threads(s, o->threads);
@@ -224,22 +131,23 @@ static int worker(const options *o, const design *d, int r) {
   if (rc == CSPH_OK) rc = csph_session_prepare(s);
   if (rc == CSPH_OK) rc = csph_session_run(s);
   int code = csph_exit_code(rc);
-  text t = {0};
-  tprintf(&t, "status %s\nexit %d\nwall %.17g\n", rc == CSPH_OK ? "ok" : "failed", code,
-          now() - t0);
+  cli_text t = {0};
+  cli_printf(&t, "status %s\nexit %d\nwall %.17g\n", rc == CSPH_OK ? "ok" : "failed", code,
+             cli_now() - t0);
   const char *msg = s ? csph_session_error(s) : "out of memory";
   if (rc != CSPH_OK) { /* one line: the first of the message */
-    tprintf(&t, "message ");
-    for (const char *p = msg && *msg ? msg : "failed"; *p && *p != '\n'; p++) tprintf(&t, "%c", *p);
-    tprintf(&t, "\n");
+    cli_printf(&t, "message ");
+    for (const char *p = msg && *msg ? msg : "failed"; *p && *p != '\n'; p++)
+      cli_printf(&t, "%c", *p);
+    cli_printf(&t, "\n");
     fprintf(stderr, "cardiosph run: %s\n", msg);
   }
   for (int i = 0; s && i < csph_session_metric_count(s); i++)
-    tprintf(&t, "metric %s %.17g\n", csph_session_metric_name(s, i),
-            csph_session_metric_value(s, i));
+    cli_printf(&t, "metric %s %.17g\n", csph_session_metric_name(s, i),
+               csph_session_metric_value(s, i));
   csph_session_destroy(&s);
   result_path(o->out, r, path, sizeof path);
-  if (t.s == NULL || write_atomic(path, t.s, t.len)) code = 3;
+  if (t.s == NULL || cli_write_atomic(path, t.s, t.len)) code = 3;
   free(t.s);
   return code;
 }
@@ -291,7 +199,7 @@ static void result_free(result *x) {
 static int result_read(const char *out, int r, result *x) {
   char path[4200];
   result_path(out, r, path, sizeof path);
-  char *buf = read_all(path);
+  char *buf = cli_read_all(path);
   memset(x, 0, sizeof *x);
   if (buf == NULL) return 0;
   int cap = 0;
@@ -443,45 +351,45 @@ static int write_h5(const char *path, const design *d, const result *res, char *
 static int write_table(const options *o, const design *d, const result *res) {
   int nc = 0;
   char **cols = metric_columns(d, res, &nc);
-  text t = {0};
-  tprintf(&t, "run,status,exit_code,wall_seconds");
+  cli_text t = {0};
+  cli_printf(&t, "run,status,exit_code,wall_seconds");
   for (int f = 0; f < d->n_factors; f++) {
-    tprintf(&t, ",");
-    csv_field(&t, d->factor[f].key);
-    tprintf(&t, ",");
+    cli_printf(&t, ",");
+    cli_csv_field(&t, d->factor[f].key);
+    cli_printf(&t, ",");
     char h[512];
     snprintf(h, sizeof h, "coded:%s", d->factor[f].key);
-    csv_field(&t, h);
+    cli_csv_field(&t, h);
   }
   for (int k = 0; k < nc; k++) {
-    tprintf(&t, ",");
-    csv_field(&t, cols[k]);
+    cli_printf(&t, ",");
+    cli_csv_field(&t, cols[k]);
   }
-  tprintf(&t, ",message\n");
+  cli_printf(&t, ",message\n");
   for (int r = 0; r < d->n_runs; r++) {
     const result *x = &res[r];
     if (!x->done) continue;
-    tprintf(&t, "%d,%s,%d,%.4g", r, x->ok ? "ok" : "failed", x->exit_code, x->wall);
+    cli_printf(&t, "%d,%s,%d,%.4g", r, x->ok ? "ok" : "failed", x->exit_code, x->wall);
     for (int f = 0; f < d->n_factors; f++) {
       char v[256];
-      tprintf(&t, ",");
-      csv_field(&t, design_value_text(d, r, f, v, sizeof v));
-      tprintf(&t, ",%.17g", design_coded(d, r, f));
+      cli_printf(&t, ",");
+      cli_csv_field(&t, design_value_text(d, r, f, v, sizeof v));
+      cli_printf(&t, ",%.17g", design_coded(d, r, f));
     }
     for (int k = 0; k < nc; k++) {
       double m = result_metric(x, cols[k]);
       if (isnan(m))
-        tprintf(&t, ",");
+        cli_printf(&t, ",");
       else
-        tprintf(&t, ",%.17g", m);
+        cli_printf(&t, ",%.17g", m);
     }
-    tprintf(&t, ",");
-    csv_field(&t, x->message ? x->message : "");
-    tprintf(&t, "\n");
+    cli_printf(&t, ",");
+    cli_csv_field(&t, x->message ? x->message : "");
+    cli_printf(&t, "\n");
   }
   char path[4200];
   snprintf(path, sizeof path, "%s/table.csv", o->out);
-  int rc = t.s == NULL || write_atomic(path, t.s, t.len);
+  int rc = t.s == NULL || cli_write_atomic(path, t.s, t.len);
   free(t.s);
   snprintf(path, sizeof path, "%s/table.h5", o->out);
   rc |= write_h5(path, d, res, cols, nc);
@@ -502,7 +410,7 @@ static void fmt_time(double s, char *buf, size_t size) {
 static void progress(const options *o, int done, int failed, int running, int total, int resumed,
                      double t0, int final) {
   if (o->quiet) return;
-  double el = now() - t0;
+  double el = cli_now() - t0;
   char e[32], l[32] = "";
   fmt_time(el, e, sizeof e);
   int fresh = done - resumed;
@@ -600,16 +508,16 @@ int sweep_main(int argc, char **argv) {
   }
   char path[4200];
   snprintf(path, sizeof path, "%s/runs", o.out);
-  if (make_dirs(path)) {
+  if (cli_make_dirs(path)) {
     fprintf(stderr, "cardiosph sweep: cannot create %s: %s\n", path, strerror(errno));
     code = 1;
     goto done;
   }
   /* the plan, and whether this folder holds the same sweep */
-  text plan = {0};
+  cli_text plan = {0};
   plan_text(&d, &plan);
   snprintf(path, sizeof path, "%s/plan.csv", o.out);
-  char *old = read_all(path);
+  char *old = cli_read_all(path);
   if (old && strcmp(old, plan.s) != 0) {
     fprintf(stderr,
             "cardiosph sweep: %s holds another sweep (its plan.csv differs from this design's "
@@ -621,12 +529,12 @@ int sweep_main(int argc, char **argv) {
     goto done;
   }
   /* and the same scene and overrides for every run */
-  text settings = {0};
-  tprintf(&settings, "scene %s\n", o.scene);
-  for (int k = 0; k < d.n_sets; k++) tprintf(&settings, "set %s\n", d.sets[k]);
-  for (int k = 0; k < o.n_sets; k++) tprintf(&settings, "set %s\n", o.sets[k]);
+  cli_text settings = {0};
+  cli_printf(&settings, "scene %s\n", o.scene);
+  for (int k = 0; k < d.n_sets; k++) cli_printf(&settings, "set %s\n", d.sets[k]);
+  for (int k = 0; k < o.n_sets; k++) cli_printf(&settings, "set %s\n", o.sets[k]);
   snprintf(path, sizeof path, "%s/settings.txt", o.out);
-  char *old_settings = read_all(path);
+  char *old_settings = cli_read_all(path);
   int differs = old && (old_settings == NULL || strcmp(old_settings, settings.s) != 0);
   free(old_settings);
   if (differs) {
@@ -640,7 +548,7 @@ int sweep_main(int argc, char **argv) {
     code = 1;
     goto done;
   }
-  if (old == NULL && write_atomic(path, settings.s, settings.len)) {
+  if (old == NULL && cli_write_atomic(path, settings.s, settings.len)) {
     fprintf(stderr, "cardiosph sweep: cannot write %s\n", path);
     free(plan.s);
     free(settings.s);
@@ -649,7 +557,7 @@ int sweep_main(int argc, char **argv) {
   }
   free(settings.s);
   snprintf(path, sizeof path, "%s/plan.csv", o.out);
-  if (old == NULL && write_atomic(path, plan.s, plan.len)) {
+  if (old == NULL && cli_write_atomic(path, plan.s, plan.len)) {
     fprintf(stderr, "cardiosph sweep: cannot write %s\n", path);
     free(plan.s);
     code = 1;
@@ -657,9 +565,9 @@ int sweep_main(int argc, char **argv) {
   }
   free(old);
   free(plan.s);
-  char *dtext = read_all(o.design);
+  char *dtext = cli_read_all(o.design);
   snprintf(path, sizeof path, "%s/design.yaml", o.out);
-  if (dtext) write_atomic(path, dtext, strlen(dtext));
+  if (dtext) cli_write_atomic(path, dtext, strlen(dtext));
   free(dtext);
 
   /* The first run loaded in a worker before anything starts: a key the scene does not have
@@ -688,7 +596,7 @@ int sweep_main(int argc, char **argv) {
   if (resumed && !o.quiet)
     fprintf(stderr, "cardiosph sweep: resuming %s: %d of %d runs already done\n", o.out, resumed,
             d.n_runs);
-  double t0 = now();
+  double t0 = cli_now();
   fflush(NULL);
   while (done_n < d.n_runs) {
     while (running < o.jobs && next < d.n_runs) {
@@ -727,7 +635,7 @@ int sweep_main(int argc, char **argv) {
                  "status failed\nexit %d\nwall 0\nmessage exited without a result\n",
                  WIFEXITED(status) ? WEXITSTATUS(status) : 3);
       result_path(o.out, r, rp, sizeof rp);
-      write_atomic(rp, msg, strlen(msg));
+      cli_write_atomic(rp, msg, strlen(msg));
       result_read(o.out, r, &res[r]);
     }
     done_n++;

@@ -1,5 +1,5 @@
 # Mechanics: the TL-SPH solver, its constitutive laws (sub-plug-ins), cavities, strain lines,
-# and the reduced 0D ventricle.
+# the reduced 0D ventricle, and tracked points (the fit's objective).
 foreach(law guccione neo_hookean holzapfel_ogden svk linear)
   cardiosph_add_plugin(mech/law_${law} SOURCES law_${law}/law_${law}.c)
 endforeach()
@@ -8,3 +8,4 @@ cardiosph_add_plugin(mech/cavity SOURCES cavity/cavity.c ../common/beat.c)
 cardiosph_add_plugin(mech/sphere0d SOURCES sphere0d/sphere0d.c ../common/beat.c)
 cardiosph_add_plugin(mech/material_regions SOURCES material_regions/material_regions.c)
 cardiosph_add_plugin(mech/strain_lines SOURCES strain_lines/strain_lines.c)
+cardiosph_add_plugin(mech/point_tracks SOURCES point_tracks/point_tracks.c)

@@ -70,6 +70,16 @@ CSPH_PUBLIC const char *csph_session_field_name(const csph_session *s, int i);
 CSPH_PUBLIC int csph_session_metric_count(const csph_session *s);
 CSPH_PUBLIC const char *csph_session_metric_name(const csph_session *s, int i);
 CSPH_PUBLIC double csph_session_metric_value(const csph_session *s, int i);
+/* The value (SI) of a real parameter of a loaded scene's instance, by its --set key
+   ("mech.law.C": instance mech.law, parameter C), and its SI unit (NULL: none; may be NULL).
+   CSPH_ERR_INPUT, with the message, for a key that names no real parameter. */
+CSPH_PUBLIC int csph_session_param_real(csph_session *s, const char *key, double *value,
+                                        const char **unit);
+
+/* Parses "number [unit]" (e.g. "0.5 kPa", "1e-4 mm") into si_unit (NULL or "" for
+   dimensionless; a bare number is already in si_unit): 0, or -1 with the reason in why. */
+CSPH_PUBLIC int csph_value_parse(const char *text, const char *si_unit, double *value, char *why,
+                                 size_t why_size);
 
 /* Lists plug-ins found on the search path (all, or the one named), with parameters,
    defaults and units; markdown != 0 writes docs/PLUGINS.md's format. */

@@ -170,4 +170,55 @@ static inline int csph_dense_solve(int n, double *M, double *b, double tiny) {
   return 1;
 }
 
+/* ---- Moving least squares ------------------------------------------------------------ */
+
+/* The k nearest of the n points X (3 doubles each) to q: their indices into idx and squared
+   distances into d2, nearest first. Returns how many (k, or n when fewer). O(n k): for
+   set-up, never for a loop over pairs. */
+static inline int csph_nearest(const double *X, csph_index n, const double *q, int k,
+                               csph_index *idx, double *d2) {
+  int have = 0;
+  for (csph_index i = 0; i < n && k > 0; i++) {
+    double d = 0;
+    for (int a = 0; a < 3; a++) d += (X[3 * i + a] - q[a]) * (X[3 * i + a] - q[a]);
+    if (have == k && d >= d2[have - 1]) continue;
+    int j = have < k ? have++ : have - 1;
+    while (j > 0 && d2[j - 1] > d) {
+      d2[j] = d2[j - 1];
+      idx[j] = idx[j - 1];
+      j--;
+    }
+    d2[j] = d;
+    idx[j] = i;
+  }
+  return have;
+}
+
+/* Linear moving-least-squares weights at q over m points of X (indices idx, squared
+   distances d2, nearest first, as from csph_nearest): w_k = phi_k e0 . A^-1 p_k with
+   p = (1, (X - q) / R), A = sum phi p p^T and phi the Wendland C2 weight of r / R, R 1.2
+   times the farthest distance. Then sum w = 1 and sum w X = q: the value sum w f is exact
+   for fields linear in X. Returns 0 when the points lie on a plane or a line. */
+static inline int csph_mls_weights(const double *X, int m, const csph_index *idx, const double *d2,
+                                   const double *q, double *w) {
+  if (m < 4) return 0;
+  double R = 1.2 * sqrt(d2[m - 1]), A[16] = {0}, y[4] = {1, 0, 0, 0};
+  if (!(R > 0)) return 0;
+  for (int pass = 0; pass < 2; pass++) {
+    for (int k = 0; k < m; k++) {
+      const double *x = X + 3 * idx[k];
+      double r = sqrt(d2[k]) / R, phi = pow(1 - r, 4) * (1 + 4 * r);
+      double p[4] = {1, (x[0] - q[0]) / R, (x[1] - q[1]) / R, (x[2] - q[2]) / R};
+      if (pass == 0) {
+        for (int a = 0; a < 4; a++)
+          for (int b = 0; b < 4; b++) A[4 * a + b] += phi * p[a] * p[b];
+      } else {
+        w[k] = phi * (y[0] * p[0] + y[1] * p[1] + y[2] * p[2] + y[3] * p[3]);
+      }
+    }
+    if (pass == 0 && !csph_dense_solve(4, A, y, 1e-12 * fabs(A[0]))) return 0; /* A y = e0 */
+  }
+  return 1;
+}
+
 #endif /* CARDIOSPH_PLUGIN_UTIL_H */

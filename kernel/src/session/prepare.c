@@ -246,55 +246,25 @@ static const csk_field *position_field(csph_session *s) {
   return NULL;
 }
 
-/* Moving-least-squares weights of an mls probe: over its CSK_PROBE_MLS_POINTS nearest
-   particles in X, with the Wendland C2 weight phi(r / R) (R a little beyond the farthest),
-   w_k = phi_k e0 . M^-1 p_k with p = (1, X - P) and M = sum phi p p^T, so that
-   sum w_k = 1 and sum w_k X_k = P: the probe is exact for fields linear in X. */
+/* Moving-least-squares weights of an mls probe over its CSK_PROBE_MLS_POINTS nearest
+   particles in X (plugin_util.h): exact for fields linear in X. */
 static int probe_weights(csph_session *s, csk_probe *pr, const double *X, csph_index n) {
   enum { K = CSK_PROBE_MLS_POINTS };
-  int k_n = n < K ? (int)n : K;
-  if (k_n < 4)
+  if (n < 4)
     return csk_err_set(&s->err, CSPH_ERR_INPUT,
                        "probe '%s' (sample: mls) needs at least 4 particles", pr->name);
   csph_index best[K];
   double d2[K];
-  int have = 0;
-  for (csph_index i = 0; i < n; i++) { /* insertion into the k nearest, sorted */
-    double d = 0;
-    for (int a = 0; a < 3; a++) d += (X[3 * i + a] - pr->ref[a]) * (X[3 * i + a] - pr->ref[a]);
-    if (have == k_n && d >= d2[have - 1]) continue;
-    int j = have < k_n ? have++ : have - 1;
-    while (j > 0 && d2[j - 1] > d) {
-      d2[j] = d2[j - 1];
-      best[j] = best[j - 1];
-      j--;
-    }
-    d2[j] = d;
-    best[j] = i;
-  }
+  int have = csph_nearest(X, n, pr->ref, K, best, d2);
   pr->index = csk_arena_alloc(&s->arena, sizeof *pr->index * (size_t)have);
   pr->weight = csk_arena_alloc(&s->arena, sizeof *pr->weight * (size_t)have);
   if (pr->index == NULL || pr->weight == NULL) return CSPH_ERR_NOMEM;
-  double R = 1.2 * sqrt(d2[have - 1]), M[16] = {0}, phi[K], P[K][4];
-  for (int k = 0; k < have; k++) { /* the basis p = (1, (X - P) / R): entries of order 1 */
-    const double *x = X + 3 * best[k];
-    double q = sqrt(d2[k]) / R;
-    phi[k] = pow(1 - q, 4) * (1 + 4 * q);
-    P[k][0] = 1;
-    for (int a = 0; a < 3; a++) P[k][a + 1] = (x[a] - pr->ref[a]) / R;
-    for (int a = 0; a < 4; a++)
-      for (int b = 0; b < 4; b++) M[4 * a + b] += phi[k] * P[k][a] * P[k][b];
-  }
-  double y[4] = {1, 0, 0, 0}; /* M y = e0 */
-  if (!csph_dense_solve(4, M, y, 1e-12 * fabs(M[0])))
+  if (!csph_mls_weights(X, have, best, d2, pr->ref, pr->weight))
     return csk_err_set(&s->err, CSPH_ERR_INPUT,
                        "probe '%s' (sample: mls): its nearest particles lie on a plane or a "
                        "line, so no linear fit; use sample: nearest",
                        pr->name);
-  for (int k = 0; k < have; k++) {
-    pr->index[k] = best[k];
-    pr->weight[k] = phi[k] * (y[0] * P[k][0] + y[1] * P[k][1] + y[2] * P[k][2] + y[3] * P[k][3]);
-  }
+  for (int k = 0; k < have; k++) pr->index[k] = best[k];
   pr->n_weights = have;
   return CSPH_OK;
 }

@@ -8,6 +8,7 @@
 #endif
 
 #include "session/session.h"
+#include "units/units.h"
 
 const char *csph_version(void) { return CARDIOSPH_VERSION; }
 unsigned csph_abi_version(void) { return CSPH_ABI_VERSION; }
@@ -176,6 +177,32 @@ double csph_session_metric_value(const csph_session *s, int i) {
   return i >= 0 && i < s->n_metrics ? s->metrics[i].value : NAN;
 }
 
+int csph_session_param_real(csph_session *s, const char *key, double *value, const char **unit) {
+  if (s->state < 1) return csk_err_set(&s->err, CSPH_ERR_INTERNAL, "no scene is loaded");
+  const char *dot = strrchr(key, '.');
+  if (dot == NULL || dot == key || dot[1] == '\0')
+    return csk_err_set(&s->err, CSPH_ERR_INPUT,
+                       "'%s' is not a parameter key: expected instance.param, e.g. mech.law.C",
+                       key);
+  size_t n = (size_t)(dot - key);
+  for (int i = 0; i < s->n_inst; i++) {
+    const csk_inst *in = s->inst[i];
+    if (strlen(in->name) != n || strncmp(in->name, key, n) != 0) continue;
+    for (const csph_param *p = in->desc->params; p && p->name; p++) {
+      if (strcmp(p->name, dot + 1) != 0) continue;
+      if (p->type != CSPH_P_REAL) break;
+      *value = *(const double *)((const char *)in->config + p->offset);
+      if (unit) *unit = p->unit;
+      return CSPH_OK;
+    }
+    return csk_err_set(&s->err, CSPH_ERR_INPUT,
+                       "'%s': %s (%s) has no real parameter '%s' (see cardiosph plugins %s)", key,
+                       in->name, in->desc->name, dot + 1, in->desc->name);
+  }
+  return csk_err_set(&s->err, CSPH_ERR_INPUT, "'%s': the scene has no instance '%.*s'", key, (int)n,
+                     key);
+}
+
 int csph_session_report(csph_session *s, FILE *out) {
   if (s->state < 2) return csk_err_set(&s->err, CSPH_ERR_INTERNAL, "report needs a prepared scene");
   int threads = 1;
@@ -244,4 +271,9 @@ int csph_session_report(csph_session *s, FILE *out) {
             X[3 * pr->particle], X[3 * pr->particle + 1], X[3 * pr->particle + 2]);
   }
   return CSPH_OK;
+}
+
+int csph_value_parse(const char *text, const char *si_unit, double *value, char *why,
+                     size_t why_size) {
+  return csk_value_parse(text, si_unit, value, why, why_size);
 }

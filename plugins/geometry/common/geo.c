@@ -249,11 +249,11 @@ int geo_box(geo_cloud *c, const double origin[3], const double size[3], const in
       if (geo_blue_noise(&s, spacing, seed, GEO_BLUE_NOISE_SWEEPS, c, &dmin) != CSPH_OK) return -1;
     } else {
       csph_index n = (csph_index)count;
-      geo_rng r;
-      geo_rng_seed(&r, seed);
+      rng r;
+      rng_seed(&r, seed);
       for (csph_index i = 0; i < n; i++) {
         double x[3];
-        for (int a = 0; a < 3; a++) x[a] = origin[a] + size[a] * geo_rng_uniform(&r);
+        for (int a = 0; a < 3; a++) x[a] = origin[a] + size[a] * rng_uniform(&r);
         if (geo_push(c, x, vol / n) < 0) return -1;
       }
     }
@@ -280,8 +280,8 @@ int geo_box(geo_cloud *c, const double origin[3], const double size[3], const in
   for (int a = 0; a < 3; a++) d[a] = size[a] / cells[a];
   int np[3];
   for (int a = 0; a < 3; a++) np[a] = fill == GEO_VERTEX ? cells[a] + 1 : cells[a];
-  geo_rng jr;
-  geo_rng_seed(&jr, seed);
+  rng jr;
+  rng_seed(&jr, seed);
   for (int k = 0; k < np[2]; k++)
     for (int j = 0; j < np[1]; j++)
       for (int i = 0; i < np[0]; i++) {
@@ -293,7 +293,7 @@ int geo_box(geo_cloud *c, const double origin[3], const double size[3], const in
           w[a] = fill == GEO_VERTEX && edge ? 0.5 * d[a] : d[a]; /* dual-cell extent */
           /* Jitter: a uniform shift within +-jitter cells, none across a face a vertex
              particle lies on, and kept inside the box. */
-          double u = geo_rng_uniform(&jr);
+          double u = rng_uniform(&jr);
           if (jitter > 0 && !(fill == GEO_VERTEX && edge))
             x[a] = fmin(origin[a] + size[a], fmax(origin[a], x[a] + (2 * u - 1) * jitter * d[a]));
         }
@@ -309,32 +309,4 @@ int geo_box(geo_cloud *c, const double origin[3], const double size[3], const in
           }
       }
   return 0;
-}
-
-/* ---- random numbers ---------------------------------------------------------------- */
-
-static uint64_t splitmix64(uint64_t *x) {
-  uint64_t z = (*x += 0x9e3779b97f4a7c15ull);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-  return z ^ (z >> 31);
-}
-
-void geo_rng_seed(geo_rng *r, uint64_t seed) {
-  for (int k = 0; k < 4; k++) r->s[k] = splitmix64(&seed);
-}
-
-static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-
-double geo_rng_uniform(geo_rng *r) {
-  uint64_t *s = r->s;
-  uint64_t result = rotl(s[1] * 5, 7) * 9;
-  uint64_t t = s[1] << 17;
-  s[2] ^= s[0];
-  s[3] ^= s[1];
-  s[1] ^= s[2];
-  s[0] ^= s[3];
-  s[2] ^= t;
-  s[3] = rotl(s[3], 45);
-  return (double)(result >> 11) * 0x1.0p-53;
 }

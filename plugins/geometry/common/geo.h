@@ -1,7 +1,7 @@
 /*
  * Helpers shared by the geometry plug-ins (linked into each, not part of the kernel):
  * a cloud under construction (positions, volumes, optional local frames, tagged sets with
- * normals and areas), the box lattices, a seeded random generator, and writing a cloud
+ * normals and areas), the box lattices (random numbers: common/rng.h), and writing a cloud
  * into the registry from an init hook.
  */
 #ifndef CSPH_GEO_H
@@ -10,6 +10,8 @@
 #include <stdint.h>
 
 #include <cardiosph/plugin.h>
+
+#include "../../common/rng.h"
 
 typedef struct geo_set {
   const char *name;
@@ -106,12 +108,5 @@ enum { GEO_VERTEX = 0, GEO_CENTRED = 1, GEO_RANDOM = 2, GEO_BLUE_NOISE = 3 };
 enum { GEO_BLUE_NOISE_SWEEPS = 40 };
 int geo_box(geo_cloud *c, const double origin[3], const double size[3], const int cells[3],
             int fill, double spacing, uint64_t seed, double jitter);
-
-/* xoshiro256** seeded through splitmix64: reproducible on every platform. */
-typedef struct geo_rng {
-  uint64_t s[4];
-} geo_rng;
-void geo_rng_seed(geo_rng *r, uint64_t seed);
-double geo_rng_uniform(geo_rng *r); /* [0, 1) */
 
 #endif

@@ -131,8 +131,8 @@ int geo_blue_noise(const geo_solid *m, double h, uint64_t seed, int relax, geo_c
   double count = round(m->volume / (h * h * h));
   if (!(count >= 1 && count <= 2e9)) return CSPH_ERR_INPUT;
   int n = (int)count;
-  geo_rng r;
-  geo_rng_seed(&r, seed);
+  rng r;
+  rng_seed(&r, seed);
   double *x = malloc(sizeof *x * 3 * (size_t)n), *dx = malloc(sizeof *dx * 3 * (size_t)n);
   unsigned char *far = malloc((size_t)n);
   geo_grid g = {0};
@@ -146,7 +146,7 @@ int geo_blue_noise(const geo_solid *m, double h, uint64_t seed, int relax, geo_c
   double tries = 0; /* a solid that fills almost none of its box is refused, not looped on */
   for (int i = 0; i < n && rc == CSPH_OK;) {
     double y[3];
-    for (int a = 0; a < 3; a++) y[a] = m->lo[a] + (m->hi[a] - m->lo[a]) * geo_rng_uniform(&r);
+    for (int a = 0; a < 3; a++) y[a] = m->lo[a] + (m->hi[a] - m->lo[a]) * rng_uniform(&r);
     if (m->inside(m->ud, y)) memcpy(x + 3 * i++, y, sizeof y);
     if (++tries > 1e4 * (double)n + 1e6) rc = CSPH_ERR_INPUT;
   }

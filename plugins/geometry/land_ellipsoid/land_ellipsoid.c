@@ -162,8 +162,8 @@ static int fill_random(state *st, double res, uint64_t seed, int blue) {
   double box = (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
   double count = round(box / (res * res * res));
   if (count > 2e9) return -1;
-  geo_rng r;
-  geo_rng_seed(&r, seed);
+  rng r;
+  rng_seed(&r, seed);
   double *uvt = NULL;
   csph_index cap = 0;
   if (blue) {
@@ -185,7 +185,7 @@ static int fill_random(state *st, double res, uint64_t seed, int blue) {
       i = (csph_index)q;
       memcpy(x, c->X + 3 * i, sizeof x);
     } else {
-      for (int a = 0; a < 3; a++) x[a] = lo[a] + (hi[a] - lo[a]) * geo_rng_uniform(&r);
+      for (int a = 0; a < 3; a++) x[a] = lo[a] + (hi[a] - lo[a]) * rng_uniform(&r);
       if (!wall_inside((void *)s, x)) continue;
       i = geo_push(c, x, 0);
       if (i < 0) goto oom;
