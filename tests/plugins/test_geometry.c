@@ -812,7 +812,9 @@ START_TEST(image_labels) {
   const char *f = write_nifti("labels.nii", lab, n, d);
   char yaml[512];
   snprintf(yaml, sizeof yaml,
-           "g: {plugin: geometry/point_cloud, file: %s, label_tags: ['2 endo', '0 epi']}\n", f);
+           "g: {plugin: geometry/point_cloud, file: %s, label_tags: ['2 endo', '0 epi']}\n"
+           "output: {fields: [X, wall_distance, wall_normal]}\n",
+           f);
   tu_run r = tu_scene(yaml, NULL, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   csph_index np = r.s->reg.n_owned;
@@ -831,6 +833,34 @@ START_TEST(image_labels) {
     const double *x = X + 3 * endo->index[q], *nq = endo->normal + 3 * q;
     double c[3] = {2.5e-3 - x[0], 1.8e-3 - x[1], 0.875e-3 - x[2]};
     ck_assert_double_gt(csph_v3_dot(nq, c), 0);
+  }
+  /* The wall: each voxel centre's distance to the nearest voxel that is not tissue (the
+     cavity, the background, or beyond the image), a box of the voxel's size, and the outward
+     normal towards it, found here by brute force over those boxes. */
+  const double *wd = tu_field(r.s, "wall_distance"), *wn = tu_field(r.s, "wall_normal");
+  for (csph_index q = 0; q < np; q++) {
+    const double *x = X + 3 * q;
+    double best = INFINITY, dir[3] = {0, 0, 0};
+    for (int k = -1; k <= n[2]; k++)
+      for (int j = -1; j <= n[1]; j++)
+        for (int i = -1; i <= n[0]; i++) {
+          int in = i >= 0 && i < n[0] && j >= 0 && j < n[1] && k >= 0 && k < n[2];
+          if (in && lab[(k * n[1] + j) * n[0] + i] == 1) continue;
+          int ijk[3] = {i, j, k};
+          double gap[3], g2 = 0;
+          for (int a = 0; a < 3; a++) {
+            double c = ijk[a] * d[a] * 1e-3, off = x[a] - c;
+            gap[a] = fmax(0, fabs(off) - 0.5 * d[a] * 1e-3) * (off > 0 ? -1 : 1);
+            g2 += gap[a] * gap[a];
+          }
+          if (sqrt(g2) < best - 1e-12) {
+            best = sqrt(g2);
+            for (int a = 0; a < 3; a++) dir[a] = gap[a] / best;
+          }
+        }
+    ck_assert_msg(fabs(wd[q] - best) < 1e-6 * best, "particle %d: wall %.12g, expected %.12g m",
+                  (int)q, wd[q], best); /* the header holds the spacings as float */
+    ck_assert_double_gt(csph_v3_dot(wn + 3 * q, dir), 1 - 1e-6); /* ties: the same face */
   }
   tu_done(&r);
   struct {

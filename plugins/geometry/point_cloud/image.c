@@ -31,9 +31,11 @@ void pc_image_free_names(pc_image_info *info) {
 
 #ifndef PC_HAVE_NIFTI
 int pc_image_read(csph_ctx *ctx, const char *path, double unit, const csph_strings *tissue,
-                  const csph_strings *label_tags, geo_cloud *c, pc_image_info *info) {
+                  const csph_strings *label_tags, geo_cloud *c, pc_image_info *info,
+                  pc_mesh *wall) {
   (void)unit, (void)tissue, (void)label_tags, (void)c;
   memset(info, 0, sizeof *info);
+  memset(wall, 0, sizeof *wall);
   return ctx->api->error(ctx, CSPH_ERR_INPUT,
                          "%s: this build of geometry/point_cloud has no NIfTI reader (build it "
                          "with libnifti2-dev, as CMake does)",
@@ -82,9 +84,35 @@ static double voxel(const nifti_image *im, int64_t q) {
   }
 }
 
+/* Adds to the wall the face of the voxel centred at x (edge vectors col) across `axis` on
+   `side`, as two triangles. */
+static int wall_face(pc_mesh *m, const double x[3], double col[3][3], int axis, int side) {
+  if (m->nt == 0 || (m->nt >= 1024 && (m->nt & (m->nt - 1)) == 0)) { /* room: doubling */
+    int cap = m->nt ? 2 * m->nt : 1024;
+    double *v = realloc(m->v, sizeof *v * 3 * 2 * (size_t)cap); /* 4 corners per 2 triangles */
+    if (v) m->v = v;
+    int *tri = realloc(m->tri, sizeof *tri * 3 * (size_t)cap);
+    if (tri) m->tri = tri;
+    if (!v || !tri) return -1;
+  }
+  const double *u = col[(axis + 1) % 3], *w = col[(axis + 2) % 3];
+  for (int c = 0; c < 4; c++) {
+    double su = c == 1 || c == 2 ? 0.5 : -0.5, sw = c >= 2 ? 0.5 : -0.5;
+    for (int r = 0; r < 3; r++)
+      m->v[3 * (m->nv + c) + r] = x[r] + 0.5 * side * col[axis][r] + su * u[r] + sw * w[r];
+  }
+  int q[6] = {0, 1, 2, 0, 2, 3};
+  for (int k = 0; k < 6; k++) m->tri[3 * m->nt + k] = m->nv + q[k];
+  m->nv += 4;
+  m->nt += 2;
+  return 0;
+}
+
 int pc_image_read(csph_ctx *ctx, const char *path, double unit, const csph_strings *tissue,
-                  const csph_strings *label_tags, geo_cloud *c, pc_image_info *info) {
+                  const csph_strings *label_tags, geo_cloud *c, pc_image_info *info,
+                  pc_mesh *wall) {
   memset(info, 0, sizeof *info);
+  memset(wall, 0, sizeof *wall);
   long long tissue_v[MAX_LABELS], tag_v[MAX_LABELS];
   int nt = tissue->n, ng = label_tags->n;
   if (nt == 0)
@@ -217,6 +245,9 @@ int pc_image_read(csph_ctx *ctx, const char *path, double unit, const csph_strin
             double w = 0; /* outside the image: label 0 */
             if (ijk[axis] >= 0 && ijk[axis] < dims[axis])
               w = voxel(im, (ijk[2] * ny + ijk[1]) * nx + ijk[0]);
+            int w_tissue = 0;
+            for (int t = 0; t < nt; t++) w_tissue |= w == (double)tissue_v[t];
+            if (!w_tissue && wall_face(wall, x, col, axis, side) != 0) rc = CSPH_ERR_NOMEM;
             for (int g = 0; g < ng; g++)
               if (w == (double)tag_v[g]) {
                 area[g] += face_a[axis];
@@ -232,6 +263,9 @@ int pc_image_read(csph_ctx *ctx, const char *path, double unit, const csph_strin
         }
       }
   nifti_image_free(im);
+  if (rc == CSPH_OK && wall->nt == 0)
+    rc = ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: the tissue has no boundary", path);
+  if (rc == CSPH_OK) rc = pc_mesh_index(wall);
   for (int g = 0; g < ng && rc == CSPH_OK; g++)
     if (geo_find_set(c, info->names[g]) == NULL)
       rc = ctx->api->error(ctx, CSPH_ERR_INPUT,

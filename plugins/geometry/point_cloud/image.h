@@ -6,7 +6,8 @@
  * (`label_tags`, e.g. "2 endo": a tissue voxel facing the cavity's label 2 is endocardial) is
  * in that tag's set, with the area of the faces it shares with such voxels and their
  * area-weighted outward normal. Voxels outside the image have label 0. Labels are the raw
- * voxel values (no intensity scaling).
+ * voxel values (no intensity scaling). The tissue's boundary (every face between a tissue
+ * voxel and another) is returned as a triangle mesh, for the cloud's wall distances.
  */
 #ifndef CSPH_PC_IMAGE_H
 #define CSPH_PC_IMAGE_H
@@ -14,6 +15,7 @@
 #include <cardiosph/plugin.h>
 
 #include "../common/geo.h"
+#include "mesh.h"
 
 typedef struct pc_image_info {
   long long dims[3];
@@ -24,9 +26,10 @@ typedef struct pc_image_info {
 
 /* Reads `path` into c. unit: the length of one coordinate unit when the file's xyz_units
    are unknown. tissue: the tissue labels; label_tags: "VALUE NAME" items. Every label named
-   must label a voxel. */
+   must label a voxel. wall: the boundary faces, indexed for pc_mesh_nearest (not checked as
+   a closed manifold: voxels may touch along an edge); the caller frees it. */
 int pc_image_read(csph_ctx *ctx, const char *path, double unit, const csph_strings *tissue,
-                  const csph_strings *label_tags, geo_cloud *c, pc_image_info *info);
+                  const csph_strings *label_tags, geo_cloud *c, pc_image_info *info, pc_mesh *wall);
 void pc_image_free_names(pc_image_info *info);
 
 #endif

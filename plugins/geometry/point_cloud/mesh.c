@@ -651,6 +651,19 @@ static int build_index(pc_mesh *m) {
   return CSPH_OK;
 }
 
+int pc_mesh_index(pc_mesh *m) {
+  for (int a = 0; a < 3; a++) {
+    m->lo[a] = INFINITY;
+    m->hi[a] = -INFINITY;
+  }
+  for (int i = 0; i < m->nv; i++)
+    for (int a = 0; a < 3; a++) {
+      m->lo[a] = fmin(m->lo[a], m->v[3 * i + a]);
+      m->hi[a] = fmax(m->hi[a], m->v[3 * i + a]);
+    }
+  return m->nt > 0 ? build_index(m) : CSPH_OK;
+}
+
 /* ---- queries ---------------------------------------------------------------------------- */
 
 double pc_mesh_triangle(const pc_mesh *m, int t, double n[3]) {

@@ -39,6 +39,9 @@ int pc_mesh_read(csph_ctx *ctx, const char *path, double unit, const csph_string
                  pc_mesh *m);
 /* Checks that the surface bounds a solid, builds the index and the enclosed volume. */
 int pc_mesh_check(csph_ctx *ctx, const char *path, pc_mesh *m);
+/* Only the bounding box and the index, for nearest-triangle queries on triangles that need
+   not close a solid (an image's voxel faces). */
+int pc_mesh_index(pc_mesh *m);
 /* 1 when x lies inside the closed surface (a ray cast along +x). */
 int pc_mesh_inside(const pc_mesh *m, const double x[3]);
 /* The crossings of the line (., y, z) with the surface, ascending, at most max: a point

@@ -88,7 +88,7 @@ static const csph_field_spec provides[] = {
     {"fibre", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Fibre direction.", CSPH_FF_OPTIONAL},
     {"sheet", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Sheet direction.", CSPH_FF_OPTIONAL},
     {"sheet_normal", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Sheet normal.", CSPH_FF_OPTIONAL},
-    GEO_WALL_FIELDS, /* from a filled surface; NaN for clouds and images */
+    GEO_WALL_FIELDS, /* from a filled surface or an image's voxel faces; NaN for clouds */
     {NULL},
 };
 
@@ -479,9 +479,20 @@ static int create_from_image(csph_ctx *ctx, state *st, const cfg *c) {
                            "not apply (resample the image instead)",
                            c->file);
   st->image = 1;
+  pc_mesh *m = &st->mesh;
   CSPH_TRY(pc_image_read(ctx, c->file, c->length_unit, &c->tissue_labels, &c->label_tags,
-                         &st->cloud, &st->img));
+                         &st->cloud, &st->img, m));
   st->n = st->cloud.n;
+  /* The voxel faces stay until init, for wall_distance and wall_normal; every particle is a
+     tissue voxel's centre, so inside. */
+  geo_solid wall = {m,
+                    {m->lo[0], m->lo[1], m->lo[2]},
+                    {m->hi[0], m->hi[1], m->hi[2]},
+                    (double)st->n * st->img.voxel_volume,
+                    NULL,
+                    wall_nearest,
+                    NULL};
+  st->cloud.wall = wall;
   ctx->api->log(ctx, CSPH_LOG_INFO,
                 "%s: %lld x %lld x %lld voxels of %g m^3; %d tissue voxels, %d tags", c->file,
                 st->img.dims[0], st->img.dims[1], st->img.dims[2], st->img.voxel_volume, (int)st->n,
@@ -495,7 +506,7 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
   if (st == NULL) return CSPH_ERR_NOMEM;
   *out = st;
   st->c = c;
-  st->cloud.wall_unknown = 1; /* the surface fill knows its wall; clouds and images do not */
+  st->cloud.wall_unknown = 1; /* surface fills and images know their wall; clouds do not */
   size_t size = 0;
   int fmt = c->format;
   size_t flen = strlen(c->file);
@@ -615,7 +626,7 @@ static int init(csph_ctx *ctx, void *state_) {
     st->frames[k] = NULL;
   }
   int rc = geo_write(ctx, &st->cloud);
-  if (st->surface) drop_surface(st);
+  if (st->surface || st->image) drop_surface(st);
   return rc;
 }
 
