@@ -526,6 +526,18 @@ static int weld(builder *b, pc_mesh *m) {
   return CSPH_OK;
 }
 
+static void bounding_box(pc_mesh *m) {
+  for (int a = 0; a < 3; a++) {
+    m->lo[a] = INFINITY;
+    m->hi[a] = -INFINITY;
+  }
+  for (int i = 0; i < m->nv; i++)
+    for (int a = 0; a < 3; a++) {
+      m->lo[a] = fmin(m->lo[a], m->v[3 * i + a]);
+      m->hi[a] = fmax(m->hi[a], m->v[3 * i + a]);
+    }
+}
+
 int pc_mesh_read(csph_ctx *ctx, const char *path, double unit, const csph_strings *label_names,
                  pc_mesh *m) {
   memset(m, 0, sizeof *m);
@@ -568,15 +580,7 @@ int pc_mesh_read(csph_ctx *ctx, const char *path, double unit, const csph_string
   m->nt = b.nt;
   if (rc != CSPH_OK) return rc;
   for (int i = 0; i < 3 * m->nv; i++) m->v[i] *= unit;
-  for (int a = 0; a < 3; a++) {
-    m->lo[a] = INFINITY;
-    m->hi[a] = -INFINITY;
-  }
-  for (int i = 0; i < m->nv; i++)
-    for (int a = 0; a < 3; a++) {
-      m->lo[a] = fmin(m->lo[a], m->v[3 * i + a]);
-      m->hi[a] = fmax(m->hi[a], m->v[3 * i + a]);
-    }
+  bounding_box(m);
   return CSPH_OK;
 }
 
@@ -652,15 +656,7 @@ static int build_index(pc_mesh *m) {
 }
 
 int pc_mesh_index(pc_mesh *m) {
-  for (int a = 0; a < 3; a++) {
-    m->lo[a] = INFINITY;
-    m->hi[a] = -INFINITY;
-  }
-  for (int i = 0; i < m->nv; i++)
-    for (int a = 0; a < 3; a++) {
-      m->lo[a] = fmin(m->lo[a], m->v[3 * i + a]);
-      m->hi[a] = fmax(m->hi[a], m->v[3 * i + a]);
-    }
+  bounding_box(m);
   return m->nt > 0 ? build_index(m) : CSPH_OK;
 }
 
