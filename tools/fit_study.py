@@ -10,7 +10,7 @@ logarithms), with the stopping tolerances tightened (--ftol 1e-6 mm, --xtol-rel 
 the budget of simulations, not the default tolerance, ends the noise-free fits. The table gives, after a number of simulations, the best RMSD so far and the
 relative error of each parameter at that point.
 
-The same with only C and bf fitted (bt, bfs known), and the Cramer-Rao bound of the errors
+The same with only C and bf fitted (bt and bfs known: set to their true values), and the Cramer-Rao bound of the errors
 from the tracks' sensitivities at the truth, which says how much each noise level allows.
 
 Usage: tools/fit_study.py [--build build] [--out out/fit_study] [--docs docs] [--threads 2]
@@ -91,6 +91,9 @@ def main():
         cmd = [cli, "fit", scene, "--data", tracks, "--params", params, "--method", method,
                "--max-evals", str(BUDGET), "--ftol", "1e-6 mm", "--xtol-rel", "1e-6",
                "--out", out, "--threads", a.threads, "--quiet"]
+        for k in TRUTH:  # the parameters not fitted are known: set to the truth
+            if k not in params.split(","):
+                cmd += ["--set", "mech.law.%s=%.17g" % (k, TRUTH[k])]
         print(" ".join(cmd), file=sys.stderr)
         subprocess.run(cmd, check=True)
         wall = time.time() - t0
@@ -149,6 +152,23 @@ def report(rows, bound, a):
     start_err = " | ".join("%+.1f%%" % (100 * (START[n] / TRUTH[n] - 1)) for n in TRUTH)
     lines.append("| (start: Omens et al. 1993) | | | 1 | | %s |" % start_err)
     summary = []
+    final = ["| method | parameters | noise (mm) | simulations | RMSD (mm) | RMSD at the truth "
+             "(mm) | " + " | ".join("%s error (expected 1 sd)" % n for n in TRUTH) + " |",
+             "|---|---|---|---|---|---|" + "---|" * len(TRUTH)]
+    for method, params, sigma, ev, stop, wall in rows:
+        names = params.split(",")
+        b = best_until(ev, len(ev))
+        cells = []
+        for i, n in enumerate(TRUTH):
+            if n not in names:
+                cells.append("(known)")
+                continue
+            sd = bound[params][names.index(n)] * sigma * 1e-3
+            cells.append("%+.2f%%%s" % (100 * (float(b[n]) / TRUTH[n] - 1),
+                                        " (%.1f%%)" % (100 * sd) if sigma > 0 else ""))
+        final.append("| %s | %s | %g | %d | %.4f | %.4f | %s |" % (
+            method, params, sigma, len(ev), float(b["rmsd_m"]) * 1e3,
+            bound["floor"][sigma] * 1e3, " | ".join(cells)))
     for method, params, sigma, ev, stop, wall in rows:
         names = params.split(",")
         n_ev = len(ev)
@@ -173,7 +193,8 @@ def report(rows, bound, a):
                      for i in range(len(TRUTH))]
             crb.append("| %s | %g | %s |" % (params, sigma, " | ".join(cells)))
     floors = ", ".join("%.4f mm at %g mm" % (1e3 * v, k) for k, v in bound["floor"].items())
-    text = ("\n".join(lines) + "\n\n" + "\n".join(summary) + "\n\nThe RMSD at the true "
+    text = ("\n".join(final) + "\n\nAfter a number of simulations, the best so far:\n\n" +
+            "\n".join(lines) + "\n\n" + "\n".join(summary) + "\n\nThe RMSD at the true "
             "parameters, the floor each noise sets: %s.\n\nThe expected errors: the standard "
             "deviation of the least-squares estimate of the log-parameters, linearised at the "
             "truth (the tracks' sensitivities J from steps of %g in each log-parameter, and the "
