@@ -4,7 +4,8 @@ scenes/ep_lv.yaml scaled by 2 instead of 2.5 (endocardium 14 x 34 mm, epicardium
 base z = 10 mm) with d_f = 1e-4 m^2/s and ar = 0.16, stimulated at the apex. Refined at a fixed
 support of 2.5 spacings (the scene's) with the entropic positive operator, on the ellipsoid's
 lattice fill and on its relaxed random (blue-noise) fill, both with the same analytic fibres,
-and at 2 spacings on the lattice, where rows without a positive stencil remain. Reported: the
+to 0.25 mm (1.8 million particles), and at 2 spacings on the lattice to 0.4 mm, where rows
+without a positive stencil remain. Reported: the
 latest and the mean (volume-weighted) activation, the observed order of the three finest, and
 the Richardson-extrapolated value; each run's wall time.
 """
@@ -15,9 +16,11 @@ import numpy as np
 
 SCENE = "scenes/ep_lv.yaml"
 D_F, AR, END_MS = 1e-4, 0.16, 320
-# (fill, support in spacings, label)
-CLOUDS = [("lattice", 2.5, "lattice fill"), ("blue_noise", 2.5, "blue-noise fill"),
-          ("lattice", 2.0, "lattice fill, support 2")]
+# (fill, support in spacings, label, refined to 0.25 mm)
+CLOUDS = [("lattice", 2.5, "lattice fill", True), ("blue_noise", 2.5, "blue-noise fill", True),
+          ("lattice", 2.0, "lattice fill, support 2", False)]
+SPACINGS = [1.0, 0.8, 0.65, 0.5, 0.4]
+FINER = [0.3, 0.25]  # 1.0 and 1.8 million particles: the 2.5-spacing series only
 
 
 def activation_summary(R, s):
@@ -59,20 +62,23 @@ def extrapolate(hs, zs, order_of_three):
 
 
 def study(R, quick, figdir, plt, table, order_of_three):
-    spacings = [3.0, 2.5, 2.0] if quick else [1.0, 0.8, 0.65, 0.5, 0.4]
-    runs = {(f, k): [run(R, f, h, ratio=k) for h in spacings] for f, k, _ in CLOUDS}
+    def spacings(fine):
+        return [3.0, 2.5, 2.0] if quick else SPACINGS + (FINER if fine else [])
+    runs = {(f, k): [run(R, f, h, ratio=k) for h in spacings(fine)] for f, k, _, fine in CLOUDS}
     out = ["# Electrophysiology of the LV with thin fronts (issue 10)\n"]
     out.append("`%s` with `geometry.scale=2` (endocardium 14 x 34 mm, epicardium 20 x 40 mm, "
                "base at z = 10 mm), d_f = %g m^2/s and ar = %g, the apex stimulated as in the "
                "scene, until %d ms. Correction entropic with a support of 2.5 spacings (the "
                "scene's), refined on the ellipsoid's lattice fill and on its blue-noise fill "
                "(`geometry.fill=blue_noise`: a random cloud relaxed by a short-range repulsion, "
-               "Voronoi volumes), and with 2 spacings on the lattice; the fibres are the scene's "
+               "Voronoi volumes), both to %g mm, and with 2 spacings on the lattice to %g mm; "
+               "the fibres are the scene's "
                "analytic helix on all. The mean is the "
                "volume-weighted mean activation time. The order is that of the three finest "
-               "runs, and the limit their Richardson extrapolation.\n" % (SCENE, D_F, AR, END_MS))
+               "runs, and the limit their Richardson extrapolation.\n" %
+               (SCENE, D_F, AR, END_MS, spacings(True)[-1], spacings(False)[-1]))
     rows, summary = [], []
-    for f, k, label in CLOUDS:
+    for f, k, label, _ in CLOUDS:
         rs = runs[(f, k)]
         hs = [r["h"] for r in rs]
         for r in rs:
@@ -93,7 +99,8 @@ def study(R, quick, figdir, plt, table, order_of_three):
     out.append("")
     out.append(table(["cloud", "activation", "finest (ms)", "change, two finest", "order",
                       "extrapolated (ms)", "finest to the limit"], summary))
-    l25, l2 = runs[("lattice", 2.5)][-1], runs[("lattice", 2.0)][-1]
+    l2 = runs[("lattice", 2.0)][-1]
+    l25 = [r for r in runs[("lattice", 2.5)] if r["h"] == l2["h"]][0]
     out.append("\nThe issue's own sequence for the former default (correction tensor, the "
                "scene's 3 mm support) on the lattice, 293, 260, 243 and 230 ms from 1 to "
                "0.5 mm, is first order at best. The thin-front slab with the same d_f and ar "
@@ -102,11 +109,26 @@ def study(R, quick, figdir, plt, table, order_of_three):
                "lattice's rows have no consistent positive stencil at %g mm (at 2.5 spacings "
                "%d rows): they keep only their non-negative weights and are not consistent, "
                "and the support of 2 gives earlier activations (%.2f against %.2f ms, "
-               "latest); which of the two lies nearer the limit, these resolutions cannot "
-               "tell. The helical tube of tests/plugins/test_ep.c, whose eigenmode is known, "
-               "converges at 2.5 spacings and stalls at 2.\n" %
+               "latest), but its own sequence has not reached its asymptotic range. The "
+               "helical tube of tests/plugins/test_ep.c, whose eigenmode is known, converges "
+               "at 2.5 spacings and stalls at 2.\n" %
                (100.0 * l2["infeasible"] / l2["particles"], l2["h"], l25["infeasible"],
                 l2["latest"], l25["latest"]))
+    fits = {}
+    for f in ("lattice", "blue_noise"):
+        rs = runs[(f, 2.5)]
+        for q in ("latest", "mean"):
+            fits[(f, q)] = extrapolate([r["h"] for r in rs], [r[q] for r in rs], order_of_three)
+    if all(p is not None and 1.5 <= p <= 3 for p, _ in fits.values()):
+        hs = [r["h"] for r in runs[("lattice", 2.5)][-3:]]
+        (pl, ll), (pb, lb) = fits[("lattice", "latest")], fits[("blue_noise", "latest")]
+        (ql, ml), (qb, mb) = fits[("lattice", "mean")], fits[("blue_noise", "mean")]
+        out.append("At 2.5 spacings both fills are in the asymptotic range on their three finest "
+                   "runs (%g, %g and %g mm): observed orders %.2f and %.2f for the latest "
+                   "activation, %.2f and %.2f for the mean (lattice, blue noise). Their limits, "
+                   "%.2f and %.2f ms (latest) and %.2f and %.2f ms (mean), lie %.1f%% and %.1f%% "
+                   "apart.\n" % (hs[0], hs[1], hs[2], pl, pb, ql, qb, ll, lb, ml, mb,
+                                 100 * abs(ll - lb) / ll, 100 * abs(ml - mb) / ml))
     la, bn = runs[("lattice", 2.5)], runs[("blue_noise", 2.5)]
     gap = [100 * abs(a["latest"] - b["latest"]) / a["latest"] for a, b in zip(la, bn)]
     closing = all(b < a for a, b in zip(gap, gap[1:]))
@@ -114,7 +136,7 @@ def study(R, quick, figdir, plt, table, order_of_three):
                "mm%s.\n" % (", ".join("%.1f" % g for g in gap), la[0]["h"], la[-1]["h"],
                              ": they approach each other as both fall" if closing else ""))
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    for f, k, label in CLOUDS:
+    for f, k, label, _ in CLOUDS:
         rs = runs[(f, k)]
         for q, mk in (("latest", "o-"), ("mean", "s--")):
             zs = [r[q] for r in rs]
