@@ -36,7 +36,7 @@ test-sanitize: deps
 	  ctest --test-dir $(SANBUILD) --output-on-failure -j $(JOBS) -L unit
 
 # The verification study (Land benchmark, EP, cardiac elastodynamics): regenerates docs/VERIFICATION.md and
-# docs/verification/*.png (about 70 minutes on 2 cores).
+# docs/verification/*.png (about 85 minutes on 2 cores; the LV part alone 12).
 verify: build
 	@tools/install-deps.sh --verify
 	/usr/bin/python3 tools/verify/verify.py --build $(BUILD) --threads 2

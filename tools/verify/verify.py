@@ -8,7 +8,7 @@ at three resolutions.
 Every number in the report comes from a run this script makes; the command of each run is
 written next to its result.
 
-    make verify                                   # the full study (about 70 minutes on 2 cores)
+    make verify                                   # the full study (about 85 minutes on 2 cores)
     /usr/bin/python3 tools/verify/verify.py [--build build] [--threads 2] [--quick]
                                             [--only mech|ep|ep_thin|ep_lv|ep_imaging|elastodynamics] [--docs docs]
 
