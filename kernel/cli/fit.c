@@ -405,11 +405,14 @@ static double objective(unsigned n, const double *x, double *grad, void *data) {
     wall = cli_now() - t0;
     ok = rc == CSPH_OK;
     f->simulated++;
-    if (!ok && k == 0) { /* the start must run */
-      snprintf(f->fatal, sizeof f->fatal, "the run at the starting parameters failed: %s", msg);
+    if (!ok && k == 0) /* the start must run */
       f->fatal_code = csph_exit_code(rc);
-    }
     log_line(f, k + 1, ok, rmsd, p, wall, msg);
+  }
+  if (!ok && k == 0) {
+    snprintf(f->fatal, sizeof f->fatal, "the run at the starting parameters failed: %s",
+             replayed ? "(as logged in evals.csv)" : msg);
+    if (!f->fatal_code) f->fatal_code = 2;
   }
   f->evals++;
   /* A failed run (e.g. an inverted element at extreme parameters) gets a penalty well above
