@@ -95,3 +95,14 @@ void cli_csv_field(cli_text *t, const char *s) {
   for (const char *p = s; *p; p++) cli_printf(t, *p == '"' ? "\"\"" : "%c", *p);
   cli_printf(t, "\"");
 }
+
+char *cli_default_out(const char *prefix, const char *path) {
+  const char *base = strrchr(path, '/');
+  base = base ? base + 1 : path;
+  const char *dot = strrchr(base, '.');
+  size_t n = dot && dot != base ? (size_t)(dot - base) : strlen(base),
+         size = n + strlen(prefix) + 8;
+  char *out = malloc(size);
+  if (out) snprintf(out, size, "out/%s-%.*s", prefix, (int)n, base);
+  return out;
+}

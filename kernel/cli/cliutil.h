@@ -15,6 +15,9 @@ char *cli_read_all(const char *path);
    or absent. 0 or -1. */
 int cli_write_atomic(const char *path, const char *text, size_t len);
 
+/* "out/<prefix>-<the file's name without its extension>" (the caller frees it), or NULL. */
+char *cli_default_out(const char *prefix, const char *path);
+
 /* A growing text buffer: start from {0}, free s. On out of memory it stops growing. */
 typedef struct cli_text {
   char *s;

@@ -557,15 +557,6 @@ static const char *stop_reason(nlopt_result r) {
 
 /* ---- the command ----------------------------------------------------------------------- */
 
-static char *default_out(const char *scene) {
-  const char *base = strrchr(scene, '/');
-  base = base ? base + 1 : scene;
-  size_t n = strcspn(base, ".");
-  char *out = malloc(n + 16);
-  if (out) snprintf(out, n + 16, "out/fit-%.*s", (int)n, base);
-  return out;
-}
-
 int fit_main(int argc, char **argv) {
   fit_opts o;
   fit_param *par = NULL;
@@ -575,7 +566,7 @@ int fit_main(int argc, char **argv) {
   nlopt_opt opt = NULL;
   cli_text st = {0};
   if (parse_args(argc, argv, &o)) goto done;
-  if (o.out == NULL) o.out = own_out = default_out(o.scene);
+  if (o.out == NULL) o.out = own_out = cli_default_out("fit", o.scene);
   if ((n = setup_params(&o, &par)) < 0) goto done;
   if (n == 0 || n > FIT_MAX_PARAMS) {
     fprintf(stderr, "cardiosph fit: --params names %d parameters (1 to %d)\n", n, FIT_MAX_PARAMS);

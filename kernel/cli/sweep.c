@@ -477,17 +477,6 @@ static int parse_args(int argc, char **argv, options *o) {
   return 0;
 }
 
-/* The default folder: out/sweep-<the design file's name without .yaml>. */
-static char *default_out(const char *design_path) {
-  const char *base = strrchr(design_path, '/');
-  base = base ? base + 1 : design_path;
-  size_t n = strlen(base);
-  if (n > 5 && strcmp(base + n - 5, ".yaml") == 0) n -= 5;
-  char *out = malloc(n + 16);
-  if (out) snprintf(out, n + 16, "out/sweep-%.*s", (int)n, base);
-  return out;
-}
-
 int sweep_main(int argc, char **argv) {
   options o;
   if (parse_args(argc, argv, &o)) {
@@ -495,7 +484,7 @@ int sweep_main(int argc, char **argv) {
     free(o.sets);
     return 1;
   }
-  char *own_out = o.out ? NULL : default_out(o.design);
+  char *own_out = o.out ? NULL : cli_default_out("sweep", o.design);
   if (own_out) o.out = own_out;
   design d;
   char err[1024];

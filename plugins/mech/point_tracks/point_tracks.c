@@ -78,13 +78,14 @@ typedef struct state {
   int64_t *frame_id; /* n_frames: the file's frame numbers (record: 0, 1, ...) */
   double *time;      /* n_frames (s) */
   double *ref;       /* 3 n_pts: frame-0 positions (m) */
-  double *data;      /* 3 n_pts n_frames, frame-major; NaN where a pair is missing */
+  double *data;      /* 3 n_pts n_frames, frame-major; NaN where a pair is missing (compare) */
   double *model;     /* the same shape: the model's positions at the frames */
   int cap_frames;    /* record: frames allocated */
   int n_w;           /* weights per point */
   csph_index *w_idx; /* n_pts n_w */
   double *w;         /* n_pts n_w */
   double *prev;      /* 3 n_pts: positions at the previous step's end */
+  double *cur;       /* 3 n_pts: positions at this step's end */
   double t_prev;
   int next; /* the first frame not yet reached */
 } state;
@@ -234,13 +235,17 @@ static int read_rows(csph_ctx *ctx, const char *path, row **out, int *n_out) {
   return CSPH_OK;
 }
 
-static int alloc_tracks(state *st) {
-  size_t np = (size_t)st->n_pts, nf = (size_t)st->n_frames;
+/* The per-point arrays for `frames` frames (the data only when comparing). */
+static int alloc_tracks(state *st, int frames) {
+  size_t np = (size_t)st->n_pts, nf = (size_t)frames;
   st->ref = malloc(sizeof *st->ref * 3 * np);
-  st->data = malloc(sizeof *st->data * 3 * np * nf);
+  st->data = st->c.record ? NULL : malloc(sizeof *st->data * 3 * np * nf);
   st->model = malloc(sizeof *st->model * 3 * np * nf);
   st->prev = malloc(sizeof *st->prev * 3 * np);
-  return st->ref && st->data && st->model && st->prev ? CSPH_OK : CSPH_ERR_NOMEM;
+  st->cur = malloc(sizeof *st->cur * 3 * np);
+  return st->ref && (st->data || st->c.record) && st->model && st->prev && st->cur
+             ? CSPH_OK
+             : CSPH_ERR_NOMEM;
 }
 
 /* The tracks of the file into st: points and frames sorted by number, checked. */
@@ -273,7 +278,7 @@ static int load_tracks(csph_ctx *ctx, state *st) {
     else if (nf < 2)
       rc = ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: only frame 0: nothing to compare", st->path);
   }
-  if (rc == CSPH_OK) rc = alloc_tracks(st);
+  if (rc == CSPH_OK) rc = alloc_tracks(st, nf);
   if (rc == CSPH_OK) st->time = malloc(sizeof *st->time * (size_t)nf);
   if (rc == CSPH_OK && st->time == NULL) rc = CSPH_ERR_NOMEM;
   if (rc == CSPH_OK) {
@@ -340,14 +345,8 @@ static int pick_points(csph_ctx *ctx, state *st, const double *X, csph_index n) 
   st->point_id = malloc(sizeof *st->point_id * (size_t)st->n_pts);
   st->frame_id = malloc(sizeof *st->frame_id * (size_t)st->cap_frames);
   st->time = malloc(sizeof *st->time * (size_t)st->cap_frames);
-  size_t np = (size_t)st->n_pts;
-  st->ref = malloc(sizeof *st->ref * 3 * np);
-  st->data = malloc(sizeof *st->data * 3 * np * (size_t)st->cap_frames);
-  st->model = malloc(sizeof *st->model * 3 * np * (size_t)st->cap_frames);
-  st->prev = malloc(sizeof *st->prev * 3 * np);
-  if (!st->point_id || !st->frame_id || !st->time || !st->ref || !st->data || !st->model ||
-      !st->prev)
-    return CSPH_ERR_NOMEM;
+  if (!st->point_id || !st->frame_id || !st->time) return CSPH_ERR_NOMEM;
+  CSPH_TRY(alloc_tracks(st, st->cap_frames));
   if (n < 7) return ctx->api->error(ctx, CSPH_ERR_INPUT, "record needs at least 7 particles");
   rng r;
   rng_seed(&r, (uint64_t)st->c.seed);
@@ -414,8 +413,6 @@ static int init(csph_ctx *ctx, void *vs) {
   }
   interpolate(st, xv.data, st->prev);
   for (int p = 0; p < 3 * st->n_pts; p++) st->model[p] = st->prev[p];
-  if (st->c.record)
-    for (int p = 0; p < 3 * st->n_pts; p++) st->data[p] = st->ref[p];
   st->t_prev = 0;
   st->next = 1;
   return CSPH_OK;
@@ -434,9 +431,7 @@ static int grow_frames(state *st) {
   if (t) st->time = t;
   double *m = realloc(st->model, sizeof *m * np3 * (size_t)cap);
   if (m) st->model = m;
-  double *d = realloc(st->data, sizeof *d * np3 * (size_t)cap);
-  if (d) st->data = d;
-  if (!fid || !t || !m || !d) return CSPH_ERR_NOMEM;
+  if (!fid || !t || !m) return CSPH_ERR_NOMEM;
   st->cap_frames = cap;
   return CSPH_OK;
 }
@@ -458,8 +453,7 @@ static int step(csph_ctx *ctx, void *vs, double t, double dt) {
       if (st->c.every == 0) break;
     }
   }
-  double *cur = malloc(sizeof *cur * np3);
-  if (cur == NULL) return CSPH_ERR_NOMEM;
+  double *cur = st->cur;
   interpolate(st, xv.data, cur);
   for (; st->next < st->n_frames && st->time[st->next] <= t1 + slack; st->next++) {
     double s = dt > 0 ? (st->time[st->next] - st->t_prev) / (t1 - st->t_prev) : 1;
@@ -467,8 +461,8 @@ static int step(csph_ctx *ctx, void *vs, double t, double dt) {
     double *now = st->model + np3 * (size_t)st->next;
     for (size_t k = 0; k < np3; k++) now[k] = st->prev[k] + s * (cur[k] - st->prev[k]);
   }
-  memcpy(st->prev, cur, sizeof *cur * np3);
-  free(cur);
+  st->cur = st->prev; /* this step's positions become the previous ones */
+  st->prev = cur;
   st->t_prev = t1;
   return CSPH_OK;
 }
@@ -562,6 +556,7 @@ static void destroy(void *vs) {
   free(st->w_idx);
   free(st->w);
   free(st->prev);
+  free(st->cur);
   free(st);
 }
 
