@@ -36,10 +36,11 @@ test-sanitize: deps
 	  ctest --test-dir $(SANBUILD) --output-on-failure -j $(JOBS) -L unit
 
 # The verification study (Land benchmark, EP, cardiac elastodynamics): regenerates docs/VERIFICATION.md and
-# docs/verification/*.png (about 85 minutes on 2 cores; the LV part alone 12).
+# docs/verification/*.png (hours on 2 cores: docs/VERIFICATION.md gives each part's time). Every
+# run's output is kept in $(BUILD)/verify-runs, so a study that stops goes on where it stopped.
 verify: build
 	@tools/install-deps.sh --verify
-	/usr/bin/python3 tools/verify/verify.py --build $(BUILD) --threads 2
+	/usr/bin/python3 tools/verify/verify.py --build $(BUILD) --threads 2 --runs $(BUILD)/verify-runs
 
 docs: build
 	$(BUILD)/bin/cardiosph plugins --markdown > docs/PLUGINS.md

@@ -13,7 +13,8 @@ made and stored); the command of each run is written next to its result.
     make verify                                   # the full study (about 85 minutes on 2 cores)
     /usr/bin/python3 tools/verify/verify.py [--build build] [--threads 2] [--quick]
                                             [--only mech|ep|ep_thin|ep_lv|ep_imaging|elastodynamics|fem]
-                                            [--docs docs] [--fem-jobs N] [--fem-budget MINUTES]
+                                            [--docs docs] [--runs DIR] [--fem-jobs N]
+                                            [--fem-budget MINUTES]
 
 --quick runs tiny resolutions and writes BUILD/verify-quick: a smoke test of this script, not a
 result. --only runs one part and writes BUILD/verify-<part> (docs/VERIFICATION.md holds both).
@@ -21,6 +22,7 @@ Needs python3-numpy, python3-matplotlib and python3-h5py (tools/install-deps.sh 
 """
 import argparse
 import datetime
+import hashlib
 import json
 import os
 import platform
@@ -51,11 +53,16 @@ THESIS_P1 = [(1025, 4.707), (1836, 4.404), (4544, 4.217), (9100, 4.153), (15984,
 class Runner:
     """Runs scenes with the cardiosph command and keeps each run's command and summary."""
 
-    def __init__(self, build, threads, scratch):
+    def __init__(self, build, threads, scratch, runs=None):
         self.cli = os.path.join(build, "bin", "cardiosph")
         self.threads = threads
         self.scratch = scratch
         self.count = 0
+        # With runs (--runs DIR), every output folder is kept there under a name derived
+        # from its command and the commit, and a later study reuses a finished one: a study
+        # of hours that stops (or whose report fails) goes on without rerunning anything.
+        self.runs = runs
+        self.version = solver_version() if runs else None
 
     def run(self, scene, sets, keep=False, allow_fail=False):
         """Runs a scene with --set overrides and returns its summary with the command; with
@@ -63,17 +70,25 @@ class Runner:
         that stops on a numerical failure returns its summary (status "failed", the error,
         and what it wrote before); any other failure ends the study."""
         self.count += 1
-        out = os.path.join(self.scratch, "run%03d" % self.count)
-        args = [self.cli, "run", scene, "--quiet", "--threads", str(self.threads), "--out", out]
-        for s in sets:
-            args += ["--set", s]
         cli = os.path.relpath(self.cli, ROOT)
         if cli.startswith(".."):
             cli = self.cli
         shown = " ".join([cli, "run", scene] +
                          ["--set " + (shlex.quote(s) if " " in s else s) for s in sets] +
                          ["--threads %d" % self.threads])
+        out = os.path.join(self.scratch, "run%03d" % self.count)
+        if self.runs:
+            key = hashlib.sha1((self.version + "\n" + shown).encode()).hexdigest()[:16]
+            out = os.path.join(self.runs, key)
+            done = self.reused(out, shown, keep)
+            if done:
+                return done
+            shutil.rmtree(out, ignore_errors=True)
+        args = [self.cli, "run", scene, "--quiet", "--threads", str(self.threads), "--out", out]
+        for s in sets:
+            args += ["--set", s]
         print("  " + shown, flush=True)
+        started = datetime.datetime.now()
         proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True)
         failed = proc.returncode != 0
         if failed and not (allow_fail and os.path.exists(os.path.join(out, "summary.json"))):
@@ -83,14 +98,38 @@ class Runner:
         if failed and summary.get("status") != "failed":
             sys.exit("verify: this run failed:\n  %s\n%s" % (shown, proc.stderr.strip()))
         summary["command"] = shown
+        if self.runs:
+            with open(os.path.join(out, "verify-run.json"), "w") as f:
+                json.dump({"command": shown, "commit": self.version,
+                           "minutes": (datetime.datetime.now() - started).total_seconds() / 60},
+                          f)
         if keep:
             summary["out"] = out
-        else:
+        elif not self.runs:
             shutil.rmtree(out, ignore_errors=True)
         return summary
 
+    def reused(self, out, shown, keep):
+        """The summary of a finished run of this command and commit kept in --runs, or None."""
+        try:
+            with open(os.path.join(out, "verify-run.json")) as f:
+                mark = json.load(f)
+            with open(os.path.join(out, "summary.json")) as f:
+                summary = json.load(f)
+        except (OSError, ValueError):
+            return None
+        if mark.get("command") != shown or mark.get("commit") != self.version:
+            return None
+        print("  %s  (reused from %s)" % (shown, out), flush=True)
+        summary["command"] = shown
+        if keep:
+            summary["out"] = out
+        return summary
+
     def drop(self, summary):
-        shutil.rmtree(summary.pop("out"), ignore_errors=True)
+        out = summary.pop("out")
+        if not self.runs:
+            shutil.rmtree(out, ignore_errors=True)
 
 
 def order_of_three(h, z):
@@ -161,6 +200,21 @@ def git_version():
         return rev + ("+changes" if dirty else "")
     except OSError:
         return "unknown"
+
+
+# What a run's result depends on: the solver's sources and the scenes, not these scripts
+# (a report can then be fixed and rerun on the kept runs of --runs).
+SOLVER_PATHS = ["kernel", "plugins", "scenes", "CMakeLists.txt"]
+
+
+def solver_version():
+    """The last commit that changed the solver's sources or scenes, with a digest of their
+    uncommitted changes where there are any."""
+    rev = subprocess.run(["git", "log", "-1", "--format=%h", "--"] + SOLVER_PATHS, cwd=ROOT,
+                         capture_output=True, text=True).stdout.strip() or "unknown"
+    diff = subprocess.run(["git", "diff", "HEAD", "--"] + SOLVER_PATHS, cwd=ROOT,
+                          capture_output=True).stdout
+    return rev + ("+" + hashlib.sha1(diff).hexdigest()[:8] if diff else "")
 
 
 def table(header, rows):
@@ -310,6 +364,9 @@ def main():
     ap.add_argument("--fem-budget", type=float, default=None,
                     help="part fem: start no run after this many minutes (the next study "
                     "goes on from the stored file)")
+    ap.add_argument("--runs", default=None,
+                    help="keep every run's output in this folder and reuse the finished runs "
+                    "of the same command and commit (a stopped study goes on from there)")
     ap.add_argument("--quick", action="store_true",
                     help="tiny resolutions into a scratch folder (a smoke test of this script)")
     a = ap.parse_args()
@@ -325,7 +382,10 @@ def main():
     docs = os.path.abspath(a.docs or default_docs)
     figdir = os.path.join(docs, "verification")
     os.makedirs(figdir, exist_ok=True)
-    R = Runner(build, a.threads, scratch)
+    R = Runner(build, a.threads, scratch,
+               os.path.abspath(a.runs) if a.runs else None)
+    if R.runs:
+        os.makedirs(R.runs, exist_ok=True)
     # P3 stops at 6 layers: at its incompressible default a relaxation takes six times the
     # iterations of poisson_ratio 0.495, and 8 layers would take half an hour.
     if a.quick:

@@ -235,9 +235,9 @@ def slide_analysis(runs0b, fem0b, ref):
 
 # ---- the six cases ----------------------------------------------------------------------
 
-def extrema(t, y):
+def extrema(t, y, fmt="%.2f"):
     i, j = int(np.argmin(y)), int(np.argmax(y))
-    return "%.2f (%.3f) / %.2f (%.3f)" % (y[i], t[i], y[j], t[j])
+    return (fmt + " (%.3f) / " + fmt + " (%.3f)") % (y[i], t[i], y[j], t[j])
 
 
 def case_figure(case, label, runs, fem, path, plt):
@@ -372,9 +372,10 @@ def study(R, quick, figdir, plt, table):
 
     # the six cases
     L += ["## The six cases\n",
-          "Each case at %s. Extrema: min (time) / max (time) of each curve, in mm, mL and s; "
-          "`stopped` where a run ended on a numerical failure (its curves end there).\n" %
-          ", ".join(resolutions)]
+          "Each case at %s. Extrema: min (time) / max (time) of each curve, in mm, degrees, "
+          "mL and s (p0 x is the axial slide; p1's turn is its angle about the long axis from "
+          "its reference position); `stopped` where a run ended on a numerical failure (its "
+          "curves end there).\n" % ", ".join(resolutions)]
     for case, label in CASES:
         rows = []
         for res, s in six[case]:
@@ -385,13 +386,15 @@ def study(R, quick, figdir, plt, table):
             rows.append([res, s["particles"], "%.0f" % s["wall_seconds"]] +
                         [extrema(t, u0[c]) for c in range(3)] +
                         [extrema(t, u1[c]) for c in range(3)] +
-                        [extrema(t, V), status, "`%s`" % s["command"]])
+                        [extrema(t, turn(u1), "%.1f"), extrema(t, V), status,
+                         "`%s`" % s["command"]])
         png = "elastodynamics_%s.png" % case
         case_figure(case, label, six[case], fem_curves if case == "step0b" else [],
                     os.path.join(figdir, png), plt)
         L += ["### %s\n" % (label[0].upper() + label[1:]),
               table(["resolution", "particles", "wall (s)", "p0 x", "p0 y", "p0 z", "p1 x",
-                     "p1 y", "p1 z", "volume", "status", "command"], rows), "",
+                     "p1 y", "p1 z", "p1's turn (deg)", "volume", "status", "command"], rows),
+              "",
               "![%s](verification/%s)\n" % (label, png)]
 
     # step 1: the time step, and the default against the finest
@@ -399,11 +402,29 @@ def study(R, quick, figdir, plt, table):
     (d0, d1, dv), t_end = curve_difference(full["curves"], half["curves"])
     finest = six["step1"][-1][1]
     (f0, f1, fv), f_end = curve_difference(finest["curves"], full["curves"])
+    # the target: the default within 2% of the finest, each curve's difference relative to
+    # the finest curve's largest excursion (|u| of a probe, V's range)
+    _, fu0, fu1, fV = finest["curves"]
+    scales = [float(np.max(np.linalg.norm(u, axis=0))) for u in (fu0, fu1)] + \
+        [float(np.ptp(fV))]
+    rel = [100 * d / sc for d, sc in zip((f0, f1, fv), scales)]
+    met = full["wall_seconds"] < 600 and max(rel) <= 2
     L += ["## Step 1: the time step and the default resolution\n",
           "Half the step (`mech.cfl=0.5`, `%s`) moves p0 by at most %.3f mm, p1 by %.3f mm and "
           "the volume by %.3f mL up to %.3f s. The scene's default (%s) took %.0f s on %d "
           "threads; it differs from the finest run here (%s) by up to %.2f mm (p0), %.2f mm "
-          "(p1) and %.2f mL up to %.3f s.\n" %
+          "(p1) and %.2f mL up to %.3f s: %.1f%%, %.1f%% and %.1f%% of the finest curves' "
+          "largest |u| and volume range.\n" %
           (half["command"], d0, d1, dv, t_end, default, full["wall_seconds"], R.threads,
-           six["step1"][-1][0], f0, f1, fv, f_end)]
+           six["step1"][-1][0], f0, f1, fv, f_end, rel[0], rel[1], rel[2])]
+    if not quick:
+        L += ["The target of a default that finishes in under 10 minutes on 2 threads within "
+              "2%% of the finest run %s.%s\n" %
+              ("holds" if met else "does not hold",
+               "" if met else " The finest run here has only 4 particle layers across the "
+               "wall, and a finer one costs hours: the explicit step is set by the tissue "
+               "viscosity's diffusion limit, which falls as the square of the spacing. The "
+               "implicit viscosity of the next issue (mechanics at the tissue's own step) is "
+               "what makes both a finer reference and a finer default affordable; the study "
+               "is to be rerun then, with at least 5 layers in its finest run.")]
     return "\n".join(L) + "\n"
