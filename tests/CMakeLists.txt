@@ -107,6 +107,11 @@ set_tests_properties(test_fit PROPERTIES LABELS integration ENVIRONMENT "${CSPH_
 add_test(NAME test_sensitivity COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_sensitivity.py)
 set_tests_properties(test_sensitivity PROPERTIES LABELS unit)
 
+# The verification study's memory of its runs (verify.py --runs, the elastodynamics store),
+# with a stand-in for the cardiosph command.
+add_test(NAME test_verify_runs COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_verify_runs.py)
+set_tests_properties(test_verify_runs PROPERTIES LABELS unit)
+
 add_test(NAME plugin_symbols COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/plugin_symbols.sh ${CSPH_PLUGIN_BUILD_DIR})
 set_tests_properties(plugin_symbols PROPERTIES LABELS unit)
 

@@ -7,12 +7,15 @@ pressure on the endocardium.
     turn, an inflation and a slide, against their integrals on the exact surfaces.
   * Step 0B against the independent finite-element solution (tools/fem/elastodynamics.py,
     stored in docs/verification/fem_reference.json by the part `fem`): p1's turn about the
-    long axis, p0's axial slide and the cavity volume, the particle runs refined to 2.5 mm;
-    the deformed meridian at 0.3 s.
+    long axis, p0's axial slide and the cavity volume, the particles at 10, 5 and 4 mm; the
+    deformed meridians at 0.3 s. (A finer particle run, 5 layers at 2.5 mm, costs about an
+    hour before the viscosity is implicit: the study is to be refined when it is.)
   * All six cases (steps 0A, 0B, 1 and the variants A, B, C) at 10, 5 and 4 mm: the curves of
     p0's and p1's displacements and of the volume, and each curve's extrema and their times.
     A run that stops on a numerical failure keeps what it wrote, and its row says where.
   * Step 1's time-step convergence at the scene's default resolution.
+The particle runs take hours; each one's record goes to docs/verification/elastodynamics_runs.json
+(STORE) as it finishes, and a later study reuses it while the solver's sources are unchanged.
 """
 import math
 import os
@@ -27,7 +30,6 @@ CASES = [("step0a", "step 0A: active stress only"), ("step0b", "step 0B: pressur
          ("variant_b", "variant B: passive a's x 5, sigma0 = 100 kPa"),
          ("variant_c", "variant C: passive a's / 3, sigma0 = 200 kPa")]
 RESOLUTIONS = ["10mm", "5mm", "4mm"]
-FINE_0B = ("2.5mm", "0.35s")  # five layers across the wall, through the turn
 TIMES_0B = [0.2, 0.25, 0.3, 0.35]
 
 
@@ -35,9 +37,66 @@ def scene(case):
     return "scenes/elastodynamics_%s.yaml" % case
 
 
-def read_series(out):
-    return {h: np.array(v) for h, v in
-            verify_fem.read_csv(os.path.join(out, "series.csv")).items()}
+# ---- the particle runs, stored ----------------------------------------------------------
+# The six cases take hours: each run's record (its summary, the series the report reads and,
+# for step 0B, what its figures need) goes to STORE as soon as it finishes, and a later
+# study reuses every record whose command and solver sources (git) match.
+
+STORE = "elastodynamics_runs.json"
+SERIES = ["time"] + ["%s.x.%s" % (p, c) for p in ("p0", "p1") for c in "xyz"] + ["lv.volume"]
+
+
+def rounded(values, digits=7):
+    return [float("%.*g" % (digits, v)) for v in values]
+
+
+def snapshot(h5path, t_show):
+    """The deformed (x, r) meridian at the output nearest t_show, with the surfaces marked."""
+    import h5py
+    with h5py.File(h5path, "r") as f:
+        X = f["static/X"][()]
+        endo, epi = f["sets/endo/index"][()], f["sets/epi/index"][()]
+        steps = sorted(f["steps"].keys(), key=lambda k: f["steps"][k].attrs["time"])
+        best = min(steps, key=lambda k: abs(f["steps"][k].attrs["time"] - t_show))
+        x = f["steps"][best]["x"][()]
+        tt = float(f["steps"][best].attrs["time"])
+    r, r0 = np.hypot(x[:, 1], x[:, 2]), np.hypot(X[:, 1], X[:, 2])
+    return {"time": tt, "x": rounded(x[:, 0], 5), "r": rounded(r, 5),
+            "endo": endo.tolist(), "epi": epi.tolist(),
+            "X_epi": rounded(X[epi, 0], 5), "R_epi": rounded(r0[epi], 5)}
+
+
+def surface_sets(h5path):
+    """The reference positions, normals and areas of the cloud's epi, endo and base sets."""
+    import h5py
+    with h5py.File(h5path, "r") as f:
+        X = f["static/X"][()]
+        return {k: {"X": [rounded(p) for p in X[f["sets/%s/index" % k][()]]],
+                    "N": [rounded(n) for n in f["sets/%s/normal" % k][()]],
+                    "A": rounded(f["sets/%s/area" % k][()])} for k in ("epi", "endo", "base")}
+
+
+def case_run(R, records, path, case, sets, meridian=False, surfaces=False):
+    """The record of one run: the stored one of this command and solver, else a fresh run,
+    added to the store at once. A run that stops on a numerical failure is a record too."""
+    command = R.command(scene(case), sets)
+    for r in records:
+        if r["command"] == command and r.get("solver") == R.version:
+            print("  %s  (stored, %s)" % (command, STORE), flush=True)
+            return r
+    s = R.run(scene(case), sets, keep=True, allow_fail=True)
+    out = s.pop("out")
+    s["solver"] = R.version
+    s["series"] = {h: rounded(v) for h, v in
+                   verify_fem.read_csv(os.path.join(out, "series.csv")).items() if h in SERIES}
+    if meridian:
+        s["meridian"] = snapshot(os.path.join(out, "run.h5"), 0.3)
+    if surfaces:
+        s["surfaces"] = surface_sets(os.path.join(out, "run.h5"))
+    R.drop(dict(out=out))
+    records[:] = [r for r in records if r["command"] != command] + [s]
+    verify_fem.save(path, records)
+    return s
 
 
 def curves(series, fem=False):
@@ -115,12 +174,9 @@ def term_forces(kind, X, N, A, F, c):
     return f.sum(0), m.sum(0), np.linalg.norm(f, axis=1).sum(), np.linalg.norm(m, axis=1).sum()
 
 
-def boundary_checks(h5path, table):
-    import h5py
-    with h5py.File(h5path, "r") as f:
-        X = f["static/X"][()]
-        sets = {k: (X[f["sets/%s/index" % k][()]], f["sets/%s/normal" % k][()],
-                    f["sets/%s/area" % k][()]) for k in ("epi", "endo", "base")}
+def boundary_checks(surfaces, table):
+    sets = {k: (np.array(v["X"]), np.array(v["N"]), np.array(v["A"]))
+            for k, v in surfaces.items()}
     exact = {"epi": exact_surface(35e-3, 97e-3, MU_EPI), "base": exact_base()}
     P, N, A = exact_surface(25e-3, 90e-3, MU_ENDO)
     exact["endo"] = (P, -N, A)  # out of the tissue, into the cavity
@@ -156,25 +212,19 @@ def boundary_checks(h5path, table):
 
 # ---- step 0B against the finite elements ------------------------------------------------
 
-def meridians(runs, t_show, path, plt):
-    """The deformed (x, r) meridian of each run at t_show: the particles, the surfaces marked."""
-    import h5py
+def meridians(runs, path, plt):
+    """The deformed (x, r) meridian of each run (label, snapshot()): the particles, the
+    surfaces marked, the reference epicardium in grey."""
     fig, axs = plt.subplots(1, len(runs), figsize=(4.2 * len(runs), 3.2))
-    for ax, (label, h5) in zip(np.atleast_1d(axs), runs):
-        with h5py.File(h5, "r") as f:
-            X = f["static/X"][()]
-            endo, epi = f["sets/endo/index"][()], f["sets/epi/index"][()]
-            steps = sorted(f["steps"].keys(), key=lambda k: f["steps"][k].attrs["time"])
-            best = min(steps, key=lambda k: abs(f["steps"][k].attrs["time"] - t_show))
-            x = f["steps"][best]["x"][()]
-            tt = f["steps"][best].attrs["time"]
-        r = np.hypot(x[:, 1], x[:, 2])
-        ax.scatter(x[:, 0] * 1e3, r * 1e3, s=1, c="0.7")
-        ax.scatter(x[endo, 0] * 1e3, r[endo] * 1e3, s=2, c="tab:red", label="endocardium")
-        ax.scatter(x[epi, 0] * 1e3, r[epi] * 1e3, s=2, c="tab:blue", label="epicardium")
-        r0 = np.hypot(X[:, 1], X[:, 2])
-        ax.scatter(X[epi, 0] * 1e3, r0[epi] * 1e3, s=0.5, c="k", alpha=0.3)
-        ax.set_title("%s, t = %.2f s" % (label, tt), fontsize=9)
+    for ax, (label, m) in zip(np.atleast_1d(axs), runs):
+        x, r = np.array(m["x"]) * 1e3, np.array(m["r"]) * 1e3
+        endo, epi = m["endo"], m["epi"]
+        ax.scatter(x, r, s=1, c="0.7")
+        ax.scatter(x[endo], r[endo], s=2, c="tab:red", label="endocardium")
+        ax.scatter(x[epi], r[epi], s=2, c="tab:blue", label="epicardium")
+        ax.scatter(np.array(m["X_epi"]) * 1e3, np.array(m["R_epi"]) * 1e3, s=0.5, c="k",
+                   alpha=0.3)
+        ax.set_title("%s, t = %.2f s" % (label, m["time"]), fontsize=9)
         ax.set_xlabel("x (mm)")
         ax.set_aspect("equal")
         ax.set_xlim(-140, 45)
@@ -230,6 +280,37 @@ def slide_analysis(runs0b, fem0b, ref):
     told = ["%s %.1f mm" % (name, v) for name, v in rows if v is not None]
     if told:
         L.append(" At 0.3 s p0 has slid by: %s." % "; ".join(told))
+    # under refinement: the particles (coarse to fine) against the FEM with exact normals
+    sph = [(res, at(s["curves"][0], s["curves"][1][0], 0.3)) for res, s in runs0b]
+    sph = [(res, v) for res, v in sph if v is not None]
+    fem = []
+    for f in sorted(fem0b, key=lambda f: -f["h"]):
+        t, u0, _, _ = curves(f["series"], fem=True)
+        if f["epi_normal"] == "exact" and f["formulation"] == "displacement" and \
+                at(t, u0[0], 0.3) is not None:
+            fem.append((f["h"], at(t, u0[0], 0.3)))
+    if len(sph) >= 2 and len(fem) >= 2:
+        shrinks = all(abs(b[1]) < abs(a[1]) for a, b in zip(sph, sph[1:]))
+        grows = all(abs(b[1]) > abs(a[1]) for a, b in zip(fem, fem[1:]))
+        L.append(" Under refinement the particles' slide %s (%s) and the exact-normal finite "
+                 "elements' %s (%s)" %
+                 ("shrinks" if shrinks else "is not monotone",
+                  ", ".join("%.1f mm at %s" % (v, r) for r, v in sph),
+                  "grows" if grows else "is not monotone",
+                  ", ".join("%.1f mm at %g mm" % (v, h * 1e3) for h, v in fem)))
+        if shrinks and grows and abs(sph[-1][1]) > abs(fem[-1][1]):
+            L.append(": they approach each other from the two sides, which puts the continuum "
+                     "problem's slide at 0.3 s between %.1f and %.1f mm. The particles' excess "
+                     "is what their few layers across the wall give: a wall of 3 layers is 77%% "
+                     "too compliant in bending, of 5 layers 15%% (tests/plugins/test_tlsph.c, "
+                     "bending_converges_with_the_layers)." % (fem[-1][1], sph[-1][1]))
+        else:
+            L.append("; they do not bracket the continuum's slide yet.")
+    L.append(" The boundary terms are not the cause: each one's resultant force and moment "
+             "agree with their integrals on the exact surfaces (the section above). That the "
+             "flat facets' resistance makes finite-element codes slide less than the "
+             "continuum problem does is a hypothesis about the paper's codes, whose meshes "
+             "this repository does not hold.")
     return "".join(L) + "\n"
 
 
@@ -242,7 +323,7 @@ def extrema(t, y, fmt="%.2f"):
 
 def case_figure(case, label, runs, fem, path, plt):
     fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
-    styles = {"10mm": ":", "5mm": "--", "4mm": "-", "2.5mm": "-"}
+    styles = {"10mm": ":", "5mm": "--", "4mm": "-"}
     colours = ("tab:blue", "tab:orange", "tab:green")
     for res, s in runs:
         t, u0, u1, V = s["curves"]
@@ -287,29 +368,26 @@ def study(R, quick, figdir, plt, table):
     ref = verify_fem.load(figdir)
     fem0b = [s for s in (ref or {}).get("elastodynamics", []) if s["case"] == "step0b"]
 
-    # every case at every resolution (step 0B's outputs kept for its meridians)
-    six = {}
-    for case, _ in CASES:
-        six[case] = []
-        for res in resolutions:
-            s = R.run(scene(case), ["geometry.resolution=" + res] + extra, keep=True,
-                      allow_fail=True)
-            s["curves"] = curves(read_series(s["out"]))
-            if case != "step0b":
-                R.drop(s)
-            six[case].append((res, s))
-    runs0b = list(six["step0b"])
-    if not quick:
-        s = R.run(scene("step0b"), ["geometry.resolution=" + FINE_0B[0],
-                                    "time.end=" + FINE_0B[1]], keep=True, allow_fail=True)
-        s["curves"] = curves(read_series(s["out"]))
-        runs0b.append((FINE_0B[0], s))
-    # step 1's time step: the default resolution at half the step
+    path = os.path.join(figdir, STORE)
+    records = verify_fem.stored(path) or \
+        ([] if quick else verify_fem.stored(os.path.join(verify_fem.ROOT, "docs", "verification",
+                                                          STORE)))
+    # every case at every resolution, coarse to fine, and step 1 at half the step on the
+    # default resolution before the finest (each record stored as it finishes)
     default = "10mm" if quick else "5mm"
-    half = R.run(scene("step1"), ["geometry.resolution=" + default, "mech.cfl=0.5"] + extra,
-                 allow_fail=True, keep=True)
-    half["curves"] = curves(read_series(half["out"]))
-    R.drop(half)
+    six = {case: [] for case, _ in CASES}
+    half = None
+    for res in resolutions:
+        for case, _ in CASES:
+            s = case_run(R, records, path, case, ["geometry.resolution=" + res] + extra,
+                         meridian=case == "step0b" and not quick,
+                         surfaces=case == "step0b" and res == default)
+            six[case].append((res, dict(s, curves=curves(s["series"]))))
+        if res == default:
+            s = case_run(R, records, path, "step1",
+                         ["geometry.resolution=" + default, "mech.cfl=0.5"] + extra)
+            half = dict(s, curves=curves(s["series"]))
+    runs0b = list(six["step0b"])
 
     L = ["# Mechanics: the cardiac elastodynamics benchmark\n",
          "Arostica et al. 2025 (Comput. Methods Appl. Mech. Engrg. 435, 117485), problem 1, the "
@@ -319,15 +397,20 @@ def study(R, quick, figdir, plt, table):
          "t = -(alpha u.N + beta v.N) N (`bc/robin`, `components: normal`); on the base in "
          "every component (`bc/robin`); the follower pressure of the cavity on the "
          "endocardium. The resolution gives the particle layers across the 10 mm wall: 2 at "
-         "10 mm, 3 at 5 mm, 4 at 4 mm, 5 at 2.5 mm. p0 = (25, 30, 0) mm and p1 = (0, 30, 0) mm "
+         "10 mm, 3 at 5 mm, 4 at 4 mm. p0 = (25, 30, 0) mm and p1 = (0, 30, 0) mm "
          "are sampled at those material points (`sample: mls`). The paper's curves are not in "
          "this repository; the features below are what anyone holding it can check: p1's "
          "turn about the long axis, p0's axial slide, the largest and smallest volume and "
-         "their times.\n"]
+         "their times. Each particle run's record (its summary, series and the figures' "
+         "data) is kept in `docs/verification/%s` as it finishes; a later study reuses "
+         "the records whose command and solver sources match (their `solver` field: the last "
+         "commit that changed kernel/, plugins/, scenes/ or CMakeLists.txt, with a digest of "
+         "any uncommitted change), so that the study can span several sittings. Its wall "
+         "times are each run's own.\n" % STORE]
 
     # the boundary terms, on the cloud of the default resolution
-    h5 = [s for res, s in runs0b if res == default][0]
-    bt, worst = boundary_checks(os.path.join(h5["out"], "run.h5"), table)
+    bt, worst = boundary_checks([s for res, s in runs0b if res == default][0]["surfaces"],
+                                table)
     L += ["## The boundary terms\n",
           "Each term's resultant force and moment about the origin as the particles sum it "
           "(the reference normals and areas of the %s cloud, at unit alpha and p), against its "
@@ -345,7 +428,8 @@ def study(R, quick, figdir, plt, table):
             note += " (stopped at %.3f s)" % s["simulated_time"]
         entries.append(("particles, %s" % res, s["particles"], s["wall_seconds"]) +
                        tuple(s["curves"]) + (note,))
-        shapes.append(("particles, %s" % res, os.path.join(s["out"], "run.h5")))
+        if "meridian" in s:
+            shapes.append(("particles, %s" % res, s["meridian"]))
     fem_curves = []
     for f in fem0b:
         c = curves(f["series"], fem=True)
@@ -354,10 +438,8 @@ def study(R, quick, figdir, plt, table):
         fem_curves.append((name, c))
         entries.append((name, f["dofs"], f["wall_seconds"]) +
                        tuple(c) + ("`%s`" % f["command"],))
-    if not quick:
-        meridians(shapes, 0.3, os.path.join(figdir, "elastodynamics_step0b_meridians.png"), plt)
-    for _, s in runs0b:
-        R.drop(s)
+    if shapes:
+        meridians(shapes, os.path.join(figdir, "elastodynamics_step0b_meridians.png"), plt)
     L += ["## Step 0B: the turn and the slide, against finite elements\n",
           "p1's turn about the long axis (degrees) / p0's axial displacement (mm) / the "
           "cavity volume (mL). The finite elements (`tools/fem/elastodynamics.py`, P2, with "
@@ -366,7 +448,7 @@ def study(R, quick, figdir, plt, table):
           "direction is not robust (the finite elements turn one way on one mesh and the "
           "other way on another): compare its size.\n" % verify_fem.JSON,
           step0b_table(entries, table), "", slide_analysis(runs0b, fem0b, ref)]
-    if not quick:
+    if shapes:
         L += ["![Step 0B: the deformed meridians](verification/"
               "elastodynamics_step0b_meridians.png)\n"]
 
