@@ -269,43 +269,31 @@ def slide_analysis(runs0b, fem0b, ref):
          + (" (%.2f N m/rad at 5 mm, the part `fem`)" % facet5 if facet5 else "") +
          "; the exact ellipsoid's normals, which the continuum problem and the particles "
          "have (tests/plugins/test_bc.c), add none."]
-    rows = []
-    for f in fem0b:
-        t, u0, _, _ = curves(f["series"], fem=True)
-        rows.append(("the FEM, %s normals, %g mm" % (f["epi_normal"], f["h"] * 1e3),
-                     at(t, u0[0], 0.3)))
-    for res, s in runs0b:
-        t, u0, _, _ = s["curves"]
-        rows.append(("the particles, %s" % res, at(t, u0[0], 0.3)))
-    told = ["%s %.1f mm" % (name, v) for name, v in rows if v is not None]
-    if told:
-        L.append(" At 0.3 s p0 has slid by: %s." % "; ".join(told))
-    # under refinement: the particles (coarse to fine) against the FEM with exact normals
-    sph = [(res, at(s["curves"][0], s["curves"][1][0], 0.3)) for res, s in runs0b]
-    sph = [(res, v) for res, v in sph if v is not None]
-    fem = []
-    for f in sorted(fem0b, key=lambda f: -f["h"]):
-        t, u0, _, _ = curves(f["series"], fem=True)
-        if f["epi_normal"] == "exact" and f["formulation"] == "displacement" and \
-                at(t, u0[0], 0.3) is not None:
-            fem.append((f["h"], at(t, u0[0], 0.3)))
-    if len(sph) >= 2 and len(fem) >= 2:
-        shrinks = all(abs(b[1]) < abs(a[1]) for a, b in zip(sph, sph[1:]))
-        grows = all(abs(b[1]) > abs(a[1]) for a, b in zip(fem, fem[1:]))
-        L.append(" Under refinement the particles' slide %s (%s) and the exact-normal finite "
-                 "elements' %s (%s)" %
-                 ("shrinks" if shrinks else "is not monotone",
-                  ", ".join("%.1f mm at %s" % (v, r) for r, v in sph),
-                  "grows" if grows else "is not monotone",
-                  ", ".join("%.1f mm at %g mm" % (v, h * 1e3) for h, v in fem)))
-        if shrinks and grows and abs(sph[-1][1]) > abs(fem[-1][1]):
-            L.append(": they approach each other from the two sides, which puts the continuum "
-                     "problem's slide at 0.3 s between %.1f and %.1f mm. The particles' excess "
-                     "is what their few layers across the wall give: a wall of 3 layers is 77%% "
-                     "too compliant in bending, of 5 layers 15%% (tests/plugins/test_tlsph.c, "
-                     "bending_converges_with_the_layers)." % (fem[-1][1], sph[-1][1]))
-        else:
-            L.append("; they do not bracket the continuum's slide yet.")
+    # under refinement, before and after the turn: the particles (coarse to fine) against
+    # the finite elements with exact normals (coarse to fine)
+    exact = [f for f in sorted(fem0b, key=lambda f: -f["h"])
+             if f["epi_normal"] == "exact" and f["formulation"] == "displacement"]
+    for tk in (0.25, 0.3):
+        sph = [(res, at(s["curves"][0], s["curves"][1][0], tk)) for res, s in runs0b]
+        sph = [(res, v) for res, v in sph if v is not None]
+        fem = []
+        for f in exact:
+            t, u0, _, _ = curves(f["series"], fem=True)
+            if at(t, u0[0], tk) is not None:
+                fem.append(("%g mm" % (f["h"] * 1e3), at(t, u0[0], tk)))
+        if len(sph) < 2 or len(fem) < 1:
+            continue
+        L.append(" At %g s, p0's axial displacement under refinement is %s for the particles, "
+                 "%s for the exact-normal finite elements" %
+                 (tk, ", ".join("%.1f mm at %s" % (v, r) for r, v in sph),
+                  ", ".join("%.1f mm at %s" % (v, h) for h, v in fem)))
+        gap = abs(sph[-1][1] - fem[-1][1])
+        monotone = all(abs(b[1]) < abs(a[1]) for a, b in zip(sph, sph[1:])) or \
+            all(abs(b[1]) > abs(a[1]) for a, b in zip(sph, sph[1:]))
+        L.append(": the finest of each differ by %.1f mm (%.0f%% of the finite elements')%s." %
+                 (gap, 100 * gap / max(abs(fem[-1][1]), 1e-9),
+                  "" if len(sph) < 3 else ", and the particles' series is %s" %
+                  ("monotone" if monotone else "not monotone (not converged)")))
     L.append(" The boundary terms are not the cause: each one's resultant force and moment "
              "agree with their integrals on the exact surfaces (the section above). That the "
              "flat facets' resistance makes finite-element codes slide less than the "
