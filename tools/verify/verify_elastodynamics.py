@@ -13,7 +13,8 @@ pressure on the endocardium.
   * All six cases (steps 0A, 0B, 1 and the variants A, B, C) at 10, 5 and 4 mm: the curves of
     p0's and p1's displacements and of the volume, and each curve's extrema and their times.
     A run that stops on a numerical failure keeps what it wrote, and its row says where.
-  * Step 1's time-step convergence at the scene's default resolution.
+  * Step 1's time-step convergence at the scene's default resolution, and step 0B's through
+    the turn.
 The particle runs take hours; each one's record goes to docs/verification/elastodynamics_runs.json
 (STORE) as it finishes, and a later study reuses it while the solver's sources are unchanged.
 """
@@ -360,11 +361,12 @@ def study(R, quick, figdir, plt, table):
     records = verify_fem.stored(path) or \
         ([] if quick else verify_fem.stored(os.path.join(verify_fem.ROOT, "docs", "verification",
                                                           STORE)))
-    # every case at every resolution, coarse to fine, and step 1 at half the step on the
-    # default resolution before the finest (each record stored as it finishes)
+    # every case at every resolution, coarse to fine, and steps 1 and 0B (through the turn)
+    # at half the step on the default resolution before the finest (each record stored as
+    # it finishes)
     default = "10mm" if quick else "5mm"
     six = {case: [] for case, _ in CASES}
-    half = None
+    half = half0b = None
     for res in resolutions:
         for case, _ in CASES:
             s = case_run(R, records, path, case, ["geometry.resolution=" + res] + extra,
@@ -375,6 +377,10 @@ def study(R, quick, figdir, plt, table):
             s = case_run(R, records, path, "step1",
                          ["geometry.resolution=" + default, "mech.cfl=0.5"] + extra)
             half = dict(s, curves=curves(s["series"]))
+            s = case_run(R, records, path, "step0b", ["geometry.resolution=" + default,
+                                                      "mech.cfl=0.5"] +
+                         (extra if quick else ["time.end=0.35s"]))
+            half0b = dict(s, curves=curves(s["series"]))
     runs0b = list(six["step0b"])
 
     L = ["# Mechanics: the cardiac elastodynamics benchmark\n",
@@ -435,7 +441,19 @@ def study(R, quick, figdir, plt, table):
           "ellipsoid's) are read from `docs/verification/%s` (the part `fem`). The turn's "
           "direction is not robust (the finite elements turn one way on one mesh and the "
           "other way on another): compare its size.\n" % verify_fem.JSON,
-          step0b_table(entries, table), "", slide_analysis(runs0b, fem0b, ref)]
+          step0b_table(entries, table), ""]
+    full0b = [s for res, s in runs0b if res == default][0]
+    (d0, d1, dv), t_end = curve_difference(full0b["curves"], half0b["curves"])
+    _, u0, u1, _ = full0b["curves"]
+    small = max(d0 / np.max(np.linalg.norm(u0, axis=0)),
+                d1 / np.max(np.linalg.norm(u1, axis=0))) < 0.01
+    L += ["Half the step (`%s`, %.0f s) moves p0 by at most %.3f mm, p1 by %.3f mm and the "
+          "volume by %.3f mL up to %.3f s: %s.\n" %
+          (half0b["command"], half0b["wall_seconds"], d0, d1, dv, t_end,
+           "less than 1% of the largest displacements, so the turn and the slide are not an "
+           "artefact of the time step" if small else "1% of the largest displacements or "
+           "more, so the time step matters here"),
+          slide_analysis(runs0b, fem0b, ref)]
     if shapes:
         L += ["![Step 0B: the deformed meridians](verification/"
               "elastodynamics_step0b_meridians.png)\n"]
