@@ -116,8 +116,8 @@ def save(path, runs):
     file)."""
     mine = {r["command"] for r in runs}
     merged = list(runs) + [r for r in stored(path) if r["command"] not in mine]
-    with open(path + ".tmp", "w") as f:
-        json.dump({"runs": merged}, f, indent=0)
+    with open(path + ".tmp", "w") as f:  # one run per line: a diff shows which runs changed
+        f.write('{"runs": [\n' + ",\n".join(json.dumps(r) for r in merged) + "\n]}\n")
     os.replace(path + ".tmp", path)
 
 
