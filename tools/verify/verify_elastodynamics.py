@@ -84,6 +84,7 @@ def case_run(R, records, path, case, sets, meridian=False, surfaces=False):
     for r in records:
         if r["command"] == command and r.get("solver") == R.version:
             print("  %s  (stored, %s)" % (command, STORE), flush=True)
+            R.reused_minutes += r["wall_seconds"] / 60
             return r
     s = R.run(scene(case), sets, keep=True, allow_fail=True)
     out = s.pop("out")
@@ -253,7 +254,7 @@ def step0b_table(entries, table):
                  ["turn passes 5 deg (s)", "command or note"], rows)
 
 
-def slide_analysis(runs0b, fem0b, ref):
+def slide_analysis(runs0b, fem0b, ref, worst):
     """Why the slide depends on the epicardial normal, with the stored numbers."""
     tor = {round(s["h"] * 1e4): s["torsion"] for s in (ref or {}).get("torsion", [])}
     base = tor[min(tor)]["base"] if tor else None  # the finest mesh's
@@ -295,11 +296,13 @@ def slide_analysis(runs0b, fem0b, ref):
                  (gap, 100 * gap / max(abs(fem[-1][1]), 1e-9),
                   "" if len(sph) < 3 else ", and the particles' series is %s" %
                   ("monotone" if monotone else "not monotone (not converged)")))
-    L.append(" The boundary terms are not the cause: each one's resultant force and moment "
-             "agree with their integrals on the exact surfaces (the section above). That the "
+    L.append(" Each boundary term's resultant force and moment agree with their integrals on "
+             "the exact surfaces within %.1f%% (the section above)%s. That the "
              "flat facets' resistance makes finite-element codes slide less than the "
              "continuum problem does is a hypothesis about the paper's codes, whose meshes "
-             "this repository does not hold.")
+             "this repository does not hold." %
+             (100 * worst, ": the particles' boundary terms do not cause the slide" if worst < 0.05
+              else ""))
     return "".join(L) + "\n"
 
 
@@ -453,7 +456,7 @@ def study(R, quick, figdir, plt, table):
            "less than 1% of the largest displacements, so the turn and the slide are not an "
            "artefact of the time step" if small else "1% of the largest displacements or "
            "more, so the time step matters here"),
-          slide_analysis(runs0b, fem0b, ref)]
+          slide_analysis(runs0b, fem0b, ref, worst)]
     if shapes:
         L += ["![Step 0B: the deformed meridians](verification/"
               "elastodynamics_step0b_meridians.png)\n"]
