@@ -273,16 +273,14 @@ def slide_analysis(runs0b, fem0b, ref, worst):
          "have (tests/plugins/test_bc.c), add none."]
     # under refinement, before and after the turn: the particles (coarse to fine) against
     # the finite elements with exact normals (coarse to fine)
-    exact = [f for f in sorted(fem0b, key=lambda f: -f["h"])
+    exact = [("%g mm" % (f["h"] * 1e3), curves(f["series"], fem=True))
+             for f in sorted(fem0b, key=lambda f: -f["h"])
              if f["epi_normal"] == "exact" and f["formulation"] == "displacement"]
     for tk in (0.25, 0.3):
         sph = [(res, at(s["curves"][0], s["curves"][1][0], tk)) for res, s in runs0b]
         sph = [(res, v) for res, v in sph if v is not None]
-        fem = []
-        for f in exact:
-            t, u0, _, _ = curves(f["series"], fem=True)
-            if at(t, u0[0], tk) is not None:
-                fem.append(("%g mm" % (f["h"] * 1e3), at(t, u0[0], tk)))
+        fem = [(h, at(c[0], c[1][0], tk)) for h, c in exact]
+        fem = [(h, v) for h, v in fem if v is not None]
         if len(sph) < 2 or len(fem) < 1:
             continue
         L.append(" At %g s, p0's axial displacement under refinement is %s for the particles, "
