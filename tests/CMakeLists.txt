@@ -79,6 +79,8 @@ csph_unit_test(test_sph kernel/test_sph.c)
 csph_unit_test(test_session kernel/test_session.c)
 csph_unit_test(test_kernels plugins/test_kernels.c)
 csph_unit_test(test_geometry plugins/test_geometry.c)
+find_package(ZLIB REQUIRED)
+target_link_libraries(test_geometry PRIVATE ZLIB::ZLIB) # gzip images
 csph_unit_test(test_fibres plugins/test_fibres.c)
 csph_unit_test(test_laws plugins/test_laws.c)
 csph_unit_test(test_tlsph plugins/test_tlsph.c)

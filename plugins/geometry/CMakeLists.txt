@@ -14,9 +14,11 @@ endforeach()
 # config names files outside the multiarch folder, so the library is found directly.
 find_path(NIFTI2_INCLUDE_DIR nifti2_io.h PATH_SUFFIXES nifti REQUIRED)
 find_library(NIFTI2_LIBRARY nifti2 REQUIRED)
-cardiosph_add_plugin(geometry/point_cloud SOURCES point_cloud/point_cloud.c point_cloud/mesh.c
+find_package(ZLIB REQUIRED) # the image header is checked before libnifti reads it
+cardiosph_add_plugin(geometry/point_cloud SOURCES point_cloud/point_cloud.c point_cloud/cloud_file.c point_cloud/ply.c point_cloud/mesh.c
   point_cloud/fill.c point_cloud/image.c)
-target_link_libraries(${CARDIOSPH_LAST_PLUGIN_TARGET} PRIVATE csph_geo_common ${NIFTI2_LIBRARY})
+target_link_libraries(${CARDIOSPH_LAST_PLUGIN_TARGET} PRIVATE csph_geo_common ${NIFTI2_LIBRARY}
+  ZLIB::ZLIB)
 target_include_directories(${CARDIOSPH_LAST_PLUGIN_TARGET} PRIVATE ${NIFTI2_INCLUDE_DIR})
 target_compile_definitions(${CARDIOSPH_LAST_PLUGIN_TARGET} PRIVATE CSPH_NIFTI=1)
 

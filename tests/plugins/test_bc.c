@@ -347,11 +347,17 @@ START_TEST(tagged_points_from_hdf5) {
 END_TEST
 
 START_TEST(tagged_points_refused) {
-  /* Two points nearest to one particle, and a malformed row, are refused with the file. */
+  /* Two points nearest to one particle, a malformed row and an id too large are refused with
+     the file. */
   const char *two = tu_write("two.csv", "1, 0, 0.01, 0.0005, 0.001\n2, 0, 0.01, 0.0005, 0.00101\n");
   const char *bad = tu_write("bad.csv", "1, 0, 0.01, 0.0005, 0.001\n1, 0.5, 0.01, oops\n");
-  const char *paths[2] = {two, bad}, *needle[2] = {"share their nearest particle", "bad.csv:2:"};
-  for (int k = 0; k < 2; k++) {
+  /* found by tests/fuzz/fuzz_tracks: an id past 2^53 is "whole", and did not fit a long */
+  const char *huge = tu_write("huge.csv", "111111111111111111111111.3 0 1 0 1\n");
+  const char *paths[3] = {two, bad, huge},
+             *needle[3] = {"share their nearest particle", "bad.csv:2:",
+                           "huge.csv:1:1: the point id 1.11111e+23 is not an integer from -2^53 "
+                           "to 2^53"};
+  for (int k = 0; k < 3; k++) {
     char yaml[2048];
     snprintf(yaml, sizeof yaml,
              "%s"

@@ -9,6 +9,8 @@
 #include <string.h>
 #include <unistd.h> /* ftruncate */
 
+#include <zlib.h>
+
 #include <cardiosph/plugin_util.h>
 
 #include "session/session.h"
@@ -784,8 +786,8 @@ END_TEST
 /* A NIfTI-1 file written byte by byte from the format's specification (348-byte header, 4
    bytes of extension flag, then the voxels), uint8 labels, voxels dx x dy x dz mm, no
    qform/sform (the voxel spacings scale the indices). */
-static const char *write_nifti(const char *name, const uint8_t *lab, const int n[3],
-                               const double d[3]) {
+static unsigned char *nifti_bytes(const uint8_t *lab, const int n[3], const double d[3],
+                                  size_t *len) {
   size_t nvox = (size_t)n[0] * n[1] * n[2];
   unsigned char *buf = calloc(352 + nvox, 1);
   ck_assert_ptr_nonnull(buf);
@@ -803,11 +805,24 @@ static const char *write_nifti(const char *name, const uint8_t *lab, const int n
   buf[123] = 2; /* xyzt_units: NIFTI_UNITS_MM */
   memcpy(buf + 344, "n+1", 4);
   memcpy(buf + 352, lab, nvox);
+  *len = 352 + nvox;
+  return buf;
+}
+
+static const char *write_bytes(const char *name, const void *buf, size_t len) {
   const char *path = tu_join(tu_tmpdir(), name);
   FILE *f = fopen(path, "wb");
   ck_assert_ptr_nonnull(f);
-  ck_assert_uint_eq(fwrite(buf, 1, 352 + nvox, f), 352 + nvox);
+  ck_assert_uint_eq(fwrite(buf, 1, len, f), len);
   fclose(f);
+  return path;
+}
+
+static const char *write_nifti(const char *name, const uint8_t *lab, const int n[3],
+                               const double d[3]) {
+  size_t len;
+  unsigned char *buf = nifti_bytes(lab, n, d, &len);
+  const char *path = write_bytes(name, buf, len);
   free(buf);
   return path;
 }
@@ -827,7 +842,8 @@ START_TEST(image_labels) {
         int c = i >= 4 && i <= 6 && j >= 4 && j <= 5 && k >= 3 && k <= 4;
         lab[(k * n[1] + j) * n[0] + i] = (uint8_t)(c ? 2 : t ? 1 : 0);
       }
-  const char *f = write_nifti("labels.nii", lab, n, d);
+  char f[256]; /* tu_join (in write_nifti) returns a buffer that later calls reuse */
+  snprintf(f, sizeof f, "%s", write_nifti("labels.nii", lab, n, d));
   char yaml[512];
   snprintf(yaml, sizeof yaml,
            "g: {plugin: geometry/point_cloud, file: %s, label_tags: ['2 endo', '0 epi']}\n"
@@ -896,11 +912,88 @@ START_TEST(image_labels) {
     tu_assert_error_has(r.s, bad[k].needle);
     tu_done(&r);
   }
-  snprintf(yaml, sizeof yaml, "g: {plugin: geometry/point_cloud, file: %s}\n",
-           tu_write("junk.nii", "not an image"));
+  /* Each fault of an image file is named. The image above, broken one way at a time. */
+  size_t len;
+  unsigned char *good = nifti_bytes(lab, n, d, &len);
+  struct {
+    int at, bytes; /* what changes: `bytes` bytes at offset `at` (-1: the file is cut) */
+    const char *value, *needle;
+  } fault[] = {
+      {0, 0, "", "not a NIfTI image: its first 4 bytes give a header size of"},
+      {344, 4, "abc", "no valid NIfTI-1 magic: 'abc' at byte 344, where a single-file image has "
+                      "'n+1'"},
+      {344, 4, "ni1", "keeps its voxels in a separate .img file"},
+      {80, 4, "\0\0\0\0", "the voxel size pixdim[1] is 0: it must be finite and positive"},
+      {80, 4, "\0\0\xc0\x7f", "the voxel size pixdim[1] is nan"},
+      {84, 4, "\0\0\x80\xbf", "the voxel size pixdim[2] is -1"},
+      {42, 2, "\xfe\xff", "dimension 1 has size -2"},
+      {40, 2, "\0\0", "the header gives 0 dimensions"},
+      {70, 2, "\x20\0", "voxel type 32 is not a label type"},
+      {108, 4, "\0\0\x80\x43", "the voxels' offset 256 lies inside the header"},
+      {108, 4, "\0\0\x80\x4b", "truncated: the header promises 960 voxels of 1 byte from byte "
+                                  "16777216; the file ends at byte 1312"},
+      {-1, 100, "", "truncated: the header needs 348 bytes, the file has 100"},
+  };
+  for (size_t k = 0; k < sizeof fault / sizeof *fault; k++) {
+    unsigned char *b = malloc(len);
+    memcpy(b, good, len);
+    size_t blen = len;
+    if (fault[k].at < 0)
+      blen = (size_t)fault[k].bytes;
+    else if (fault[k].bytes == 0)
+      memcpy(b, "junk", 4);
+    else
+      memcpy(b + fault[k].at, fault[k].value, (size_t)fault[k].bytes);
+    snprintf(yaml, sizeof yaml, "g: {plugin: geometry/point_cloud, file: %s}\n",
+             write_bytes("fault.nii", b, blen));
+    free(b);
+    r = tu_scene(yaml, NULL, 0);
+    ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+    tu_assert_error_has(r.s, fault[k].needle);
+    tu_done(&r);
+  }
+  /* A gzip image: whole (read), cut short, and with a damaged stream. */
+  char gz[256];
+  snprintf(gz, sizeof gz, "%s", tu_join(tu_tmpdir(), "labels.nii.gz"));
+  gzFile zf = gzopen(gz, "wb");
+  ck_assert_ptr_nonnull(zf);
+  ck_assert_int_eq(gzwrite(zf, good, (unsigned)len), (int)len);
+  gzclose(zf);
+  FILE *zr = fopen(gz, "rb");
+  unsigned char zbuf[4096];
+  size_t zlen = fread(zbuf, 1, sizeof zbuf, zr);
+  fclose(zr);
+  ck_assert_uint_lt(zlen, sizeof zbuf);
+  free(good);
+  snprintf(yaml, sizeof yaml, "g: {plugin: geometry/point_cloud, file: %s}\n", gz);
+  r = tu_scene(yaml, NULL, 0);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  ck_assert_int_eq(r.s->reg.n_owned, 276);
+  tu_done(&r);
+  write_bytes("labels.nii.gz", zbuf, zlen - 20); /* the end of the stream and its check */
   r = tu_scene(yaml, NULL, 0);
   ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
-  tu_assert_error_has(r.s, "cannot read the NIfTI image");
+  tu_assert_error_has(r.s, "labels.nii.gz: truncated: the header promises 960 voxels of 1 byte "
+                           "from byte 352; the uncompressed data ends at byte");
+  tu_done(&r);
+  zbuf[zlen / 2] ^= 0xff;
+  write_bytes("labels.nii.gz", zbuf, zlen);
+  r = tu_scene(yaml, NULL, 0);
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "labels.nii.gz: a broken gzip stream");
+  tu_done(&r);
+  /* broken within the header (tests/fuzz/fuzz_image: the message was read after the stream
+     that owned it was closed) */
+  write_bytes("labels.nii.gz", "\x1f\x8b\x08\0\0\0\0\0\0\x03\xff\xff\xff\xff\xff\xff", 16);
+  r = tu_scene(yaml, NULL, 0);
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "labels.nii.gz: a broken gzip stream (");
+  tu_done(&r);
+  snprintf(yaml, sizeof yaml, "g: {plugin: geometry/point_cloud, file: %s}\n",
+           tu_join(tu_tmpdir(), "absent.nii"));
+  r = tu_scene(yaml, NULL, 0);
+  ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
+  tu_assert_error_has(r.s, "absent.nii': No such file or directory");
   tu_done(&r);
   /* Found by tests/fuzz/fuzz_image: a header that promises more voxels than the file holds
      made the library allocate them all first. The image above, cut to 400 bytes. */

@@ -256,8 +256,11 @@ static int read_file(csph_ctx *ctx, state *s) {
                            lineno, (int)(p - line) + 1);
       break;
     }
-    if (v[0] != floor(v[0])) {
-      rc = ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d:1: the point id %g is not an integer", path,
+    /* ids are whole and within 2^53, where a double still holds every integer (found by
+       tests/fuzz/fuzz_tracks: 1e23 passed as whole and did not fit a long) */
+    if (v[0] != floor(v[0]) || fabs(v[0]) > 9007199254740992.0) {
+      rc = ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "%s:%d:1: the point id %g is not an integer from -2^53 to 2^53", path,
                            lineno, v[0]);
       break;
     }

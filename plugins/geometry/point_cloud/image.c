@@ -2,6 +2,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "image.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -21,6 +22,7 @@
 #ifdef PC_HAVE_NIFTI
 #include <nifti2_io.h>
 #include <sys/stat.h>
+#include <zlib.h>
 #endif
 
 void pc_image_free_names(pc_image_info *info) {
@@ -109,33 +111,197 @@ static int wall_face(pc_mesh *m, const double x[3], double col[3][3], int axis, 
   return 0;
 }
 
+/* ---- the header, checked before the library reads it ------------------------------- */
+
+/* What the header says, read from its bytes (NIfTI-1 or -2, either byte order), so that each
+   fault is named before the library, whose refusals all read alike, sees the file. */
+typedef struct raw_header {
+  int version;    /* 1 or 2 */
+  int64_t dim[8]; /* dim[0] dimensions, then their sizes */
+  int datatype;
+  double pixdim[8]; /* pixdim[1..3]: the voxel size */
+  double vox_offset;
+} raw_header;
+
+static uint64_t raw_uint(const unsigned char *p, int bytes, int swap) {
+  uint64_t v = 0;
+  for (int k = 0; k < bytes; k++) v |= (uint64_t)p[swap ? bytes - 1 - k : k] << (8 * k);
+  return v;
+}
+
+static int64_t raw_int(const unsigned char *p, int bytes, int swap) {
+  uint64_t u = raw_uint(p, bytes, swap);
+  if (bytes < 8 && (u >> (8 * bytes - 1))) u |= ~(uint64_t)0 << (8 * bytes); /* sign */
+  int64_t v;
+  memcpy(&v, &u, sizeof v);
+  return v;
+}
+
+static double raw_real(const unsigned char *p, int bytes, int swap) {
+  uint64_t u = raw_uint(p, bytes, swap);
+  if (bytes == 4) {
+    uint32_t u32 = (uint32_t)u;
+    float f;
+    memcpy(&f, &u32, 4);
+    return f;
+  }
+  double d;
+  memcpy(&d, &u, 8);
+  return d;
+}
+
+static int is_label_type(int datatype) {
+  switch (datatype) {
+  case DT_UINT8:
+  case DT_INT8:
+  case DT_INT16:
+  case DT_UINT16:
+  case DT_INT32:
+  case DT_UINT32:
+  case DT_INT64:
+  case DT_UINT64:
+  case DT_FLOAT32:
+  case DT_FLOAT64:
+    return 1;
+  default:
+    return 0;
+  }
+}
+
+/* zlib's message of the stream's last error, without the path it puts in front. */
+static const char *gz_message(gzFile f, const char *path, int *zerr) {
+  const char *m = gzerror(f, zerr);
+  size_t n = strlen(path);
+  return strncmp(m, path, n) == 0 && strncmp(m + n, ": ", 2) == 0 ? m + n + 2 : m;
+}
+
+/* Reads and checks the header of path (gzip or not). Each fault gets its own message. */
+static int check_header(csph_ctx *ctx, const char *path, raw_header *h) {
+  memset(h, 0, sizeof *h);
+  gzFile f = gzopen(path, "rb");
+  if (f == NULL)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT, "cannot open the image '%s': %s", path,
+                           strerror(errno));
+  unsigned char b[540];
+  int got = gzread(f, b, sizeof b), zerr = Z_OK;
+  char zmsg[256] = ""; /* copied: gzclose frees the library's message (tests/fuzz/fuzz_image) */
+  if (got < (int)sizeof b) snprintf(zmsg, sizeof zmsg, "%s", gz_message(f, path, &zerr));
+  gzclose(f);
+  if (got < 0 || (zerr != Z_OK && zerr != Z_BUF_ERROR))
+    return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: a broken gzip stream (%s)", path, zmsg);
+  if (got < 4)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "%s: truncated: %d bytes, less than a NIfTI header's 348", path, got);
+  int64_t size_le = raw_int(b, 4, 0), size_be = raw_int(b, 4, 1);
+  int swap = size_le != 348 && size_le != 540;
+  int64_t hsize = swap ? size_be : size_le;
+  if (hsize != 348 && hsize != 540)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "%s: not a NIfTI image: its first 4 bytes give a header size of %lld "
+                           "(348 for NIfTI-1, 540 for NIfTI-2)",
+                           path, (long long)size_le);
+  if (got < hsize)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "%s: truncated: the header needs %lld bytes, the file has %d", path,
+                           (long long)hsize, got);
+  h->version = hsize == 348 ? 1 : 2;
+  const unsigned char *magic = b + (h->version == 1 ? 344 : 4);
+  const char *want = h->version == 1 ? "n+1" : "n+2";
+  if (memcmp(magic, want, 4) != 0) {
+    char shown[16];
+    for (int k = 0; k < 3; k++) shown[k] = magic[k] >= 32 && magic[k] < 127 ? (char)magic[k] : '?';
+    shown[3] = '\0';
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "%s: no valid NIfTI-%d magic: '%s' at byte %d, where a single-file "
+                           "image has '%s'%s",
+                           path, h->version, shown, h->version == 1 ? 344 : 4, want,
+                           magic[0] == 'n' && magic[1] == 'i'
+                               ? " (this one keeps its voxels in a separate .img file)"
+                               : "");
+  }
+  int v1 = h->version == 1;
+  for (int k = 0; k < 8; k++) {
+    h->dim[k] = v1 ? raw_int(b + 40 + 2 * k, 2, swap) : raw_int(b + 16 + 8 * k, 8, swap);
+    h->pixdim[k] = v1 ? raw_real(b + 76 + 4 * k, 4, swap) : raw_real(b + 104 + 8 * k, 8, swap);
+  }
+  h->datatype = (int)raw_int(b + (v1 ? 70 : 12), 2, swap);
+  h->vox_offset = v1 ? raw_real(b + 108, 4, swap) : (double)raw_int(b + 168, 8, swap);
+  if (h->dim[0] < 1 || h->dim[0] > 7)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "%s: the header gives %lld dimensions (dim[0], 1 to 7)", path,
+                           (long long)h->dim[0]);
+  double voxels = 1;
+  for (int k = 1; k <= h->dim[0]; k++) {
+    if (h->dim[k] < 1)
+      return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                             "%s: dimension %d has size %lld (dim[%d]: 1 or more)", path, k,
+                             (long long)h->dim[k], k);
+    voxels *= (double)h->dim[k];
+  }
+  if (voxels > 4e18)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: the dimensions give %.3g voxels", path,
+                           voxels);
+  if (!is_label_type(h->datatype))
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "%s: voxel type %d is not a label type (an integer or floating "
+                           "type: NIfTI codes 2, 4, 8, 16, 64, 256, 512, 768, 1024, 1280)",
+                           path, h->datatype);
+  for (int k = 1; k <= 3; k++)
+    if (!(isfinite(h->pixdim[k]) && h->pixdim[k] > 0))
+      return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                             "%s: the voxel size pixdim[%d] is %g: it must be finite and "
+                             "positive",
+                             path, k, h->pixdim[k]);
+  if (!(isfinite(h->vox_offset) && h->vox_offset >= (double)hsize + 4))
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "%s: the voxels' offset %g lies inside the header (a single-file "
+                           "image has its voxels from byte %lld on)",
+                           path, h->vox_offset, (long long)hsize + 4);
+  return CSPH_OK;
+}
+
 /* The header's promise against the file, before the library allocates the voxels it
    promises: an image whose header claims more voxels than its file holds is refused by name
    (found by tests/fuzz/fuzz_image: a 545 GB allocation). A gzip file holds at most about
-   1032 times its size. */
-static int check_size(csph_ctx *ctx, const char *path) {
-  nifti_image *hd = nifti_image_read(path, 0);
-  if (hd == NULL) return CSPH_OK; /* the full read below says what is wrong */
-  int rc = CSPH_OK;
+   1032 times its size; within that, its stream is read through to find where it ends. */
+static int check_size(csph_ctx *ctx, const char *path, const raw_header *h, int nbyper) {
+  double nvox = 1;
+  for (int k = 1; k <= h->dim[0]; k++) nvox *= (double)h->dim[k];
+  double need = nvox * nbyper, end = h->vox_offset + need;
   struct stat sb;
-  double need = (double)hd->nvox * hd->nbyper, from = (double)hd->iname_offset;
-  int gz = nifti_is_gzfile(hd->iname);
-  if (hd->iname == NULL || stat(hd->iname, &sb) != 0)
-    rc = ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: cannot open its voxel data '%s'", path,
-                         hd->iname ? hd->iname : "(none)");
-  else if (!gz && from + need > (double)sb.st_size)
+  if (stat(path, &sb) != 0)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT, "cannot open the image '%s'", path);
+  size_t n = strlen(path);
+  int gz = n > 3 && strcmp(path + n - 3, ".gz") == 0;
+  if (!gz && end > (double)sb.st_size)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "%s: truncated: the header promises %.0f voxels of %d byte%s from "
+                           "byte %.0f; the file ends at byte %lld",
+                           path, nvox, nbyper, nbyper == 1 ? "" : "s", h->vox_offset,
+                           (long long)sb.st_size);
+  if (!gz) return CSPH_OK;
+  if (need > 1100.0 * (double)sb.st_size)
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "%s: truncated: the header promises %.0f voxels of %d byte%s, more "
+                           "than a gzip file of %lld bytes can hold",
+                           path, nvox, nbyper, nbyper == 1 ? "" : "s", (long long)sb.st_size);
+  gzFile f = gzopen(path, "rb");
+  if (f == NULL) return ctx->api->error(ctx, CSPH_ERR_INPUT, "cannot open the image '%s'", path);
+  static unsigned char chunk[1 << 16];
+  double total = 0;
+  int got, zerr = Z_OK;
+  while (total < end && (got = gzread(f, chunk, sizeof chunk)) > 0) total += got;
+  const char *zmsg = gz_message(f, path, &zerr);
+  int rc = CSPH_OK;
+  if (zerr != Z_OK && zerr != Z_BUF_ERROR)
+    rc = ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: a broken gzip stream after %.0f bytes (%s)",
+                         path, total, zmsg);
+  else if (total < end)
     rc = ctx->api->error(ctx, CSPH_ERR_INPUT,
-                         "%s: truncated: the header promises %lld voxels of %d byte%s from "
-                         "byte %lld; the file ends at byte %lld",
-                         path, (long long)hd->nvox, hd->nbyper, hd->nbyper == 1 ? "" : "s",
-                         (long long)hd->iname_offset, (long long)sb.st_size);
-  else if (gz && need > 1100.0 * (double)sb.st_size)
-    rc = ctx->api->error(ctx, CSPH_ERR_INPUT,
-                         "%s: truncated: the header promises %lld voxels of %d byte%s, more "
-                         "than a gzip file of %lld bytes can hold",
-                         path, (long long)hd->nvox, hd->nbyper, hd->nbyper == 1 ? "" : "s",
-                         (long long)sb.st_size);
-  nifti_image_free(hd);
+                         "%s: truncated: the header promises %.0f voxels of %d byte%s from "
+                         "byte %.0f; the uncompressed data ends at byte %.0f",
+                         path, nvox, nbyper, nbyper == 1 ? "" : "s", h->vox_offset, total);
+  gzclose(f);
   return rc;
 }
 
@@ -172,13 +338,19 @@ int pc_image_read(csph_ctx *ctx, const char *path, double unit, const csph_strin
     info->n_names = k + 1;
   }
 
+  raw_header h;
+  CSPH_TRY(check_header(ctx, path, &h));
+  int nbyper = 0, swapsize = 0;
+  nifti_datatype_sizes(h.datatype, &nbyper, &swapsize);
+  CSPH_TRY(check_size(ctx, path, &h, nbyper));
   nifti_set_debug_level(0);
-  CSPH_TRY(check_size(ctx, path));
   nifti_image *im = nifti_image_read(path, 1);
-  if (im == NULL || im->data == NULL) {
+  if (im == NULL || im->data == NULL) { /* a fault the checks above do not know */
     if (im) nifti_image_free(im);
     return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                           "cannot read the NIfTI image '%s' (missing, or not NIfTI-1/2)", path);
+                           "%s: libnifti cannot read this image, although its header looks "
+                           "valid",
+                           path);
   }
   int rc = CSPH_OK;
   int64_t nx = im->nx, ny = im->ny > 0 ? im->ny : 1, nz = im->nz > 0 ? im->nz : 1;

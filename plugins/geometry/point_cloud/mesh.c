@@ -2,6 +2,8 @@
 #define _POSIX_C_SOURCE 200809L
 #include "mesh.h"
 
+#include "ply.h"
+
 #include <ctype.h>
 #include <errno.h>
 #include <math.h>
@@ -202,183 +204,13 @@ static int read_stl_binary(csph_ctx *ctx, const char *path, const unsigned char 
 
 /* ---- PLY ----------------------------------------------------------------------------- */
 
-enum { PLY_MAXPROP = 64, PLY_MAXELEM = 16 };
-typedef struct ply_property {
-  char name[64];
-  int type, list, count_type; /* list: a count of count_type, then items of type */
-} ply_property;
-typedef struct ply_element {
-  char name[64];
-  long long count;
-  int np;
-  ply_property p[PLY_MAXPROP];
-} ply_element;
-
-int pc_ply_type(const char *s) {
-  static const char *names[][2] = {{"char", "int8"},     {"uchar", "uint8"},   {"short", "int16"},
-                                   {"ushort", "uint16"}, {"int", "int32"},     {"uint", "uint32"},
-                                   {"float", "float32"}, {"double", "float64"}};
-  for (int k = 0; k < 8; k++)
-    if (strcmp(s, names[k][0]) == 0 || strcmp(s, names[k][1]) == 0) return k;
-  return -1;
-}
-
-const int pc_ply_size[8] = {1, 1, 2, 2, 4, 4, 4, 8};
-
-double pc_ply_value(const unsigned char *p, int type) {
-  int8_t i8;
-  uint8_t u8;
-  int16_t i16;
-  uint16_t u16;
-  int32_t i32;
-  uint32_t u32;
-  float f;
-  double d;
-  switch (type) {
-  case 0:
-    memcpy(&i8, p, 1);
-    return i8;
-  case 1:
-    memcpy(&u8, p, 1);
-    return u8;
-  case 2:
-    memcpy(&i16, p, 2);
-    return i16;
-  case 3:
-    memcpy(&u16, p, 2);
-    return u16;
-  case 4:
-    memcpy(&i32, p, 4);
-    return i32;
-  case 5:
-    memcpy(&u32, p, 4);
-    return u32;
-  case 6:
-    memcpy(&f, p, 4);
-    return f;
-  default:
-    memcpy(&d, p, 8);
-    return d;
-  }
-}
-
-/* Reads the next value of an element's body: ascii (strtod over the text) or binary. */
-typedef struct ply_cursor {
-  const char *text, *end;
-  int binary, line;
-} ply_cursor;
-
-static int ply_next(ply_cursor *c, int type, double *out) {
-  if (c->binary) {
-    if (c->end - c->text < pc_ply_size[type]) return -1;
-    *out = pc_ply_value((const unsigned char *)c->text, type);
-    c->text += pc_ply_size[type];
-    return 0;
-  }
-  while (c->text < c->end && (*c->text == ' ' || *c->text == '\t' || *c->text == '\r')) c->text++;
-  if (c->text < c->end && *c->text == '\n') return -2; /* the line ended early */
-  char *e;
-  double x = strtod(c->text, &e);
-  if (e == c->text) return -1;
-  c->text = e;
-  *out = x;
-  return 0;
-}
-
-static void ply_end_line(ply_cursor *c) {
-  if (c->binary) return;
-  while (c->text < c->end && *c->text != '\n') c->text++;
-  if (c->text < c->end) c->text++;
-  c->line++;
-}
-
-static int read_ply_mesh(csph_ctx *ctx, const char *path, const char *text, size_t size,
-                         const csph_strings *labels, builder *b, pc_mesh *m) {
-  ply_element el[PLY_MAXELEM];
-  int ne = 0, format = -1, line = 0;
-  const char *p = text, *body = NULL;
-  while (p < text + size) {
-    const char *eol = memchr(p, '\n', (size_t)(text + size - p));
-    if (eol == NULL) break;
-    line++;
-    char buf[512];
-    size_t len = (size_t)(eol - p);
-    if (len >= sizeof buf) len = sizeof buf - 1;
-    memcpy(buf, p, len);
-    buf[len] = '\0';
-    p = eol + 1;
-    char w[5][64] = {"", "", "", "", ""};
-    int nw = sscanf(buf, "%63s %63s %63s %63s %63s", w[0], w[1], w[2], w[3], w[4]);
-    if (line == 1) {
-      if (strcmp(w[0], "ply") != 0)
-        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:1:1: not a PLY file (no 'ply' line)", path);
-      continue;
-    }
-    if (nw <= 0 || strcmp(w[0], "comment") == 0 || strcmp(w[0], "obj_info") == 0) continue;
-    if (strcmp(w[0], "format") == 0) {
-      format = strcmp(w[1], "ascii") == 0 ? 0 : strcmp(w[1], "binary_little_endian") == 0 ? 1 : -2;
-      if (format == -2)
-        return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                               "%s:%d:8: PLY format '%s' is not supported (ascii or "
-                               "binary_little_endian)",
-                               path, line, w[1]);
-    } else if (strcmp(w[0], "element") == 0) {
-      if (ne == PLY_MAXELEM)
-        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d:1: too many elements", path, line);
-      ply_element *e = &el[ne++];
-      memset(e, 0, sizeof *e);
-      snprintf(e->name, sizeof e->name, "%s", w[1]);
-      char *end;
-      errno = 0;
-      e->count = strtoll(w[2], &end, 10);
-      if (nw < 3 || end == w[2] || *end != '\0' || errno == ERANGE)
-        return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                               "%s:%d:9: 'element NAME COUNT' needs a whole number COUNT",
-                               path, line);
-      if (e->count < 0)
-        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d:9: a negative element count", path,
-                               line);
-      /* every row takes a byte at least (rows without properties: none, so a count beyond
-         the file's size would spin through nothing) */
-      if ((unsigned long long)e->count > size)
-        return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                               "%s:%d:9: the element '%s' declares %lld rows, more than the "
-                               "file's %zu bytes can hold",
-                               path, line, e->name, e->count, size);
-    } else if (strcmp(w[0], "property") == 0) {
-      if (ne == 0 || el[ne - 1].np == PLY_MAXPROP)
-        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d:1: a property outside an element", path,
-                               line);
-      ply_property *q = &el[ne - 1].p[el[ne - 1].np++];
-      memset(q, 0, sizeof *q);
-      if (strcmp(w[1], "list") == 0) {
-        q->list = 1;
-        q->count_type = pc_ply_type(w[2]);
-        q->type = pc_ply_type(w[3]);
-        snprintf(q->name, sizeof q->name, "%s", w[4]);
-      } else {
-        q->type = pc_ply_type(w[1]);
-        q->count_type = 0;
-        snprintf(q->name, sizeof q->name, "%s", w[2]);
-      }
-      if (q->type < 0 || q->count_type < 0)
-        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d:10: unknown PLY type", path, line);
-    } else if (strcmp(w[0], "end_header") == 0) {
-      body = p;
-      break;
-    }
-  }
-  if (body == NULL || format < 0)
-    return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                           "%s: incomplete PLY header (needs format and end_header)", path);
-  if (format == 1) {
-    const uint16_t probe = 1;
-    if (*(const unsigned char *)&probe != 1)
-      return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: binary PLY needs a little-endian host",
-                             path);
-  }
-  m->ascii = format == 0;
-  ply_cursor c = {body, text + size, format == 1, line + 1};
+static int read_ply_body(csph_ctx *ctx, const char *path, const char *text, size_t size,
+                         const csph_strings *labels, builder *b, pc_mesh *m, pc_ply_header *h) {
+  CSPH_TRY(pc_ply_read_header(ctx, path, text, size, h));
+  const pc_ply_element *el = h->el;
+  int ne = h->ne;
+  m->ascii = !h->binary;
+  pc_ply_cursor c = pc_ply_body(h, text, size);
   int have_vertices = 0, default_patch = -1, any_label = 0;
   for (int e = 0; e < ne; e++) {
     int is_v = strcmp(el[e].name, "vertex") == 0, is_f = strcmp(el[e].name, "face") == 0;
@@ -404,17 +236,17 @@ static int read_ply_mesh(csph_ctx *ctx, const char *path, const char *text, size
       double x[3] = {0, 0, 0}, label = 0;
       int poly[64], np = 0, at = c.line;
       for (int k = 0; k < el[e].np; k++) {
-        const ply_property *q = &el[e].p[k];
+        const pc_ply_property *q = &el[e].p[k];
         double val;
         int n = 1;
         if (q->list) {
-          if (ply_next(&c, q->count_type, &val) || !(val >= 0 && val <= 64))
+          if (pc_ply_next(&c, q->count_type, &val) || !(val >= 0 && val <= 64))
             return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d: a bad list count (0 to 64)", path,
                                    at);
           n = (int)val;
         }
         for (int i = 0; i < n; i++) {
-          if (ply_next(&c, q->type, &val))
+          if (pc_ply_next(&c, q->type, &val))
             return ctx->api->error(ctx, CSPH_ERR_INPUT,
                                    "%s:%d: the %s element ends early (expected property '%s')",
                                    path, at, el[e].name, q->name);
@@ -424,7 +256,7 @@ static int read_ply_mesh(csph_ctx *ctx, const char *path, const char *text, size
           if (k == ilabel) label = val;
         }
       }
-      ply_end_line(&c);
+      pc_ply_end_row(&c);
       if (is_v) {
         if (!isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[2]))
           return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d: a non-finite vertex", path, at);
@@ -472,6 +304,16 @@ static int read_ply_mesh(csph_ctx *ctx, const char *path, const char *text, size
     }
   }
   return CSPH_OK;
+}
+
+/* The header is large (its elements and properties): on the heap. */
+static int read_ply_mesh(csph_ctx *ctx, const char *path, const char *text, size_t size,
+                         const csph_strings *labels, builder *b, pc_mesh *m) {
+  pc_ply_header *h = malloc(sizeof *h);
+  if (h == NULL) return CSPH_ERR_NOMEM;
+  int rc = read_ply_body(ctx, path, text, size, labels, b, m, h);
+  free(h);
+  return rc;
 }
 
 char *pc_read_file(const char *path, size_t *size) {

@@ -58,10 +58,4 @@ void pc_mesh_free(pc_mesh *m);
    with errno set when it cannot be read. Shared with the cloud reader. */
 char *pc_read_file(const char *path, size_t *size);
 
-/* PLY scalar types, shared with the cloud reader: the index of a type name (char/int8 ...
-   double/float64, -1 when unknown), its size in bytes, and a little-endian value as double. */
-int pc_ply_type(const char *s);
-extern const int pc_ply_size[8];
-double pc_ply_value(const unsigned char *p, int type);
-
 #endif

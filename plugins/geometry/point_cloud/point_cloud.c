@@ -7,7 +7,7 @@
  *
  * Columns (PLY properties) by name; x, y, z are required, the rest optional:
  *   x y z                      position, in `length_unit`
- *   volume                     reference volume, in length_unit^3 (else: sph.volumes: shepard)
+ *   volume                     reference volume, in length_unit^3 (else: Shepard volumes)
  *   transmural                 transmural coordinate t in [0, 1]
  *   e_circ_x e_circ_y e_circ_z / e_long_x ...   local circumferential / longitudinal frame
  *   fibre_x ... / sheet_x ... / sheet_normal_x ...   fibre frame (normalised on reading)
@@ -27,9 +27,11 @@
 #include <cardiosph/plugin_util.h>
 
 #include "../common/geo.h"
+#include "cloud_file.h"
 #include "fill.h"
 #include "image.h"
 #include "mesh.h"
+#include "ply.h"
 
 typedef struct cfg {
   const char *file;
@@ -79,7 +81,8 @@ static const csph_param params[] = {
 static const csph_field_spec provides[] = {
     {"X", CSPH_VEC3, CSPH_PER_PARTICLE, "m", "Reference position."},
     {"volume", CSPH_SCALAR, CSPH_PER_PARTICLE, "m^3",
-     "Reference volume from the file (NaN without a volume column)."},
+     "Reference volume from the file (NaN without a volume column, and then Shepard volumes "
+     "from sph)."},
     {"transmural", CSPH_SCALAR, CSPH_PER_PARTICLE, NULL, "Transmural coordinate.",
      CSPH_FF_OPTIONAL},
     {"e_circ", CSPH_VEC3, CSPH_PER_PARTICLE, NULL, "Circumferential unit vector.",
@@ -92,60 +95,12 @@ static const csph_field_spec provides[] = {
     {NULL},
 };
 
-enum {
-  C_X,
-  C_Y,
-  C_Z,
-  C_VOLUME,
-  C_T,
-  C_ECX,
-  C_ECY,
-  C_ECZ,
-  C_ELX,
-  C_ELY,
-  C_ELZ,
-  C_FX,
-  C_FY,
-  C_FZ,
-  C_SX,
-  C_SY,
-  C_SZ,
-  C_NX,
-  C_NY,
-  C_NZ,
-  C_TAGS,
-  NCOL
-};
-
-static const char *col_name[NCOL] = {"x",
-                                     "y",
-                                     "z",
-                                     "volume",
-                                     "transmural",
-                                     "e_circ_x",
-                                     "e_circ_y",
-                                     "e_circ_z",
-                                     "e_long_x",
-                                     "e_long_y",
-                                     "e_long_z",
-                                     "fibre_x",
-                                     "fibre_y",
-                                     "fibre_z",
-                                     "sheet_x",
-                                     "sheet_y",
-                                     "sheet_z",
-                                     "sheet_normal_x",
-                                     "sheet_normal_y",
-                                     "sheet_normal_z",
-                                     "tags"};
-
 typedef struct state {
   geo_cloud cloud;
   const cfg *c;
-  int have[NCOL];
+  pc_table table;    /* the file's rows while reading; its `have` for the run */
   double *frames[3]; /* fibre, sheet, sheet_normal: 3 per particle, when in the file */
-  double *rows;      /* NCOL per particle while reading */
-  csph_index n, cap;
+  csph_index n;
   int surface;  /* filled from a closed surface */
   pc_mesh mesh; /* its names live as long as the cloud's sets; the rest is freed early */
   pc_fill_stats fill;
@@ -153,267 +108,16 @@ typedef struct state {
   pc_image_info img; /* its tag names live as long as the cloud's sets */
 } state;
 
-static int col_index(const char *name, size_t len) {
-  for (int k = 0; k < NCOL; k++)
-    if (strlen(col_name[k]) == len && strncmp(col_name[k], name, len) == 0) return k;
-  return -1;
-}
-
-static int push_row(state *st, const double *row) {
-  if (st->n == st->cap) {
-    csph_index nc = st->cap ? 2 * st->cap : 4096;
-    double *nr = realloc(st->rows, sizeof *nr * NCOL * (size_t)nc);
-    if (nr == NULL) return -1;
-    st->rows = nr;
-    st->cap = nc;
-  }
-  memcpy(st->rows + (size_t)NCOL * st->n, row, sizeof *row * NCOL);
-  st->n++;
-  return 0;
-}
-
-/* ---- CSV --------------------------------------------------------------------------- */
-
-typedef struct token {
-  const char *p;
-  size_t len;
-  int col; /* 1-based */
-} token;
-
-static int split(const char *line, size_t len, char delim, token *out, int max) {
-  int n = 0;
-  size_t i = 0;
-  while (i <= len && n < max) {
-    while (i < len && (line[i] == ' ' || line[i] == '\t')) i++;
-    size_t start = i;
-    if (delim == ' ') {
-      while (i < len && line[i] != ' ' && line[i] != '\t') i++;
-      if (i == start) break;
-    } else {
-      while (i < len && line[i] != delim) i++;
-    }
-    size_t end = i;
-    while (end > start && (line[end - 1] == ' ' || line[end - 1] == '\t' || line[end - 1] == '\r'))
-      end--;
-    out[n++] = (token){line + start, end - start, (int)start + 1};
-    i++;
-  }
-  return n;
-}
-
-static int read_csv(csph_ctx *ctx, state *st, const char *path, const char *text) {
-  enum { MAXCOL = 128 };
-  int map[MAXCOL];
-  int ncols = 0, line_no = 0, header_done = 0;
-  char delim = ',';
-  token tok[MAXCOL];
-  for (const char *p = text; *p;) {
-    const char *eol = strchr(p, '\n');
-    size_t len = eol ? (size_t)(eol - p) : strlen(p);
-    line_no++;
-    const char *q = p;
-    while (q < p + len && isspace((unsigned char)*q)) q++;
-    if (q < p + len && *q != '#') {
-      if (!header_done) {
-        delim = memchr(p, ',', len) ? ',' : memchr(p, ';', len) ? ';' : ' ';
-        ncols = split(p, len, delim, tok, MAXCOL);
-        for (int k = 0; k < ncols; k++) {
-          map[k] = col_index(tok[k].p, tok[k].len);
-          if (map[k] >= 0) {
-            if (st->have[map[k]])
-              return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d:%d: column '%.*s' appears twice",
-                                     path, line_no, tok[k].col, (int)tok[k].len, tok[k].p);
-            st->have[map[k]] = 1;
-          }
-        }
-        header_done = 1;
-      } else {
-        int n = split(p, len, delim, tok, MAXCOL);
-        if (n != ncols)
-          return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                                 "%s:%d:1: %d values, but the header names %d columns", path,
-                                 line_no, n, ncols);
-        double row[NCOL];
-        for (int k = 0; k < NCOL; k++) row[k] = NAN;
-        for (int k = 0; k < n; k++) {
-          if (map[k] < 0) continue;
-          char buf[64];
-          if (tok[k].len == 0 || tok[k].len >= sizeof buf)
-            return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                                   "%s:%d:%d: expected a number in column '%s'", path, line_no,
-                                   tok[k].col, col_name[map[k]]);
-          memcpy(buf, tok[k].p, tok[k].len);
-          buf[tok[k].len] = '\0';
-          char *end;
-          errno = 0;
-          double v = strtod(buf, &end);
-          if (*end != '\0' || errno == ERANGE || !isfinite(v))
-            return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                                   "%s:%d:%d: expected a number in column '%s', found '%s'", path,
-                                   line_no, tok[k].col, col_name[map[k]], buf);
-          row[map[k]] = v;
-        }
-        if (push_row(st, row) != 0) return CSPH_ERR_NOMEM;
-      }
-    }
-    p = eol ? eol + 1 : p + len;
-  }
-  if (!header_done)
-    return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                           "%s: empty file (expected a header line such as "
-                           "'x,y,z')",
-                           path);
-  return CSPH_OK;
-}
-
-/* ---- PLY --------------------------------------------------------------------------- */
-
-typedef struct ply_prop {
-  int col;  /* column, or -1 to skip */
-  int type; /* 0 int8, 1 uint8, 2 int16, 3 uint16, 4 int32, 5 uint32, 6 float32, 7 float64 */
-} ply_prop;
-
-static int read_ply(csph_ctx *ctx, state *st, const char *path, const char *text, size_t size) {
-  enum { MAXPROP = 128 };
-  ply_prop props[MAXPROP];
-  int nprop = 0, line_no = 0, format = -1, in_vertex = 0, seen_vertex = 0;
-  long long nvert = -1;
-  const char *p = text;
-  const char *body = NULL;
-  while (p < text + size) {
-    const char *eol = memchr(p, '\n', (size_t)(text + size - p));
-    if (eol == NULL) break;
-    line_no++;
-    char line[512];
-    size_t len = (size_t)(eol - p);
-    if (len >= sizeof line) len = sizeof line - 1;
-    memcpy(line, p, len);
-    line[len] = '\0';
-    if (len && line[len - 1] == '\r') line[len - 1] = '\0';
-    p = eol + 1;
-    char w0[64] = "", w1[64] = "", w2[64] = "", w3[64] = "";
-    int nw = sscanf(line, "%63s %63s %63s %63s", w0, w1, w2, w3);
-    if (line_no == 1) {
-      if (strcmp(w0, "ply") != 0)
-        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:1:1: not a PLY file (no 'ply' line)", path);
-      continue;
-    }
-    if (nw <= 0 || strcmp(w0, "comment") == 0 || strcmp(w0, "obj_info") == 0) continue;
-    if (strcmp(w0, "format") == 0) {
-      if (strcmp(w1, "ascii") == 0)
-        format = 0;
-      else if (strcmp(w1, "binary_little_endian") == 0)
-        format = 1;
-      else
-        return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                               "%s:%d:8: PLY format '%s' is not supported (ascii or "
-                               "binary_little_endian)",
-                               path, line_no, w1);
-    } else if (strcmp(w0, "element") == 0) {
-      in_vertex = strcmp(w1, "vertex") == 0;
-      if (in_vertex) {
-        nvert = atoll(w2);
-        seen_vertex = 1;
-      } else if (!seen_vertex) {
-        return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                               "%s:%d:1: the vertex element must come first in the PLY file", path,
-                               line_no);
-      }
-    } else if (strcmp(w0, "property") == 0 && in_vertex) {
-      if (strcmp(w1, "list") == 0)
-        return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                               "%s:%d:10: list properties are not supported on vertices", path,
-                               line_no);
-      int type = pc_ply_type(w1);
-      if (type < 0)
-        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d:10: unknown PLY type '%s'", path,
-                               line_no, w1);
-      if (nprop == MAXPROP)
-        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d: too many properties", path, line_no);
-      int col = col_index(w2, strlen(w2));
-      if (col >= 0) st->have[col] = 1;
-      props[nprop++] = (ply_prop){col, type};
-    } else if (strcmp(w0, "end_header") == 0) {
-      body = p;
-      break;
-    }
-  }
-  if (body == NULL || format < 0 || nvert < 0)
-    return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                           "%s: incomplete PLY header (needs format, element vertex and "
-                           "end_header)",
-                           path);
-  double row[NCOL];
-  if (format == 1) {
-    const uint16_t probe = 1;
-    if (*(const unsigned char *)&probe != 1)
-      return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: binary PLY needs a little-endian host",
-                             path);
-    size_t rec = 0;
-    for (int k = 0; k < nprop; k++) rec += (size_t)pc_ply_size[props[k].type];
-    if ((size_t)(text + size - body) < rec * (size_t)nvert)
-      return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                             "%s: the file ends before its %lld vertices (%zu bytes each)", path,
-                             nvert, rec);
-    const unsigned char *q = (const unsigned char *)body;
-    for (long long v = 0; v < nvert; v++) {
-      for (int k = 0; k < NCOL; k++) row[k] = NAN;
-      for (int k = 0; k < nprop; k++) {
-        if (props[k].col >= 0) row[props[k].col] = pc_ply_value(q, props[k].type);
-        q += pc_ply_size[props[k].type];
-      }
-      if (push_row(st, row) != 0) return CSPH_ERR_NOMEM;
-    }
-    return CSPH_OK;
-  }
-  p = body;
-  for (long long v = 0; v < nvert; v++) {
-    line_no++;
-    for (int k = 0; k < NCOL; k++) row[k] = NAN;
-    const char *start = p;
-    for (int k = 0; k < nprop; k++) {
-      while (*p == ' ' || *p == '\t') p++;
-      char *end;
-      double x = strtod(p, &end);
-      if (end == p)
-        return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s:%d:%d: expected %d numbers on this line",
-                               path, line_no, (int)(p - start) + 1, nprop);
-      if (props[k].col >= 0) row[props[k].col] = x;
-      p = end;
-    }
-    while (*p && *p != '\n') p++;
-    if (*p == '\n') p++;
-    if (push_row(st, row) != 0) return CSPH_ERR_NOMEM;
-  }
-  return CSPH_OK;
-}
-
 /* ---- plug-in ----------------------------------------------------------------------- */
 
 static int group_complete(const state *st, int first, const char *what, csph_ctx *ctx,
                           const char *path) {
-  int n = st->have[first] + st->have[first + 1] + st->have[first + 2];
+  int n = st->table.have[first] + st->table.have[first + 1] + st->table.have[first + 2];
   if (n != 0 && n != 3)
     return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: %s needs all three columns %s, %s, %s", path,
-                           what, col_name[first], col_name[first + 1], col_name[first + 2]);
+                           what, pc_col_name[first], pc_col_name[first + 1],
+                           pc_col_name[first + 2]);
   return CSPH_OK;
-}
-
-/* Does the PLY header declare a non-empty face element? */
-static int ply_has_faces(const char *text, size_t size) {
-  const char *end = text + size, *p = text;
-  while (p < end) {
-    const char *eol = memchr(p, '\n', (size_t)(end - p));
-    size_t len = eol ? (size_t)(eol - p) : (size_t)(end - p);
-    if (len >= 10 && strncmp(p, "end_header", 10) == 0) return 0;
-    long long n = 0;
-    if (len > 13 && strncmp(p, "element face ", 13) == 0 && sscanf(p + 13, "%lld", &n) == 1 &&
-        n > 0)
-      return 1;
-    if (eol == NULL) break;
-    p = eol + 1;
-  }
-  return 0;
 }
 
 static int wall_inside(void *ud, const double x[3]) { return pc_mesh_inside(ud, x); }
@@ -525,48 +229,51 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
               ? FMT_STL
               : FMT_CSV;
   }
-  if (fmt == FMT_STL || (fmt == FMT_PLY && c->resolution > 0 && ply_has_faces(text, size))) {
+  if (fmt == FMT_STL || (fmt == FMT_PLY && c->resolution > 0 && pc_ply_has_faces(text, size))) {
     free(text);
     return create_from_surface(ctx, st, c);
   }
-  int rc =
-      fmt == FMT_PLY ? read_ply(ctx, st, c->file, text, size) : read_csv(ctx, st, c->file, text);
+  int rc = pc_table_read(ctx, c->file, text, size, fmt == FMT_PLY, &st->table);
   free(text);
   if (rc != CSPH_OK) return rc;
-  if (!st->have[C_X] || !st->have[C_Y] || !st->have[C_Z])
+  st->n = st->table.n;
+  const int *have = st->table.have;
+  if (!have[PC_COL_X] || !have[PC_COL_Y] || !have[PC_COL_Z])
     return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: columns x, y and z are required", c->file);
-  CSPH_TRY(group_complete(st, C_ECX, "e_circ", ctx, c->file));
-  CSPH_TRY(group_complete(st, C_ELX, "e_long", ctx, c->file));
-  CSPH_TRY(group_complete(st, C_FX, "fibre", ctx, c->file));
-  CSPH_TRY(group_complete(st, C_SX, "sheet", ctx, c->file));
-  CSPH_TRY(group_complete(st, C_NX, "sheet_normal", ctx, c->file));
+  CSPH_TRY(group_complete(st, PC_COL_ECX, "e_circ", ctx, c->file));
+  CSPH_TRY(group_complete(st, PC_COL_ELX, "e_long", ctx, c->file));
+  CSPH_TRY(group_complete(st, PC_COL_FX, "fibre", ctx, c->file));
+  CSPH_TRY(group_complete(st, PC_COL_SX, "sheet", ctx, c->file));
+  CSPH_TRY(group_complete(st, PC_COL_NX, "sheet_normal", ctx, c->file));
   if (st->n == 0) return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s holds no particle", c->file);
 
   geo_cloud *g = &st->cloud;
-  if (st->have[C_T]) g->has |= GEO_TRANSMURAL;
-  if (st->have[C_ECX] && st->have[C_ELX]) g->has |= GEO_FRAME | GEO_TRANSMURAL;
+  if (have[PC_COL_TRANSMURAL]) g->has |= GEO_TRANSMURAL;
+  if (have[PC_COL_ECX] && have[PC_COL_ELX]) g->has |= GEO_FRAME | GEO_TRANSMURAL;
   for (int k = 0; k < 3; k++)
-    if (st->have[C_FX + 3 * k]) {
+    if (have[PC_COL_FX + 3 * k]) {
       st->frames[k] = malloc(sizeof(double) * 3 * (size_t)st->n);
       if (st->frames[k] == NULL) return CSPH_ERR_NOMEM;
     }
   double L = c->length_unit, L3 = L * L * L;
   for (csph_index i = 0; i < st->n; i++) {
-    const double *r = st->rows + (size_t)NCOL * i;
-    double x[3] = {r[C_X] * L, r[C_Y] * L, r[C_Z] * L};
+    const double *r = st->table.rows + (size_t)PC_NCOL * i;
+    double x[3] = {r[PC_COL_X] * L, r[PC_COL_Y] * L, r[PC_COL_Z] * L};
     if (!isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[2]))
       return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: particle %d has no valid position", c->file,
                              (int)i);
-    if (geo_push(g, x, st->have[C_VOLUME] ? r[C_VOLUME] * L3 : NAN) < 0) return CSPH_ERR_NOMEM;
-    if (g->has & GEO_TRANSMURAL) g->transmural[i] = st->have[C_T] ? r[C_T] : NAN;
+    if (geo_push(g, x, have[PC_COL_VOLUME] ? r[PC_COL_VOLUME] * L3 : NAN) < 0)
+      return CSPH_ERR_NOMEM;
+    if (g->has & GEO_TRANSMURAL)
+      g->transmural[i] = have[PC_COL_TRANSMURAL] ? r[PC_COL_TRANSMURAL] : NAN;
     if (g->has & GEO_FRAME)
       for (int a = 0; a < 3; a++) {
-        g->e_circ[3 * i + a] = r[C_ECX + a];
-        g->e_long[3 * i + a] = r[C_ELX + a];
+        g->e_circ[3 * i + a] = r[PC_COL_ECX + a];
+        g->e_long[3 * i + a] = r[PC_COL_ELX + a];
       }
     for (int k = 0; k < 3; k++) {
       if (st->frames[k] == NULL) continue;
-      const double *v = r + C_FX + 3 * k;
+      const double *v = r + PC_COL_FX + 3 * k;
       double m = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
       if (!(m > 0))
         return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: particle %d has a zero %s vector", c->file,
@@ -576,8 +283,8 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
                                         : "sheet_normal");
       for (int a = 0; a < 3; a++) st->frames[k][3 * i + a] = v[a] / m;
     }
-    if (st->have[C_TAGS]) {
-      double tv = r[C_TAGS];
+    if (have[PC_COL_TAGS]) {
+      double tv = r[PC_COL_TAGS];
       if (!(tv >= 0 && tv < 2147483648.0) || tv != floor(tv))
         return ctx->api->error(ctx, CSPH_ERR_INPUT,
                                "%s: particle %d: tags must be a non-negative integer bit mask",
@@ -594,31 +301,31 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
       }
     }
   }
-  free(st->rows);
-  st->rows = NULL;
-  if (!st->have[C_VOLUME])
-    ctx->api->log(ctx, CSPH_LOG_INFO, "%s has no volume column: use sph.volumes: shepard", c->file);
+  pc_table_free(&st->table);
+  if (!have[PC_COL_VOLUME])
+    ctx->api->log(ctx, CSPH_LOG_INFO,
+                  "%s has no volume column: the particles get Shepard volumes from sph", c->file);
   return ctx->api->particles_add(ctx, st->n);
 }
 
 static int need_columns(csph_ctx *ctx, state *st, const char *field, int first, int count) {
   csph_view v;
   CSPH_TRY(ctx->api->field(ctx, field, CSPH_READ, &v));
-  if (v.data == NULL || st->have[first]) return CSPH_OK;
+  if (v.data == NULL || st->table.have[first]) return CSPH_OK;
   return ctx->api->error(ctx, CSPH_ERR_INPUT,
                          "field '%s' is needed, but %s has no %s column%s (add %s%s)", field,
-                         st->c->file, col_name[first], count > 1 ? "s" : "", col_name[first],
+                         st->c->file, pc_col_name[first], count > 1 ? "s" : "", pc_col_name[first],
                          count > 1 ? " and its two companions" : "");
 }
 
 static int init(csph_ctx *ctx, void *state_) {
   state *st = state_;
-  CSPH_TRY(need_columns(ctx, st, "transmural", C_T, 1));
-  CSPH_TRY(need_columns(ctx, st, "e_circ", C_ECX, 3));
-  CSPH_TRY(need_columns(ctx, st, "e_long", C_ELX, 3));
+  CSPH_TRY(need_columns(ctx, st, "transmural", PC_COL_TRANSMURAL, 1));
+  CSPH_TRY(need_columns(ctx, st, "e_circ", PC_COL_ECX, 3));
+  CSPH_TRY(need_columns(ctx, st, "e_long", PC_COL_ELX, 3));
   static const char *names[3] = {"fibre", "sheet", "sheet_normal"};
   for (int k = 0; k < 3; k++) {
-    CSPH_TRY(need_columns(ctx, st, names[k], C_FX + 3 * k, 3));
+    CSPH_TRY(need_columns(ctx, st, names[k], PC_COL_FX + 3 * k, 3));
     csph_view v;
     CSPH_TRY(ctx->api->field(ctx, names[k], CSPH_READ | CSPH_WRITE, &v));
     if (v.data && st->frames[k]) memcpy(v.data, st->frames[k], sizeof(double) * 3 * (size_t)st->n);
@@ -649,7 +356,7 @@ static void destroy(void *state_) {
   pc_mesh_free(&st->mesh);
   pc_image_free_names(&st->img);
   for (int k = 0; k < 3; k++) free(st->frames[k]);
-  free(st->rows);
+  pc_table_free(&st->table);
   free(st);
 }
 
