@@ -247,7 +247,7 @@ START_TEST(probes_mls_exact_for_linear_fields) {
 }
 END_TEST
 
-START_TEST(volumes_must_be_positive) {
+START_TEST(volumes_given_or_shepard) {
   const char *csv =
       tu_write("novol.csv", "x,y,z\n0,0,0\n1,0,0\n0,1,0\n0,0,1\n1,1,0\n1,0,1\n0,1,1\n1,1,1\n");
   char scene[512];
@@ -266,7 +266,25 @@ START_TEST(volumes_must_be_positive) {
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   const double *V = csk_reg_find(&r.s->reg, "volume")->data;
   ck_assert(V[0] > 0 && V[0] < 1e-8); /* Shepard on 8 points: of order 1 mm^3 */
+  double shepard0 = V[0];
   tu_done(&r);
+  /* With an sph section, a cloud without volumes (CSV or PLY) gets Shepard volumes unasked. */
+  const char *ply = tu_write("novol.ply", "ply\nformat ascii 1.0\nelement vertex 8\n"
+                                          "property float x\nproperty float y\nproperty float z\n"
+                                          "end_header\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 1 0\n"
+                                          "1 0 1\n0 1 1\n1 1 1\n");
+  const char *files[2] = {csv, ply};
+  for (int k = 0; k < 2; k++) {
+    snprintf(scene, sizeof scene,
+             "geometry: {plugin: geometry/point_cloud, file: %s, length_unit: 1 mm}\n"
+             "sph: {support_radius: 2 mm}\n",
+             files[k]);
+    r = tu_scene(scene, NULL, 0);
+    ck_assert_msg(r.status == CSPH_OK, "%s: %s", files[k], csph_session_error(r.s));
+    V = csk_reg_find(&r.s->reg, "volume")->data;
+    ck_assert_double_eq(V[0], shepard0);
+    tu_done(&r);
+  }
 }
 END_TEST
 
@@ -320,7 +338,7 @@ static Suite *session_suite(void) {
   tcase_add_test(tc, kernel_rules_enforced);
   tcase_add_test(tc, probes_pick_nearest_particle);
   tcase_add_test(tc, probes_mls_exact_for_linear_fields);
-  tcase_add_test(tc, volumes_must_be_positive);
+  tcase_add_test(tc, volumes_given_or_shepard);
   tcase_add_test(tc, isolated_particle_named);
   tcase_add_test(tc, names_are_checked);
   suite_add_tcase(s, tc);

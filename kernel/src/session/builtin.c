@@ -95,9 +95,12 @@ static int sph_init(csph_ctx *ctx, void *state) {
   csk_nbr *nb;
   CSPH_TRY(csk_sph_neighbours(s, in, NULL, &nb));
   csk_field *V = csk_reg_find(&s->reg, "volume");
-  if (c->volumes == CSK_VOLUMES_SHEPARD && V && V->data) {
+  if (s->volumes_shepard && V && V->data) {
     CSPH_TRY(csk_sph_shepard(nb, V->data, &s->err));
-    ctx->api->log(ctx, CSPH_LOG_INFO, "reference volumes replaced by Shepard volumes");
+    ctx->api->log(ctx, CSPH_LOG_INFO,
+                  c->volumes == CSK_VOLUMES_SHEPARD
+                      ? "reference volumes replaced by Shepard volumes"
+                      : "the geometry gives no volumes: Shepard volumes V_i = 1/sum_j W_ij");
   }
   for (int k = 0; k < c->surface_sets.n; k++) {
     csph_set set;

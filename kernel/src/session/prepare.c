@@ -155,6 +155,16 @@ static int check_volumes(csph_session *s) {
   return CSPH_OK;
 }
 
+/* Did the geometry give no volume at all (every one NaN: a cloud file without volumes)? */
+static int volumes_absent(const csph_session *s) {
+  const csk_field *V = csk_reg_find(&s->reg, "volume");
+  if (V == NULL || V->data == NULL || s->reg.n_owned == 0) return 0;
+  const double *v = V->data;
+  for (csph_index i = 0; i < s->reg.n_owned; i++)
+    if (!isnan(v[i])) return 0;
+  return 1;
+}
+
 static int schedule(csph_session *s) {
   char a[48], b[48];
   int steppers = 0;
@@ -349,12 +359,15 @@ int csk_prepare(csph_session *s) {
   for (int i = 0; i < s->n_inst; i++) CSK_TRY(&s->err, create_one(s, s->inst[i]));
   CSK_TRY(&s->err, csk_reg_allocate(&s->reg, &s->err));
   CSK_TRY(&s->err, build_order(s));
-  /* Volumes are checked once final: after the geometry, or after sph replaced them. */
-  int shepard = s->sph && ((const csk_sph_cfg *)s->sph->config)->volumes == CSK_VOLUMES_SHEPARD;
+  /* Volumes are checked once final: after the geometry, or after sph replaced them. A
+     geometry that gives none (all NaN) gets Shepard volumes from sph, which comes after it. */
+  s->volumes_shepard =
+      s->sph && ((const csk_sph_cfg *)s->sph->config)->volumes == CSK_VOLUMES_SHEPARD;
   for (int k = 0; k < s->n_order; k++) {
     CSK_TRY(&s->err, init_tree(s, s->order[k]));
-    if (shepard ? s->order[k] == s->sph : s->order[k]->desc->kind == CSPH_KIND_GEOMETRY)
-      CSK_TRY(&s->err, check_volumes(s));
+    int geometry = s->order[k]->desc->kind == CSPH_KIND_GEOMETRY;
+    if (geometry && !s->volumes_shepard && s->sph && volumes_absent(s)) s->volumes_shepard = 2;
+    if (s->volumes_shepard ? s->order[k] == s->sph : geometry) CSK_TRY(&s->err, check_volumes(s));
   }
   CSK_TRY(&s->err, schedule(s));
   CSK_TRY(&s->err, setup_probes(s));

@@ -118,6 +118,7 @@ struct csph_session {
   csk_inst **inst; /* every instance; sub-plug-ins precede their parent */
   int n_inst, cap_inst;
   csk_inst *sph; /* the built-in `sph` section, or NULL */
+  int volumes_shepard; /* sph replaces the volumes (asked for, or the geometry gave none) */
   csk_probe *probes;
   int n_probes;
 
