@@ -207,8 +207,8 @@ int design_load(const char *path, design *d, char *err, size_t err_size) {
   yaml_parser_delete(&parser);
   int rc = -1;
   yaml_node_t *root = yaml_document_get_root_node(&r.doc);
-  static const char *keys[] = {"design", "factors", "generators", "runs",
-                               "seed",   "set",     "metrics",    NULL};
+  static const char *keys[] = {"design", "factors", "generators", "runs", "seed",
+                               "set",    "metrics", "scene",      NULL};
   if (root == NULL || root->type != YAML_MAPPING_NODE) {
     fail_at(&r, root, "a design file is a map with `design:` and `factors:`");
     goto done;
@@ -291,6 +291,23 @@ int design_load(const char *path, design *d, char *err, size_t err_size) {
       goto done;
     }
   if (mn && strings(&r, mn, "metrics", &d->metrics, &d->n_metrics)) goto done;
+  yaml_node_t *scn = map_get(&r, root, "scene");
+  if (scn) {
+    const char *sc = scalar(scn);
+    if (sc == NULL || sc[0] == '\0') {
+      fail_at(&r, scn, "`scene:` is the path of a scene file, relative to the design's folder");
+      goto done;
+    }
+    const char *slash = strrchr(path, '/');
+    size_t dir = sc[0] == '/' || slash == NULL ? 0 : (size_t)(slash - path) + 1;
+    d->scene = malloc(dir + strlen(sc) + 1);
+    if (d->scene == NULL) {
+      fail_at(&r, scn, "out of memory");
+      goto done;
+    }
+    memcpy(d->scene, path, dir);
+    strcpy(d->scene + dir, sc);
+  }
   rc = design_plan(d, err, err_size);
 done:
   yaml_document_delete(&r.doc);
@@ -411,5 +428,6 @@ void design_free(design *d) {
   free(d->metrics);
   free(d->level);
   free(d->value);
+  free(d->scene);
   memset(d, 0, sizeof *d);
 }

@@ -12,6 +12,8 @@
  *   seed: 1                          # lhs
  *   set: [output.every=1.61s]        # overrides for every run
  *   metrics: [lv.edv, lv.ef]         # the table's columns (default: every metric)
+ *   scene: ../lv_beat_0d.yaml        # the scene it was written for, relative to this file
+ *                                    # (`cardiosph sweep` takes it when no SCENE is given)
  *
  * Full factorial: every combination of the levels, the first factor changing fastest (Yates'
  * standard order). Fractional 2^(k-p): two levels per factor, coded -1 and +1; the first k - p
@@ -47,6 +49,8 @@ typedef struct design {
   int n_sets;
   char **metrics; /* NULL: every metric */
   int n_metrics;
+  char *scene; /* the design's own scene (its path as given, joined to the design's folder), or
+                  NULL */
   /* The plan: n_runs x n_factors level indices (full, fractional; fractional: 0 = low,
      1 = high) or values (lhs), row-major. */
   int n_runs;

@@ -86,14 +86,35 @@ typedef struct fit_state {
 
 /* ---- options --------------------------------------------------------------------------- */
 
-static void usage(void) {
-  fputs("cardiosph fit: usage: cardiosph fit SCENE --data TRACKS.csv --params C,bf,bt,bfs\n"
-        "  [--method nelder-mead|bobyqa] [--bounds C=0.1kPa:10kPa,bf=1:100]\n"
-        "  [--log all|none|C,bf] [--step 0.1] [--max-evals 300] [--ftol 1e-4mm]\n"
-        "  [--xtol-rel 1e-4] [--out DIR] [--threads N] [--set S.P=V] [--quiet]\n",
-        stderr);
+static void usage(FILE *out) {
+  fputs("usage: cardiosph fit SCENE --data TRACKS.csv --params C,bf,bt,bfs [options]\n"
+        "\n"
+        "Fits scene parameters to tracked points (the RMSD of mech/point_tracks) with NLopt.\n"
+        "Resumes: a second call with the same scene, data and parameters goes on.\n"
+        "\n"
+        "options:\n"
+        "  --data FILE          the tracks to fit (point,frame,time_s,x_mm,y_mm,z_mm)\n"
+        "  --params A,B         the parameters fitted, by name (e.g. C,bf,bt,bfs)\n"
+        "  --method M           nelder-mead (default) or bobyqa\n"
+        "  --bounds A=lo:hi,..  each parameter's range, with units (default: a decade either\n"
+        "                       side of the start)\n"
+        "  --log all|none|A,B   the parameters fitted as logarithms (default: all)\n"
+        "  --step S             the initial step, of the logarithm or relative (default 0.1)\n"
+        "  --max-evals N        the simulations allowed (default 300)\n"
+        "  --ftol L             stop when the RMSD spreads less (default 1e-4 mm)\n"
+        "  --xtol-rel X         stop when the parameters change relatively less (default 1e-4)\n"
+        "  --out DIR            output folder (default: out/fit-<scene>)\n"
+        "  --threads N          OpenMP threads of each simulation\n"
+        "  --set S.P=V          override a scene value (repeatable)\n"
+        "  --plugin-dir DIR     also search DIR for plug-ins\n"
+        "  --quiet, -q          no progress\n"
+        "  --help, -h           this text\n"
+        "\n"
+        "docs/SCENES.md has the details.\n",
+        out);
 }
 
+/* 0 parsed, 1 the help was printed, -1 an error (reported). */
 static int parse_args(int argc, char **argv, fit_opts *o) {
   memset(o, 0, sizeof *o);
   o->method = "nelder-mead";
@@ -158,6 +179,9 @@ static int parse_args(int argc, char **argv, fit_opts *o) {
       *(!strcmp(a, "--threads") ? &o->threads : &o->max_evals) = (int)n;
     } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
       o->quiet = 1;
+    } else if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+      usage(stdout);
+      return 1;
     } else if (a[0] == '-') {
       fprintf(stderr, "cardiosph fit: unknown option '%s'\n", a);
       return -1;
@@ -169,7 +193,7 @@ static int parse_args(int argc, char **argv, fit_opts *o) {
     }
   }
   if (o->scene == NULL || o->data == NULL || o->params == NULL) {
-    usage();
+    usage(stderr);
     return -1;
   }
   if (strcmp(o->method, "nelder-mead") && strcmp(o->method, "bobyqa")) {
@@ -565,7 +589,11 @@ int fit_main(int argc, char **argv) {
   int code = 1, n = -1;
   nlopt_opt opt = NULL;
   cli_text st = {0};
-  if (parse_args(argc, argv, &o)) goto done;
+  int parsed = parse_args(argc, argv, &o);
+  if (parsed) {
+    code = parsed > 0 ? 0 : 1; /* > 0: the help was asked for */
+    goto done;
+  }
   if (o.out == NULL) o.out = own_out = cli_default_out("fit", o.scene);
   if ((n = setup_params(&o, &par)) < 0) goto done;
   if (n == 0 || n > FIT_MAX_PARAMS) {

@@ -28,6 +28,8 @@ static void usage(FILE *out) {
         "  plugins [NAME] list plug-ins (or one) with parameters, defaults and units\n"
         "  version        print the version and plug-in ABI\n"
         "\n"
+        "cardiosph COMMAND --help: the options of one command.\n"
+        "\n"
         "options:\n"
         "  --set S.P=V       override a scene value (repeatable), e.g. --set time.end=2s\n"
         "  --out DIR         output folder (default: the scene's output.dir, else out/<scene>)\n"
@@ -40,6 +42,46 @@ static void usage(FILE *out) {
         "\n"
         "exit codes: 0 ok, 1 bad input, 2 numerical failure, 3 internal error\n",
         out);
+}
+
+/* The usage of one command: run, check, plugins or version. */
+static void command_usage(const char *cmd, FILE *out) {
+  if (strcmp(cmd, "plugins") == 0) {
+    fputs("usage: cardiosph plugins [NAME] [--markdown] [--plugin-dir DIR]\n"
+          "\n"
+          "Lists the plug-ins found, or describes one: its parameters with defaults, ranges\n"
+          "and units, and the fields it provides and requires.\n"
+          "\n"
+          "options:\n"
+          "  --markdown        write the Markdown of docs/PLUGINS.md\n"
+          "  --plugin-dir DIR  also search DIR for plug-ins (CARDIOSPH_PLUGIN_PATH works too)\n"
+          "  --help, -h        this text\n",
+          out);
+  } else if (strcmp(cmd, "version") == 0) {
+    fputs("usage: cardiosph version\n\nPrints the version and the plug-in ABI.\n", out);
+  } else {
+    fprintf(out,
+            "usage: cardiosph %s SCENE [options]\n"
+            "\n"
+            "%s"
+            "\n"
+            "options:\n"
+            "  --set S.P=V       override a scene value (repeatable), e.g. --set time.end=2s\n"
+            "  --out DIR         output folder (default: the scene's output.dir, else\n"
+            "                    out/<scene>)\n"
+            "  --threads N       OpenMP threads (default: OMP_NUM_THREADS or all cores)\n"
+            "  --quiet, -q       no progress line and no informational messages\n"
+            "  --plugin-dir DIR  also search DIR for plug-ins (CARDIOSPH_PLUGIN_PATH works too)\n"
+            "  --help, -h        this text\n"
+            "\n"
+            "exit codes: 0 ok, 1 bad input, 2 numerical failure, 3 internal error\n",
+            cmd,
+            strcmp(cmd, "run") == 0
+                ? "Runs the scene and writes run.h5, run.xdmf, series.csv and summary.json.\n"
+                : "Parses the scene, loads its plug-ins, resolves the fields, builds the\n"
+                  "particles and neighbours and schedules the steps; prints what a run would\n"
+                  "do, and runs nothing.\n");
+  }
 }
 
 static int fail(csph_session *s, int status, const char *what) {
@@ -58,6 +100,11 @@ int main(int argc, char **argv) {
   const char *cmd = argv[1];
   if (strcmp(cmd, "help") == 0 || strcmp(cmd, "--help") == 0 || strcmp(cmd, "-h") == 0) {
     usage(stdout);
+    return 0;
+  }
+  if (strcmp(cmd, "version") == 0 && argc > 2 &&
+      (strcmp(argv[2], "--help") == 0 || strcmp(argv[2], "-h") == 0)) {
+    command_usage(cmd, stdout);
     return 0;
   }
   if (strcmp(cmd, "version") == 0 || strcmp(cmd, "--version") == 0) {
@@ -109,6 +156,10 @@ int main(int argc, char **argv) {
       quiet = 1;
     } else if (strcmp(a, "--markdown") == 0) {
       markdown = 1;
+    } else if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+      command_usage(cmd, stdout);
+      csph_session_destroy(&s);
+      return 0;
     } else if (a[0] == '-') {
       fprintf(stderr, "cardiosph: unknown option '%s'\n", a);
       csph_session_destroy(&s);

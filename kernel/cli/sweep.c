@@ -46,7 +46,7 @@ typedef struct options {
   int n_plugin_dirs;
   const char **sets;
   int n_sets;
-  int jobs, threads, quiet;
+  int jobs, threads, quiet, check;
 } options;
 
 /* One run's outcome, as read back from its result file. */
@@ -184,6 +184,29 @@ static int check_first(const options *o, const design *d, char *err, size_t size
   while (waitpid(p, &status, 0) < 0 && errno == EINTR) {
   }
   return WIFEXITED(status) ? WEXITSTATUS(status) : 3;
+}
+
+/* --check: every run loads (parse, plug-ins, parameter values and units), in this process. */
+static int check_all(const options *o, const design *d) {
+  for (int r = 0; r < d->n_runs; r++) {
+    csph_session *s = NULL;
+    int rc = session_for(o, d, r, &s);
+    if (rc == CSPH_OK) rc = csph_session_load(s, o->scene);
+    if (rc != CSPH_OK) {
+      char v[256];
+      fprintf(stderr, "cardiosph sweep: %s, run %d (", o->design, r);
+      for (int f = 0; f < d->n_factors; f++)
+        fprintf(stderr, "%s%s=%s", f ? ", " : "", d->factor[f].key,
+                design_value_text(d, r, f, v, sizeof v));
+      fprintf(stderr, ") does not load %s: %s\n", o->scene,
+              s ? csph_session_error(s) : "out of memory");
+      csph_session_destroy(&s);
+      return csph_exit_code(rc);
+    }
+    csph_session_destroy(&s);
+  }
+  printf("%s: the %d runs of this design load %s\n", o->design, d->n_runs, o->scene);
+  return 0;
 }
 
 /* ---- results and the table ------------------------------------------------------------ */
@@ -424,6 +447,28 @@ static void progress(const options *o, int done, int failed, int running, int to
   fprintf(stderr, tty && !final ? "   " : "\n");
 }
 
+static void usage(FILE *out) {
+  fputs("usage: cardiosph sweep [SCENE] --design DESIGN.yaml [options]\n"
+        "\n"
+        "Runs a design of experiments over scene parameters (full or fractional factorial,\n"
+        "Latin hypercube) in parallel worker processes, into one table. Resumes: runs already\n"
+        "done are kept. SCENE defaults to the design's `scene:`.\n"
+        "\n"
+        "options:\n"
+        "  --design FILE        the design (docs/SCENES.md, scenes/designs/)\n"
+        "  --check              load every run's scene with its values, run nothing, write\n"
+        "                       nothing: the design is valid when each loads\n"
+        "  --out DIR            output folder (default: out/sweep-<design>)\n"
+        "  --jobs N             runs at once (default: the cores)\n"
+        "  --threads N          OpenMP threads per run (default 1)\n"
+        "  --set S.P=V          override a scene value in every run (repeatable)\n"
+        "  --plugin-dir DIR     also search DIR for plug-ins\n"
+        "  --quiet, -q          no progress\n"
+        "  --help, -h           this text\n",
+        out);
+}
+
+/* 0 parsed, 1 the help was printed, -1 an error (reported). */
 static int parse_args(int argc, char **argv, options *o) {
   memset(o, 0, sizeof *o);
   o->threads = 1;
@@ -458,6 +503,11 @@ static int parse_args(int argc, char **argv, options *o) {
       *(!strcmp(a, "--jobs") ? &o->jobs : &o->threads) = (int)v;
     } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
       o->quiet = 1;
+    } else if (!strcmp(a, "--check")) {
+      o->check = 1;
+    } else if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+      usage(stdout);
+      return 1;
     } else if (a[0] == '-') {
       fprintf(stderr, "cardiosph sweep: unknown option '%s'\n", a);
       return -1;
@@ -468,10 +518,8 @@ static int parse_args(int argc, char **argv, options *o) {
       return -1;
     }
   }
-  if (o->scene == NULL || o->design == NULL) {
-    fputs("cardiosph sweep: usage: cardiosph sweep SCENE --design DESIGN.yaml [--out DIR] "
-          "[--jobs N] [--threads N] [--set S.P=V] [--quiet]\n",
-          stderr);
+  if (o->design == NULL) {
+    usage(stderr);
     return -1;
   }
   return 0;
@@ -479,10 +527,11 @@ static int parse_args(int argc, char **argv, options *o) {
 
 int sweep_main(int argc, char **argv) {
   options o;
-  if (parse_args(argc, argv, &o)) {
+  int parsed = parse_args(argc, argv, &o);
+  if (parsed) {
     free(o.plugin_dirs);
     free(o.sets);
-    return 1;
+    return parsed > 0 ? 0 : 1;
   }
   char *own_out = o.out ? NULL : cli_default_out("sweep", o.design);
   if (own_out) o.out = own_out;
@@ -493,6 +542,16 @@ int sweep_main(int argc, char **argv) {
   if (design_load(o.design, &d, err, sizeof err)) {
     fprintf(stderr, "cardiosph sweep: %s\n", err);
     code = 1;
+    goto done;
+  }
+  if (o.scene == NULL) o.scene = d.scene;
+  if (o.scene == NULL) {
+    fprintf(stderr, "cardiosph sweep: which scene? Give SCENE, or `scene:` in %s\n", o.design);
+    code = 1;
+    goto done;
+  }
+  if (o.check) {
+    code = check_all(&o, &d);
     goto done;
   }
   char path[4200];

@@ -16,6 +16,7 @@
 # to 10 MPa (the thesis' 300 MPa is far beyond the typical 3-30 MPa).
 # Generators: resolution IV (no main effect aliased with a two-factor interaction; 13 factors
 # in 128 runs allow no more).
+scene: ../lv_beat_0d.yaml   # the scene it was written for (the SCENE argument overrides it)
 design: fractional
 factors:
   - {key: sarcomere.sigma0, levels: [300 kPa, 600 kPa]}      # A

@@ -5,6 +5,7 @@
 #   build/bin/cardiosph sweep scenes/lv_beat_0d.yaml --design scenes/designs/thesis_3_5.yaml
 #   /usr/bin/python3 tools/sensitivity.py out/sweep-thesis_3_5
 # The middle levels are the screening's midpoints (geometric for the wide ranges).
+scene: ../lv_beat_0d.yaml   # the scene it was written for (the SCENE argument overrides it)
 design: full
 factors:
   - {key: sarcomere.sigma0, levels: [300 kPa, 450 kPa, 600 kPa]}

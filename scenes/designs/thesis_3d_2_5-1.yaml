@@ -5,6 +5,7 @@
 #   build/bin/cardiosph sweep scenes/lv_beat.yaml --design scenes/designs/thesis_3d_2_5-1.yaml
 #   /usr/bin/python3 tools/sensitivity.py out/sweep-thesis_3d_2_5-1
 # Two beats, as lv_beat.yaml; the metrics are the second's.
+scene: ../lv_beat.yaml   # the scene it was written for (the SCENE argument overrides it)
 design: fractional
 factors:
   - {key: sarcomere.sigma0, levels: [300 kPa, 600 kPa]}

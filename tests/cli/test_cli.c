@@ -51,6 +51,32 @@ START_TEST(version_and_usage) {
 }
 END_TEST
 
+/* Every command takes --help and -h: its usage on standard output (standard error stays
+   empty), exit 0, and nothing run. */
+START_TEST(every_command_has_help) {
+  static const char *const commands[] = {"run", "check", "sweep", "fit", "plugins", "version",
+                                         "help"};
+  static const char *const flags[] = {"--help", "-h"};
+  for (size_t c = 0; c < sizeof commands / sizeof *commands; c++)
+    for (int f = 0; f < 2; f++) {
+      char cmd[4096], *out, *err;
+      snprintf(cmd, sizeof cmd, "CARDIOSPH_PLUGIN_PATH=%s %s %s %s 2>/dev/null",
+               CSPH_TEST_PLUGIN_DIR, CSPH_CLI, commands[c], flags[f]);
+      ck_assert_msg(sh(cmd, &out) == 0, "%s %s exits 0", commands[c], flags[f]);
+      char want[64];
+      snprintf(want, sizeof want, "usage: cardiosph %s", commands[c]);
+      ck_assert_msg(strstr(out, strcmp(commands[c], "help") ? want : "usage: cardiosph <command>"),
+                    "%s %s prints its usage on stdout, not:\n%s", commands[c], flags[f], out);
+      snprintf(cmd, sizeof cmd, "CARDIOSPH_PLUGIN_PATH=%s %s %s %s 2>&1 >/dev/null",
+               CSPH_TEST_PLUGIN_DIR, CSPH_CLI, commands[c], flags[f]);
+      sh(cmd, &err);
+      ck_assert_msg(err[0] == '\0', "%s %s writes to stderr: %s", commands[c], flags[f], err);
+      free(out);
+      free(err);
+    }
+}
+END_TEST
+
 START_TEST(check_prints_the_plan) {
   char *out;
   ck_assert_int_eq(cli("check " CSPH_SOURCE_DIR "/scenes/default.yaml", &out), 0);
@@ -164,6 +190,7 @@ static Suite *cli_suite(void) {
   TCase *tc = tcase_create("command");
   tcase_set_timeout(tc, 120);
   tcase_add_test(tc, version_and_usage);
+  tcase_add_test(tc, every_command_has_help);
   tcase_add_test(tc, check_prints_the_plan);
   tcase_add_test(tc, run_writes_outputs);
   tcase_add_test(tc, exit_codes);

@@ -28,6 +28,17 @@ static void load_fails(const char *yaml, const char *needle) {
   design_free(&d);
 }
 
+/* `scene:` names the design's scene, relative to the design's folder. */
+START_TEST(design_scene) {
+  design d = load("design: full\nscene: ../lv.yaml\nfactors: [{key: a.b, levels: [1, 2]}]\n");
+  const char *path = tu_join(tu_tmpdir(), "../lv.yaml");
+  ck_assert_str_eq(d.scene, path);
+  design_free(&d);
+  load_fails("design: full\nscene: [a]\nfactors: [{key: a.b, levels: [1, 2]}]\n",
+             "`scene:` is the path of a scene file");
+}
+END_TEST
+
 START_TEST(full_factorial) {
   design d = load("design: full\n"
                   "factors:\n"
@@ -45,7 +56,7 @@ START_TEST(full_factorial) {
   ck_assert_double_eq(design_coded(&d, 4, 1), 1); /* two levels: -1 / +1 */
   ck_assert_double_eq(design_coded(&d, 0, 1), -1);
   ck_assert_int_eq(d.n_sets, 1);
-  /* every combination once */
+  ck_assert_ptr_null(d.scene); /* no scene: of its own */
   int seen[3][2] = {{0}};
   for (int r = 0; r < 6; r++) seen[d.level[2 * r]][d.level[2 * r + 1]]++;
   for (int a = 0; a < 3; a++)
@@ -175,6 +186,7 @@ int main(void) {
   Suite *s = suite_create("design");
   TCase *t = tcase_create("design");
   tcase_add_test(t, full_factorial);
+  tcase_add_test(t, design_scene);
   tcase_add_test(t, fractional_orthogonal);
   tcase_add_test(t, latin_hypercube);
   tcase_add_test(t, bad_designs);

@@ -88,6 +88,28 @@ class Sweep(unittest.TestCase):
             self.assertEqual(p.returncode, 1)
             self.assertIn("holds another sweep", p.stderr)
 
+    def test_check_loads_every_run(self):
+        with tempfile.TemporaryDirectory() as d:
+            good = DESIGN.replace("[10 mm, 0 mm]", "[10 mm, 5 mm]")
+            setup(d, design=good)
+            p = sweep(d, "--check")
+            self.assertEqual(p.returncode, 0, p.stderr)
+            self.assertIn("the 12 runs of this design load", p.stdout)
+            self.assertFalse(os.path.exists(os.path.join(d, "out")))  # nothing written
+            # DESIGN's zero thickness is out of its parameter's range: its first such run
+            setup(d)
+            p = sweep(d, "--check")
+            self.assertEqual(p.returncode, 1)
+            self.assertIn("run 6 (lv.radius=20 mm, pv.pressure=500 Pa, lv.thickness=0 mm) "
+                          "does not load", p.stderr)
+            self.assertIn("out of range", p.stderr)
+            # the design's own scene, when no SCENE is given
+            setup(d, design="scene: scene.yaml\n" + good)
+            p = subprocess.run([CLI, "sweep", "--design", os.path.join(d, "design.yaml"),
+                                "--check"], capture_output=True, text=True)
+            self.assertEqual(p.returncode, 0, p.stderr)
+            self.assertIn(os.path.join(d, "scene.yaml"), p.stdout)
+
     def test_bad_key_before_any_run(self):
         with tempfile.TemporaryDirectory() as d:
             setup(d, design=DESIGN.replace("lv.radius", "lv.radiu"))
