@@ -933,6 +933,9 @@ START_TEST(image_labels) {
       {108, 4, "\0\0\x80\x4b", "truncated: the header promises 960 voxels of 1 byte from byte "
                                   "16777216; the file ends at byte 1312"},
       {-1, 100, "", "truncated: the header needs 348 bytes, the file has 100"},
+      /* tests/fuzz/fuzz_image: a huge map put infinite vertices in the wall's index */
+      {80, 4, "\xca\xf2\x49\x71", "the voxel-to-world map (voxel sizes) puts voxels 1.2e+28 m "
+                                    "from the origin"},
   };
   for (size_t k = 0; k < sizeof fault / sizeof *fault; k++) {
     unsigned char *b = malloc(len);

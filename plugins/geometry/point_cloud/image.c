@@ -406,6 +406,27 @@ int pc_image_read(csph_ctx *ctx, const char *path, double unit, const csph_strin
                     A[0][1] * (A[1][0] * A[2][2] - A[1][2] * A[2][0]) +
                     A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]));
   info->voxel_volume = vol;
+  /* How far the image reaches from the origin along each axis: finite and within a kilometre,
+     or the map (sform, qform or spacings, with their units) is wrong (tests/fuzz/fuzz_image:
+     an sform of 1e38 put infinite vertices in the wall's index). */
+  double reach = 0;
+  const int64_t extent[3] = {nx, ny, nz};
+  for (int r = 0; r < 3; r++) {
+    double e = fabs(b[r]);
+    for (int q = 0; q < 3; q++) e += fabs(A[r][q]) * (double)extent[q];
+    reach = isfinite(e) && isfinite(reach) ? fmax(reach, e) : INFINITY;
+  }
+  if (!(reach <= 1e3)) {
+    nifti_image_free(im);
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "%s: the voxel-to-world map (%s) puts voxels %g m from the origin: "
+                           "not an image of a heart (check its units and transform)",
+                           path,
+                           M == &im->sto_xyz ? "sform"
+                           : M               ? "qform"
+                                             : "voxel sizes",
+                           reach);
+  }
   if (!(vol > 0)) {
     nifti_image_free(im);
     return ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: the voxel-to-world map is singular", path);
