@@ -135,6 +135,13 @@ add_test(NAME test_fem COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tool
 set_tests_properties(test_fem PROPERTIES LABELS integration TIMEOUT 900)
 
 # Needs an install and a second CMake project: release build only.
+# The ABI cannot be misused quietly: a parameter row on a member of the wrong type stops the
+# build of an out-of-tree plug-in with its message; CSPH_API_HAS tells an older kernel's api.
+add_test(NAME abi_misuse
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree/misuse/check.sh ${CMAKE_C_COMPILER}
+          ${CMAKE_SOURCE_DIR}/kernel/include ${CMAKE_BINARY_DIR}/tests/abi_misuse)
+set_tests_properties(abi_misuse PROPERTIES LABELS unit TIMEOUT 120)
+
 add_test(NAME out_of_tree_plugin
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/out_of_tree/run.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
           ${CMAKE_BINARY_DIR}/tests/out_of_tree)

@@ -11,6 +11,7 @@
 #include <stddef.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h> /* CURVE_PARAMS rows */
 
 enum { CURVE_RAMP = 0, CURVE_TABLE = 1, CURVE_AROSTICA_ACTIVE = 2, CURVE_AROSTICA_PRESSURE = 3 };
 
@@ -31,48 +32,25 @@ typedef struct curve {
 /* Rows for a config struct `type` with a curve_cfg member `m`; `vkey` names the value
    (e.g. "tension"), `unit` its SI unit, `vdoc` its meaning. */
 #define CURVE_PARAMS(type, m, vkey, unit, vdef, vdoc)                                              \
-  {"curve",                                                                                        \
-   CSPH_P_CHOICE,                                                                                  \
-   offsetof(type, m.kind),                                                                         \
-   "ramp",                                                                                         \
-   NULL,                                                                                           \
-   0,                                                                                              \
-   0,                                                                                              \
-   "ramp|table|arostica_active|arostica_pressure",                                                 \
-   "The time curve: ramp (linear from `start` over `ramp`, then hold), table (a CSV file of t "    \
-   "in s and the value in SI, interpolated linearly, held beyond its ends), or a driver of the "   \
-   "Arostica et al. 2025 benchmark: arostica_active (dtau/dt = -|a| tau + value max(a, 0)) or "    \
-   "arostica_pressure (dp/dt = -|b| p + value max(b, 0) + 7 kPa/s g).",                            \
-   0,                                                                                              \
-   NULL,                                                                                           \
-   0},                                                                                             \
-      {vkey,     CSPH_P_REAL, offsetof(type, m.value),                                             \
-       vdef,     unit,        -INFINITY,                                                           \
-       INFINITY, NULL,        vdoc,                                                                \
-       0,        NULL,        0},                                                                  \
-      {"start",  CSPH_P_REAL, offsetof(type, m.start),     "0 s", "s",  0,                         \
-       INFINITY, NULL,        "ramp: the time it starts.", 0,     NULL, 0},                        \
-      {"ramp",   CSPH_P_REAL, offsetof(type, m.ramp),                                              \
-       "0 s",    "s",         0,                                                                   \
-       INFINITY, NULL,        "ramp: the time over which it grows linearly from zero; 0: a step.", \
-       0,        NULL,        0},                                                                  \
-      {"table",                                                                                    \
-       CSPH_P_PATH,                                                                                \
-       offsetof(type, m.table),                                                                    \
-       NULL,                                                                                       \
-       NULL,                                                                                       \
-       0,                                                                                          \
-       0,                                                                                          \
-       NULL,                                                                                       \
-       "table: the CSV file (two columns, t and value; a header line and # comments allowed).",    \
-       0,                                                                                          \
-       NULL,                                                                                       \
-       0},                                                                                         \
-  {                                                                                                \
-    "horizon", CSPH_P_REAL, offsetof(type, m.horizon), "2 s", "s", 0, 1e4, NULL,                   \
-        "arostica_*: the ODE is integrated once over [0, horizon]; later times are refused.",      \
-        CSPH_PF_MIN_OPEN, NULL, 0                                                                  \
-  }
+  CSPH_PARAM_CHOICE(                                                                               \
+      "curve", type, m.kind, "ramp", "ramp|table|arostica_active|arostica_pressure",               \
+      "The time curve: ramp (linear from `start` over `ramp`, then hold), table (a CSV file of t " \
+      "in s and the value in SI, interpolated linearly, held beyond its ends), or a driver of "    \
+      "the Arostica et al. 2025 benchmark: arostica_active (dtau/dt = -|a| tau + value "           \
+      "max(a, 0)) or arostica_pressure (dp/dt = -|b| p + value max(b, 0) + 7 kPa/s g)."),          \
+      CSPH_PARAM_REAL(vkey, type, m.value, vdef, unit, -INFINITY, INFINITY, vdoc),                 \
+      CSPH_PARAM_REAL("start", type, m.start, "0 s", "s", 0, INFINITY,                             \
+                      "ramp: the time it starts."),                                                \
+      CSPH_PARAM_REAL("ramp", type, m.ramp, "0 s", "s", 0, INFINITY,                               \
+                      "ramp: the time over which it grows linearly from zero; 0: a step."),        \
+      CSPH_PARAM_PATH("table", type, m.table,                                                      \
+                      "table: the CSV file (two columns, t and value; a header line and # "        \
+                      "comments allowed).",                                                        \
+                      0),                                                                          \
+      CSPH_PARAM_REAL_F("horizon", type, m.horizon, "2 s", "s", 0, 1e4,                            \
+                        "arostica_*: the ODE is integrated once over [0, horizon]; later times "   \
+                        "are refused.",                                                            \
+                        CSPH_PF_MIN_OPEN)
 
 /* Reads the table or integrates the ODE; errors name the file and line. */
 int curve_init(csph_ctx *ctx, const curve_cfg *c, const char *what, curve *out);

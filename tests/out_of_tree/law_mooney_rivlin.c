@@ -16,10 +16,10 @@ typedef struct cfg {
 } cfg;
 
 static const csph_param params[] = {
-    {"c1", CSPH_P_REAL, offsetof(cfg, c1), "2 kPa", "Pa", 0, 1e12, NULL, "First coefficient."},
-    {"c2", CSPH_P_REAL, offsetof(cfg, c2), "0.5 kPa", "Pa", 0, 1e12, NULL, "Second coefficient."},
-    {"kappa", CSPH_P_REAL, offsetof(cfg, kappa), "100 kPa", "Pa", 0, 1e15, NULL, "Bulk modulus.",
-     CSPH_PF_MIN_OPEN},
+    CSPH_PARAM_REAL("c1", cfg, c1, "2 kPa", "Pa", 0, 1e12, "First coefficient."),
+    CSPH_PARAM_REAL("c2", cfg, c2, "0.5 kPa", "Pa", 0, 1e12, "Second coefficient."),
+    CSPH_PARAM_REAL_F("kappa", cfg, kappa, "100 kPa", "Pa", 0, 1e15, "Bulk modulus.",
+                      CSPH_PF_MIN_OPEN),
     {NULL},
 };
 

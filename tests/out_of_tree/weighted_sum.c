@@ -1,15 +1,16 @@
 /* An out-of-tree plug-in: sums `weight` * volume over the particles into a global field
-   and a metric. It includes only the installed <cardiosph/plugin.h>. */
+   and a metric. It includes only the installed <cardiosph/plugin.h> and plugin_util.h. */
 #include <stddef.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
 typedef struct cfg {
   double weight;
 } cfg;
 
 static const csph_param params[] = {
-    {"weight", CSPH_P_REAL, offsetof(cfg, weight), "1", NULL, 0, 1e9, NULL, "weight"},
+    CSPH_PARAM_REAL("weight", cfg, weight, "1", NULL, 0, 1e9, "weight"),
     {NULL},
 };
 
@@ -31,12 +32,20 @@ static int create(csph_ctx *ctx, const void *config, void **state) {
 
 static int init(csph_ctx *ctx, void *state) {
   const cfg *c = state;
+  /* api->reduce came after the first kernels of this ABI: check that the running one has it
+     (an older kernel's api is shorter). */
+  if (!CSPH_API_HAS(ctx->api, reduce))
+    return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                           "this kernel is too old for oot/weighted_sum (it needs api->reduce)");
   csph_view v, out;
+  csph_particles parts;
   CSPH_TRY(ctx->api->field(ctx, "volume", CSPH_READ, &v));
   CSPH_TRY(ctx->api->field(ctx, "weighted_volume", CSPH_READ | CSPH_WRITE, &out));
+  CSPH_TRY(ctx->api->particles(ctx, &parts));
   const double *V = v.data;
   double s = 0;
-  for (csph_index i = 0; i < v.n; i++) s += V[i];
+  for (csph_index i = 0; i < parts.n_owned; i++) s += V[i]; /* owned only: not the ghosts */
+  CSPH_TRY(ctx->api->reduce(ctx, CSPH_SUM, &s, 1));         /* over every process */
   *(double *)out.data = c->weight * s;
   return ctx->api->metric(ctx, "total", c->weight * s);
 }

@@ -325,6 +325,8 @@ START_TEST(ellipsoid_indicator_surfaces) {
     ck_assert_msg(mean < 1.5 && worst < 6, "%s: normal error mean %g, worst %g deg", sets[k], mean,
                   worst);
     ck_assert_msg(fabs(A1 / A0 - 1) < 0.01, "%s: area ratio %g", sets[k], A1 / A0);
+    /* the estimate went into the exact surface's arrays: a pointer taken before stays valid */
+    ck_assert_double_eq(tu_metric(est.s, "probe.kept_address"), 1);
     tu_done(&exact);
     tu_done(&est);
   }

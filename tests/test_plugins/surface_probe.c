@@ -1,16 +1,19 @@
 /* Asks the kernel for a set's surface (normals and areas) and copies them into per-particle
-   fields, so that tests can compare the exact and the estimated surfaces. */
+   fields, so that tests can compare the exact and the estimated surfaces. Its metric
+   kept_address is 1 when the arrays of an earlier set_get (without CSPH_SET_SURFACE) are
+   still the set's after the surface was asked for (plugin.h: they stay valid for the run). */
 #include <stddef.h>
 #include <string.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
 typedef struct cfg {
   const char *set;
 } cfg;
 
 static const csph_param params[] = {
-    {"set", CSPH_P_STRING, offsetof(cfg, set), "endo", NULL, 0, 0, NULL, "the set"},
+    CSPH_PARAM_STRING("set", cfg, set, "endo", "the set"),
     {NULL},
 };
 
@@ -34,8 +37,12 @@ static int create(csph_ctx *ctx, const void *config, void **state) {
 
 static int init(csph_ctx *ctx, void *state) {
   const cfg *c = state;
-  csph_set s;
+  csph_set before, s;
+  CSPH_TRY(ctx->api->set_get(ctx, c->set, 0, &before));
   CSPH_TRY(ctx->api->set_get(ctx, c->set, CSPH_SET_SURFACE, &s));
+  int kept = (before.normal == NULL || before.normal == s.normal) &&
+             (before.area == NULL || before.area == s.area);
+  CSPH_TRY(ctx->api->metric(ctx, "kept_address", kept));
   csph_view n, a;
   CSPH_TRY(ctx->api->field(ctx, "set_normal", CSPH_READ | CSPH_WRITE, &n));
   CSPH_TRY(ctx->api->field(ctx, "set_area", CSPH_READ | CSPH_WRITE, &a));

@@ -115,12 +115,13 @@ typedef struct csph_param {
 
 typedef struct csph_strings {
   int n;
-  const char *const *v; /* owned by the kernel */
+  const char *const *v; /* owned by the kernel, valid until the run ends (destroy) */
 } csph_strings;
 
 typedef struct csph_list {
   int n;
-  const void *items; /* n structs of item_size bytes, owned by the kernel */
+  const void *items; /* n structs of item_size bytes, owned by the kernel, valid until the
+                        run ends (destroy) */
 } csph_list;
 
 /* A sub-plug-in chosen by a parameter (e.g. `law: guccione` loads mech/law_guccione). */
@@ -193,10 +194,17 @@ typedef struct csph_particles {
   csph_index n_owned;  /* particles this process advances: indices [0, n_owned) */
   csph_index n_total;  /* owned plus ghost copies: indices [n_owned, n_total) are ghosts */
   csph_gid n_global;   /* particles over all processes */
-  const csph_gid *gid; /* n_total global ids, indexed by local index */
+  const csph_gid *gid; /* n_total global ids, indexed by local index; owned by the kernel,
+                          valid from init until destroy */
 } csph_particles;
 
-/* A named particle set (a tag). `normal` and `area` describe a surface when known. */
+/* A named particle set (a tag). `normal` and `area` describe a surface when known.
+   Ownership: the kernel owns every array; they stay at the same address until the run ends
+   (destroy), so a plug-in may keep the pointers. Their values change at most once, during
+   init: when a plug-in asks set_get for CSPH_SET_SURFACE and the set has no exact surface
+   (or the scene says sph.surfaces: indicator), the estimate is written into the arrays in
+   place. A set that had no normal or area array then gets one: a NULL taken before stays
+   NULL for the one who took it, so ask with CSPH_SET_SURFACE when you need them. */
 typedef struct csph_set {
   const char *name;
   csph_index n;
@@ -295,8 +303,9 @@ typedef struct csph_law_fn {
 } csph_law_fn;
 
 /* The state of one integrator stage, handed by a mechanics plug-in to the boundary
-   conditions and cavities it applies (csph_bc version 3). Arrays have 3 (x, v) or 9 (F) doubles per particle,
-   indexed by local index; F and J are NULL in `constrain` (the stage's x is not final yet). */
+   conditions and cavities it applies (csph_bc version 3). Arrays have 3 (x, v) or 9 (F, Fdot)
+   doubles per particle, indexed by local index, and belong to the mechanics: valid during
+   the call only. F and Fdot are NULL in `constrain` (the stage's x is not final yet). */
 typedef struct csph_mech_stage {
   const char *mech; /* the mechanics instance's name in the scene */
   double t;         /* the stage's time (s) */
@@ -452,6 +461,7 @@ typedef struct csph_plugin {
 
 enum { CSPH_LOG_DEBUG = 0, CSPH_LOG_INFO = 1, CSPH_LOG_WARN = 2 };
 
+/* All of it is owned by the kernel and the sub-plug-in, valid until destroy. */
 typedef struct csph_sub_view {
   const char *name;   /* plug-in name, e.g. "kernels/wendland_c2" */
   const void *iface;  /* the sub-plug-in's typed table, version checked */
@@ -459,7 +469,8 @@ typedef struct csph_sub_view {
   void *state;        /* its state after create/init */
 } csph_sub_view;
 
-/* A scene instance implementing an interface (see csph_api.instances). */
+/* A scene instance implementing an interface (see csph_api.instances). Everything it points
+   to is owned by the kernel or by that instance, valid until destroy. */
 typedef struct csph_instance_view {
   const char *name;   /* the instance's name in the scene */
   const char *plugin; /* its plug-in */
@@ -542,6 +553,14 @@ typedef struct csph_api {
   /* The calling instance itself: its scene name, plug-in, state (NULL in create) and ctx. */
   int (*self)(csph_ctx *ctx, csph_instance_view *out);
 } csph_api;
+
+/* Whether the running kernel's api has the member `slot` and fills it. Slots are only ever
+   added at the end of csph_api within one ABI version, so a plug-in built against a newer
+   plugin.h may run on a kernel whose api is shorter (api->size tells): check a slot that
+   the oldest kernel you support lacks before calling it.
+     if (!CSPH_API_HAS(ctx->api, reduce)) return ctx->api->error(ctx, ..., "too old");  */
+#define CSPH_API_HAS(api, slot)                                                                    \
+  ((api)->size >= offsetof(csph_api, slot) + sizeof((api)->slot) && (api)->slot != NULL)
 
 /* Handed to every hook. The kernel's private part follows `api`; never copy a ctx. */
 struct csph_ctx {

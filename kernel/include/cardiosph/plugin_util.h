@@ -19,26 +19,101 @@
 /* ---- Parameter-table rows ------------------------------------------------------------ */
 /* One row each: the scene key, the config struct and its member, the default as scene text
    (NULL: required or absent), the SI unit, the range (lo == hi: none), a one-sentence doc.
-   The _F forms take CSPH_PF_* flags. End a table with CSPH_PARAM_END. */
+   The _F forms take CSPH_PF_* flags. End a table with CSPH_PARAM_END.
+
+   Each macro checks the member's C type when it compiles: the kernel writes an int64_t for
+   CSPH_PARAM_INT, a double for CSPH_PARAM_REAL and so on, and a member of another type would
+   be overwritten or overwrite its neighbour. A mismatch stops the build with the macro, the
+   member and the type it needs:
+     static assertion failed: "CSPH_PARAM_INT: cfg.steps must be int64_t"
+   Write rows with these macros rather than by hand: a hand-written csph_param is not checked. */
+
+/* offsetof(type, member), once the member's address has the pointer type ptr_type. */
+#define CSPH_CHECKED_OFFSET(macro, type, member, ptr_type, what)                                   \
+  (offsetof(type, member) +                                                                        \
+   0 * sizeof(struct {                                                                             \
+     _Static_assert(_Generic(&((type *)0)->member, ptr_type : 1, default : 0),                     \
+                    macro ": " #type "." #member " must be " what);                                \
+     int csph_checked_;                                                                            \
+   }))
 
 #define CSPH_PARAM_REAL_F(key, type, member, def, unit, lo, hi, doc, flags)                        \
-  { key, CSPH_P_REAL, offsetof(type, member), def, unit, lo, hi, NULL, doc, flags, NULL, 0 }
+  {                                                                                                \
+    key, CSPH_P_REAL, CSPH_CHECKED_OFFSET("CSPH_PARAM_REAL", type, member, double *, "double"),    \
+        def, unit, lo, hi, NULL, doc, flags, NULL, 0                                               \
+  }
 #define CSPH_PARAM_REAL(key, type, member, def, unit, lo, hi, doc)                                 \
   CSPH_PARAM_REAL_F(key, type, member, def, unit, lo, hi, doc, 0)
+#define CSPH_PARAM_INT_F(key, type, member, def, lo, hi, doc, flags)                               \
+  {                                                                                                \
+    key, CSPH_P_INT, CSPH_CHECKED_OFFSET("CSPH_PARAM_INT", type, member, int64_t *, "int64_t"),    \
+        def, NULL, lo, hi, NULL, doc, flags, NULL, 0                                               \
+  }
 #define CSPH_PARAM_INT(key, type, member, def, lo, hi, doc)                                        \
-  { key, CSPH_P_INT, offsetof(type, member), def, NULL, lo, hi, NULL, doc, 0, NULL, 0 }
+  CSPH_PARAM_INT_F(key, type, member, def, lo, hi, doc, 0)
 #define CSPH_PARAM_BOOL(key, type, member, def, doc)                                               \
-  { key, CSPH_P_BOOL, offsetof(type, member), def, NULL, 0, 0, NULL, doc, 0, NULL, 0 }
+  {                                                                                                \
+    key, CSPH_P_BOOL, CSPH_CHECKED_OFFSET("CSPH_PARAM_BOOL", type, member, int *, "int"), def,     \
+        NULL, 0, 0, NULL, doc, 0, NULL, 0                                                          \
+  }
 #define CSPH_PARAM_STRING_F(key, type, member, def, doc, flags)                                    \
-  { key, CSPH_P_STRING, offsetof(type, member), def, NULL, 0, 0, NULL, doc, flags, NULL, 0 }
+  {                                                                                                \
+    key, CSPH_P_STRING,                                                                            \
+        CSPH_CHECKED_OFFSET("CSPH_PARAM_STRING", type, member, const char **, "const char *"),     \
+        def, NULL, 0, 0, NULL, doc, flags, NULL, 0                                                 \
+  }
 #define CSPH_PARAM_STRING(key, type, member, def, doc)                                             \
   CSPH_PARAM_STRING_F(key, type, member, def, doc, 0)
+/* A file path; a relative one is taken from the scene file's folder. */
+#define CSPH_PARAM_PATH_DEF(key, type, member, def, doc, flags)                                    \
+  {                                                                                                \
+    key, CSPH_P_PATH,                                                                              \
+        CSPH_CHECKED_OFFSET("CSPH_PARAM_PATH", type, member, const char **, "const char *"), def,  \
+        NULL, 0, 0, NULL, doc, flags, NULL, 0                                                      \
+  }
 #define CSPH_PARAM_PATH(key, type, member, doc, flags)                                             \
-  { key, CSPH_P_PATH, offsetof(type, member), NULL, NULL, 0, 0, NULL, doc, flags, NULL, 0 }
+  CSPH_PARAM_PATH_DEF(key, type, member, NULL, doc, flags)
+/* choices: "a|b|c"; the member holds the index of the value. */
 #define CSPH_PARAM_CHOICE(key, type, member, def, choices, doc)                                    \
-  { key, CSPH_P_CHOICE, offsetof(type, member), def, NULL, 0, 0, choices, doc, 0, NULL, 0 }
+  {                                                                                                \
+    key, CSPH_P_CHOICE, CSPH_CHECKED_OFFSET("CSPH_PARAM_CHOICE", type, member, int *, "int"), def, \
+        NULL, 0, 0, choices, doc, 0, NULL, 0                                                       \
+  }
+/* _F: with a range that every component must lie in, and flags. */
+#define CSPH_PARAM_VEC3_F(key, type, member, def, unit, lo, hi, doc, flags)                        \
+  {                                                                                                \
+    key, CSPH_P_VEC3,                                                                              \
+        CSPH_CHECKED_OFFSET("CSPH_PARAM_VEC3", type, member, double(*)[3], "double[3]"), def,      \
+        unit, lo, hi, NULL, doc, flags, NULL, 0                                                    \
+  }
 #define CSPH_PARAM_VEC3(key, type, member, def, unit, doc)                                         \
-  { key, CSPH_P_VEC3, offsetof(type, member), def, unit, 0, 0, NULL, doc, 0, NULL, 0 }
+  CSPH_PARAM_VEC3_F(key, type, member, def, unit, 0, 0, doc, 0)
+/* A list of words or numbers as written, e.g. [endo, base]. */
+#define CSPH_PARAM_STRINGS(key, type, member, def, doc)                                            \
+  {                                                                                                \
+    key, CSPH_P_STRINGS,                                                                           \
+        CSPH_CHECKED_OFFSET("CSPH_PARAM_STRINGS", type, member, csph_strings *, "csph_strings"),   \
+        def, NULL, 0, 0, NULL, doc, 0, NULL, 0                                                     \
+  }
+/* A sub-plug-in: the scene value `guccione` with prefix "mech/law_" loads mech/law_guccione
+   (sub_open opens it). */
+#define CSPH_PARAM_PLUGIN_F(key, type, member, def, prefix, doc, flags)                            \
+  {                                                                                                \
+    key, CSPH_P_PLUGIN,                                                                            \
+        CSPH_CHECKED_OFFSET("CSPH_PARAM_PLUGIN", type, member, csph_sub **, "csph_sub *"), def,    \
+        NULL, 0, 0, prefix, doc, flags, NULL, 0                                                    \
+  }
+#define CSPH_PARAM_PLUGIN(key, type, member, def, prefix, doc)                                     \
+  CSPH_PARAM_PLUGIN_F(key, type, member, def, prefix, doc, 0)
+/* A list of maps, each read by the table `items` into a struct item_type. */
+#define CSPH_PARAM_LIST_F(key, type, member, items, item_type, doc, flags)                         \
+  {                                                                                                \
+    key, CSPH_P_LIST,                                                                              \
+        CSPH_CHECKED_OFFSET("CSPH_PARAM_LIST", type, member, csph_list *, "csph_list"), NULL,      \
+        NULL, 0, 0, NULL, doc, flags, items, sizeof(item_type)                                     \
+  }
+#define CSPH_PARAM_LIST(key, type, member, items, item_type, doc)                                  \
+  CSPH_PARAM_LIST_F(key, type, member, items, item_type, doc, 0)
 #define CSPH_PARAM_END                                                                             \
   { NULL, CSPH_P_END, 0, NULL, NULL, 0, 0, NULL, NULL, 0, NULL, 0 }
 

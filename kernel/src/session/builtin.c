@@ -6,66 +6,70 @@
 #include <math.h>
 #include <stddef.h>
 
+#include "cardiosph/plugin_util.h"
 #include "session/session.h"
 
 const csph_param csk_time_params[] = {
-    {"end", CSPH_P_REAL, offsetof(csk_time_cfg, end), "0 s", "s", 0, INFINITY, NULL,
-     "Simulated time to reach; 0 runs no step (geometry-only scenes)."},
-    {"dt", CSPH_P_REAL, offsetof(csk_time_cfg, dt), "0 s", "s", 0, INFINITY, NULL,
-     "Finest time step. 0 takes the smallest step the plug-ins ask for; a value above a "
-     "plug-in's stability limit is refused."},
-    {"check_every", CSPH_P_INT, offsetof(csk_time_cfg, check_every), "100", NULL, 1, 1e12, NULL,
-     "Steps between scans of the changing fields for NaN or infinity (they are also "
-     "scanned before every output)."},
+    CSPH_PARAM_REAL("end", csk_time_cfg, end, "0 s", "s", 0, INFINITY,
+                    "Simulated time to reach; 0 runs no step (geometry-only scenes)."),
+    CSPH_PARAM_REAL(
+        "dt", csk_time_cfg, dt, "0 s", "s", 0, INFINITY,
+        "Finest time step. 0 takes the smallest step the plug-ins ask for; a value above a "
+        "plug-in's stability limit is refused."),
+    CSPH_PARAM_INT("check_every", csk_time_cfg, check_every, "100", 1, 1e12,
+                   "Steps between scans of the changing fields for NaN or infinity (they are also "
+                   "scanned before every output)."),
     {NULL},
 };
 
 const csph_param csk_output_params[] = {
-    {"dir", CSPH_P_STRING, offsetof(csk_output_cfg, dir), NULL, NULL, 0, 0, NULL,
-     "Output folder (created). Default out/<scene>; --out overrides it."},
-    {"every", CSPH_P_REAL, offsetof(csk_output_cfg, every), "0 s", "s", 0, INFINITY, NULL,
-     "Interval between field outputs; 0 writes the first and the last state only."},
-    {"series_every", CSPH_P_REAL, offsetof(csk_output_cfg, series_every), "0 s", "s", 0, INFINITY,
-     NULL, "Interval between rows of series.csv (globals and probes); 0 uses `every`."},
-    {"fields", CSPH_P_STRINGS, offsetof(csk_output_cfg, fields), NULL, NULL, 0, 0, NULL,
-     "Per-particle fields to write; default all allocated ones. Naming an on-demand field "
-     "makes its provider fill it."},
-    {"compression", CSPH_P_INT, offsetof(csk_output_cfg, compression), "4", NULL, 0, 9, NULL,
-     "gzip level of the HDF5 datasets (0: none)."},
+    CSPH_PARAM_STRING("dir", csk_output_cfg, dir, NULL,
+                      "Output folder (created). Default out/<scene>; --out overrides it."),
+    CSPH_PARAM_REAL("every", csk_output_cfg, every, "0 s", "s", 0, INFINITY,
+                    "Interval between field outputs; 0 writes the first and the last state only."),
+    CSPH_PARAM_REAL("series_every", csk_output_cfg, series_every, "0 s", "s", 0, INFINITY,
+                    "Interval between rows of series.csv (globals and probes); 0 uses `every`."),
+    CSPH_PARAM_STRINGS(
+        "fields", csk_output_cfg, fields, NULL,
+        "Per-particle fields to write; default all allocated ones. Naming an on-demand field "
+        "makes its provider fill it."),
+    CSPH_PARAM_INT("compression", csk_output_cfg, compression, "4", 0, 9,
+                   "gzip level of the HDF5 datasets (0: none)."),
     {NULL},
 };
 
 static const csph_param sph_params[] = {
-    {"kernel", CSPH_P_PLUGIN, offsetof(csk_sph_cfg, kernel), "wendland_c2", NULL, 0, 0, "kernels/",
-     "Smoothing kernel plug-in (under kernels/)."},
-    {"smoothing_length", CSPH_P_REAL, offsetof(csk_sph_cfg, smoothing_length), NULL, "m", 0,
-     INFINITY, NULL, "Fixed smoothing length h; the support radius is the kernel's multiple of h.",
-     CSPH_PF_MIN_OPEN},
-    {"support_radius", CSPH_P_REAL, offsetof(csk_sph_cfg, support_radius), NULL, "m", 0, INFINITY,
-     NULL, "Fixed support radius (the thesis' \"kernel size\").", CSPH_PF_MIN_OPEN},
-    {"neighbours", CSPH_P_INT, offsetof(csk_sph_cfg, neighbours), NULL, NULL, 1, 10000, NULL,
-     "Target neighbour count: each particle's support encloses about this many particles."},
-    {"volumes", CSPH_P_CHOICE, offsetof(csk_sph_cfg, volumes), "geometry", NULL, 0, 0,
-     "geometry|shepard",
-     "Reference volumes: as the geometry gives them, or Shepard V_i = 1/sum_j W_ij."},
-    {"surfaces", CSPH_P_CHOICE, offsetof(csk_sph_cfg, surfaces), "geometry", NULL, 0, 0,
-     "geometry|indicator",
-     "Surface normals and areas: exact ones from the geometry where it has them, or always "
-     "the SPH indicator-gradient estimate."},
-    {"ill_conditioned", CSPH_P_CHOICE, offsetof(csk_sph_cfg, ill_conditioned), "error", NULL, 0, 0,
-     "error|uncorrected",
-     "What to do where the gradient correction K_i is singular or ill-conditioned: stop, or "
-     "keep the plain kernel gradient there (with a warning)."},
-    {"min_neighbours", CSPH_P_INT, offsetof(csk_sph_cfg, min_neighbours),
-     CSK_XSTR(CSK_MIN_NEIGHBOURS), NULL, 0, 1000, NULL,
-     "Fewer neighbours than this makes K_i ill-conditioned."},
-    {"max_condition", CSPH_P_REAL, offsetof(csk_sph_cfg, max_condition),
-     CSK_XSTR(CSK_MAX_CONDITION), NULL, 1, INFINITY, NULL,
-     "A 1-norm condition number of K_i above this makes it ill-conditioned (sound clouds stay "
-     "below a few hundred)."},
-    {"surface_sets", CSPH_P_STRINGS, offsetof(csk_sph_cfg, surface_sets), NULL, NULL, 0, 0, NULL,
-     "Sets given normals and areas at the start (written to the output), estimated where "
-     "the geometry has none; otherwise surfaces are made when a plug-in asks."},
+    CSPH_PARAM_PLUGIN("kernel", csk_sph_cfg, kernel, "wendland_c2", "kernels/",
+                      "Smoothing kernel plug-in (under kernels/)."),
+    CSPH_PARAM_REAL_F("smoothing_length", csk_sph_cfg, smoothing_length, NULL, "m", 0, INFINITY,
+                      "Fixed smoothing length h; the support radius is the kernel's multiple of h.",
+                      CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_REAL_F("support_radius", csk_sph_cfg, support_radius, NULL, "m", 0, INFINITY,
+                      "Fixed support radius (the thesis' \"kernel size\").", CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_INT(
+        "neighbours", csk_sph_cfg, neighbours, NULL, 1, 10000,
+        "Target neighbour count: each particle's support encloses about this many particles."),
+    CSPH_PARAM_CHOICE(
+        "volumes", csk_sph_cfg, volumes, "geometry", "geometry|shepard",
+        "Reference volumes: as the geometry gives them, or Shepard V_i = 1/sum_j W_ij."),
+    CSPH_PARAM_CHOICE(
+        "surfaces", csk_sph_cfg, surfaces, "geometry", "geometry|indicator",
+        "Surface normals and areas: exact ones from the geometry where it has them, or always "
+        "the SPH indicator-gradient estimate."),
+    CSPH_PARAM_CHOICE(
+        "ill_conditioned", csk_sph_cfg, ill_conditioned, "error", "error|uncorrected",
+        "What to do where the gradient correction K_i is singular or ill-conditioned: stop, or "
+        "keep the plain kernel gradient there (with a warning)."),
+    CSPH_PARAM_INT("min_neighbours", csk_sph_cfg, min_neighbours, CSK_XSTR(CSK_MIN_NEIGHBOURS), 0,
+                   1000, "Fewer neighbours than this makes K_i ill-conditioned."),
+    CSPH_PARAM_REAL(
+        "max_condition", csk_sph_cfg, max_condition, CSK_XSTR(CSK_MAX_CONDITION), NULL, 1, INFINITY,
+        "A 1-norm condition number of K_i above this makes it ill-conditioned (sound clouds stay "
+        "below a few hundred)."),
+    CSPH_PARAM_STRINGS(
+        "surface_sets", csk_sph_cfg, surface_sets, NULL,
+        "Sets given normals and areas at the start (written to the output), estimated where "
+        "the geometry has none; otherwise surfaces are made when a plug-in asks."),
     {NULL},
 };
 

@@ -459,10 +459,20 @@ int csk_sph_set_surface(csph_session *s, csk_inst *caller, csk_pset *set) {
     free(area);
     return rc;
   }
-  free(set->normal);
-  free(set->area);
-  set->normal = normal;
-  set->area = area;
+  /* In place where the set had arrays, so that pointers plug-ins took earlier stay valid
+     (plugin.h, csph_set): only their values change. */
+  if (set->normal) {
+    memcpy(set->normal, normal, sizeof *normal * 3 * (size_t)set->n);
+    free(normal);
+  } else {
+    set->normal = normal;
+  }
+  if (set->area) {
+    memcpy(set->area, area, sizeof *area * (size_t)set->n);
+    free(area);
+  } else {
+    set->area = area;
+  }
   set->estimated = 1;
   return CSPH_OK;
 }

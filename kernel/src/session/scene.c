@@ -12,6 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cardiosph/plugin_util.h"
 #include "session/session.h"
 
 static const char *const kernel_sections[] = {"scene", "description", "time", "output",
@@ -217,16 +218,17 @@ static int load_probes(csph_session *s, loading *ld, const csk_ynode *node) {
                       "probes: expected a mapping of names to points, e.g. "
                       "'tip: [10 mm, 0.5 mm, 1 mm]'");
   static const csph_param probe_params[] = {
-      {"at", CSPH_P_VEC3, offsetof(csk_probe, ref), NULL, "m", 0, 0, NULL,
-       "Reference point; the nearest particle in the reference configuration is probed.",
-       CSPH_PF_REQUIRED},
-      {"fields", CSPH_P_STRINGS, offsetof(csk_probe, fields), NULL, NULL, 0, 0, NULL,
-       "Fields to report; default every allocated per-particle field."},
-      {"sample", CSPH_P_CHOICE, offsetof(csk_probe, sample), "nearest", NULL, 0, 0,
-       "nearest|mls",
-       "nearest: the values of the particle nearest to `at`; mls: the values at `at` itself, "
-       "a moving-least-squares fit (linear in X) over its nearest particles in the reference "
-       "configuration, for comparing with a solution at that material point."},
+      CSPH_PARAM_VEC3_F(
+          "at", csk_probe, ref, NULL, "m", 0, 0,
+          "Reference point; the nearest particle in the reference configuration is probed.",
+          CSPH_PF_REQUIRED),
+      CSPH_PARAM_STRINGS("fields", csk_probe, fields, NULL,
+                         "Fields to report; default every allocated per-particle field."),
+      CSPH_PARAM_CHOICE(
+          "sample", csk_probe, sample, "nearest", "nearest|mls",
+          "nearest: the values of the particle nearest to `at`; mls: the values at `at` itself, "
+          "a moving-least-squares fit (linear in X) over its nearest particles in the reference "
+          "configuration, for comparing with a solution at that material point."),
       {NULL}};
   s->probes = csk_arena_alloc(&s->arena, sizeof *s->probes * (size_t)(node->n ? node->n : 1));
   if (s->probes == NULL) return CSPH_ERR_NOMEM;

@@ -10,6 +10,7 @@
 #include <stddef.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h> /* BC_SELECT_PARAMS rows */
 
 typedef struct bc_select_cfg {
   const char *set;
@@ -20,48 +21,19 @@ typedef struct bc_select_cfg {
 enum { BC_ALL = 0, BC_NORMAL = 1, BC_X = 2, BC_Y = 3, BC_Z = 4 };
 
 #define BC_SELECT_PARAMS(type, m)                                                                  \
-  {"set",                                                                                          \
-   CSPH_P_STRING,                                                                                  \
-   offsetof(type, m.set),                                                                          \
-   NULL,                                                                                           \
-   NULL,                                                                                           \
-   0,                                                                                              \
-   0,                                                                                              \
-   NULL,                                                                                           \
-   "Set of particles held (e.g. base, x0); without it, the plane below selects them."},            \
-      {"plane_point",                                                                              \
-       CSPH_P_VEC3,                                                                                \
-       offsetof(type, m.plane_point),                                                              \
-       "[0, 0, 0]",                                                                                \
-       "m",                                                                                        \
-       0,                                                                                          \
-       0,                                                                                          \
-       NULL,                                                                                       \
-       "A point of the selecting plane."},                                                         \
-      {"plane_normal",                                                                             \
-       CSPH_P_VEC3,                                                                                \
-       offsetof(type, m.plane_normal),                                                             \
-       "[0, 0, 0]",                                                                                \
-       NULL,                                                                                       \
-       0,                                                                                          \
-       0,                                                                                          \
-       NULL,                                                                                       \
-       "Normal of the selecting plane; zero: select by set."},                                     \
-      {"tolerance",                                                                                \
-       CSPH_P_REAL,                                                                                \
-       offsetof(type, m.tolerance),                                                                \
-       "0 m",                                                                                      \
-       "m",                                                                                        \
-       0,                                                                                          \
-       INFINITY,                                                                                   \
-       NULL,                                                                                       \
-       "Particles within this distance of the plane are held (needed with a plane)."},             \
-  {                                                                                                \
-    "components", CSPH_P_CHOICE, offsetof(type, m.components), "all", NULL, 0, 0,                  \
-        "all|normal|x|y|z",                                                                        \
-        "Held directions: all, the normal only (the plane's, or the set's surface normals: "       \
-        "sliding), or one axis."                                                                   \
-  }
+  CSPH_PARAM_STRING("set", type, m.set, NULL,                                                      \
+                    "Set of particles held (e.g. base, x0); without it, the plane below selects "  \
+                    "them."),                                                                      \
+      CSPH_PARAM_VEC3("plane_point", type, m.plane_point, "[0, 0, 0]", "m",                        \
+                      "A point of the selecting plane."),                                          \
+      CSPH_PARAM_VEC3("plane_normal", type, m.plane_normal, "[0, 0, 0]", NULL,                     \
+                      "Normal of the selecting plane; zero: select by set."),                      \
+      CSPH_PARAM_REAL("tolerance", type, m.tolerance, "0 m", "m", 0, INFINITY,                     \
+                      "Particles within this distance of the plane are held (needed with a "       \
+                      "plane)."),                                                                  \
+      CSPH_PARAM_CHOICE("components", type, m.components, "all", "all|normal|x|y|z",               \
+                        "Held directions: all, the normal only (the plane's, or the set's "        \
+                        "surface normals: sliding), or one axis.")
 
 typedef struct bc_held {
   csph_ctx *ctx;

@@ -6,6 +6,7 @@
 #include <stdlib.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
 #include "../common/bc.h"
 
@@ -16,10 +17,10 @@ typedef struct cfg {
 
 static const csph_param params[] = {
     BC_SELECT_PARAMS(cfg, sel),
-    {"displacement", CSPH_P_VEC3, offsetof(cfg, displacement), NULL, "m", 0, 0, NULL,
-     "Displacement reached at the end of the ramp.", CSPH_PF_REQUIRED},
-    {"ramp", CSPH_P_REAL, offsetof(cfg, ramp), "0 s", "s", 0, INFINITY, NULL,
-     "Time over which the displacement grows linearly from zero; 0: at once."},
+    CSPH_PARAM_VEC3_F("displacement", cfg, displacement, NULL, "m", 0, 0,
+                      "Displacement reached at the end of the ramp.", CSPH_PF_REQUIRED),
+    CSPH_PARAM_REAL("ramp", cfg, ramp, "0 s", "s", 0, INFINITY,
+                    "Time over which the displacement grows linearly from zero; 0: at once."),
     {NULL},
 };
 

@@ -22,128 +22,126 @@
 /* The entries that place a zone (shared by the regions and the stimuli); `set_doc` names what
    the tag set is for. */
 #define ZONE_PARAMS(set_doc)                                                                       \
-  {"shape",                                                                                        \
-   CSPH_P_CHOICE,                                                                                  \
-   offsetof(ms_zone, shape),                                                                       \
-   "set",                                                                                          \
-   NULL,                                                                                           \
-   0,                                                                                              \
-   0,                                                                                              \
-   "set|sphere|box|apex",                                                                          \
-   "set: the tag set `set`; sphere: `centre`, `radius`; box: `min`, `max`; apex: the particles "   \
-   "within `radius` of the one furthest along -`axis`."},                                          \
-      {"set", CSPH_P_STRING, offsetof(ms_zone, set), NULL, NULL, 0, 0, NULL, set_doc},             \
-      {"centre", CSPH_P_VEC3, offsetof(ms_zone, centre), "[0, 0, 0]", "m", 0,                      \
-       0,        NULL,        "Centre of the sphere."},                                            \
-      {"radius", CSPH_P_REAL, offsetof(ms_zone, radius),                                           \
-       "0 m",    "m",         0,                                                                   \
-       INFINITY, NULL,        "Radius of the sphere (shapes sphere and apex)."},                   \
-      {"min", CSPH_P_VEC3, offsetof(ms_zone, lo), "[0, 0, 0]", "m", 0,                             \
-       0,     NULL,        "Box: lower corner."},                                                  \
-      {"max", CSPH_P_VEC3, offsetof(ms_zone, hi), "[0, 0, 0]", "m", 0,                             \
-       0,     NULL,        "Box: upper corner."},                                                  \
-  {                                                                                                \
-    "axis", CSPH_P_VEC3, offsetof(ms_zone, axis), "[0, 0, 1]", NULL, 0, 0, NULL,                   \
-        "Apex: the long axis, pointing from the apex to the base."                                 \
-  }
+  CSPH_PARAM_CHOICE(                                                                               \
+      "shape", ms_zone, shape, "set", "set|sphere|box|apex",                                       \
+      "set: the tag set `set`; sphere: `centre`, `radius`; box: `min`, `max`; apex: "              \
+      "the particles within `radius` of the one furthest along -`axis`."),                         \
+      CSPH_PARAM_STRING("set", ms_zone, set, NULL, set_doc),                                       \
+      CSPH_PARAM_VEC3("centre", ms_zone, centre, "[0, 0, 0]", "m", "Centre of the sphere."),       \
+      CSPH_PARAM_REAL("radius", ms_zone, radius, "0 m", "m", 0, INFINITY,                          \
+                      "Radius of the sphere (shapes sphere and apex)."),                           \
+      CSPH_PARAM_VEC3("min", ms_zone, lo, "[0, 0, 0]", "m", "Box: lower corner."),                 \
+      CSPH_PARAM_VEC3("max", ms_zone, hi, "[0, 0, 0]", "m", "Box: upper corner."),                 \
+      CSPH_PARAM_VEC3("axis", ms_zone, axis, "[0, 0, 1]", NULL,                                    \
+                      "Apex: the long axis, pointing from the apex to the base.")
 
 static const csph_param region_params[] = {
     ZONE_PARAMS("Tag set of the region (shape: set)."),
-    {"scale", CSPH_P_REAL, offsetof(ms_zone, scale), NULL, NULL, 0, 1e6, NULL,
-     "Conductivity factor inside the region (0: a scar that conducts nothing). A later region "
-     "overrides an earlier one where they overlap.",
-     CSPH_PF_REQUIRED},
-    {"tau_close_scale", CSPH_P_REAL, offsetof(ms_zone, tau_close_scale), "1", NULL, 0, 100, NULL,
-     "Factor on tau_close inside the region: remodelled tissue's shorter (below 1) or longer "
-     "action potential.",
-     CSPH_PF_MIN_OPEN},
+    CSPH_PARAM_REAL_F(
+        "scale", ms_zone, scale, NULL, NULL, 0, 1e6,
+        "Conductivity factor inside the region (0: a scar that conducts nothing). A later region "
+        "overrides an earlier one where they overlap.",
+        CSPH_PF_REQUIRED),
+    CSPH_PARAM_REAL_F(
+        "tau_close_scale", ms_zone, tau_close_scale, "1", NULL, 0, 100,
+        "Factor on tau_close inside the region: remodelled tissue's shorter (below 1) or longer "
+        "action potential.",
+        CSPH_PF_MIN_OPEN),
     {NULL},
 };
 
 static const csph_param stimulus_params[] = {
     ZONE_PARAMS("Tag set stimulated (shape: set)."),
-    {"amplitude", CSPH_P_REAL, offsetof(ms_zone, amplitude), "5 1/ms", "1/s", 0, INFINITY, NULL,
-     "Stimulus current J_stim (dimensionless potential per time)."},
-    {"duration", CSPH_P_REAL, offsetof(ms_zone, duration), "2 ms", "s", 0, INFINITY, NULL,
-     "Pulse length.", CSPH_PF_MIN_OPEN},
-    {"start", CSPH_P_REAL, offsetof(ms_zone, start), "0 s", "s", 0, INFINITY, NULL,
-     "Start of the first pulse."},
-    {"repeat", CSPH_P_BOOL, offsetof(ms_zone, repeat), "true", NULL, 0, 0, NULL,
-     "Repeat the pulse every cycle_length (when that is above 0)."},
+    CSPH_PARAM_REAL("amplitude", ms_zone, amplitude, "5 1/ms", "1/s", 0, INFINITY,
+                    "Stimulus current J_stim (dimensionless potential per time)."),
+    CSPH_PARAM_REAL_F("duration", ms_zone, duration, "2 ms", "s", 0, INFINITY, "Pulse length.",
+                      CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_REAL("start", ms_zone, start, "0 s", "s", 0, INFINITY, "Start of the first pulse."),
+    CSPH_PARAM_BOOL("repeat", ms_zone, repeat, "true",
+                    "Repeat the pulse every cycle_length (when that is above 0)."),
     {NULL},
 };
 
 static const csph_param params[] = {
-    {"tau_in", CSPH_P_REAL, offsetof(ms_cfg, tau_in), "0.3 ms", "s", 0, INFINITY, NULL,
-     "Time constant of the inward (depolarising) current.", CSPH_PF_MIN_OPEN},
-    {"tau_out", CSPH_P_REAL, offsetof(ms_cfg, tau_out), "6 ms", "s", 0, INFINITY, NULL,
-     "Time constant of the outward (repolarising) current.", CSPH_PF_MIN_OPEN},
-    {"tau_open", CSPH_P_REAL, offsetof(ms_cfg, tau_open), "120 ms", "s", 0, INFINITY, NULL,
-     "Time constant of the gate's recovery (v < v_gate).", CSPH_PF_MIN_OPEN},
-    {"tau_close", CSPH_P_REAL, offsetof(ms_cfg, tau_close), "150 ms", "s", 0, INFINITY, NULL,
-     "Time constant of the gate's closing (v >= v_gate); sets the APD.", CSPH_PF_MIN_OPEN},
-    {"v_gate", CSPH_P_REAL, offsetof(ms_cfg, v_gate), "0.13", NULL, 0, 1, NULL,
-     "Potential at which the gate switches."},
-    {"v_threshold", CSPH_P_REAL, offsetof(ms_cfg, v_threshold), "0.5", NULL, 0, 1, NULL,
-     "Activation threshold: activation and repolarisation are crossings of it.",
-     CSPH_PF_MIN_OPEN | CSPH_PF_MAX_OPEN},
-    {"d_f", CSPH_P_REAL, offsetof(ms_cfg, d_f), "3e-4 m^2/s", "m^2/s", 0, INFINITY, NULL,
-     "Diffusivity along the fibre (gives about 0.6 m/s along and 0.25 m/s across the fibres "
-     "with ar = 0.16)."},
-    {"ar", CSPH_P_REAL, offsetof(ms_cfg, ar), "0.16", NULL, 0, 1, NULL,
-     "Anisotropy ratio: transverse over fibre diffusivity (1: isotropic, needs no fibres).",
-     CSPH_PF_MIN_OPEN},
-    {"operator", CSPH_P_CHOICE, offsetof(ms_cfg, op), "pair", NULL, 0, 0, "pair|hessian",
-     "Discrete div(D grad v): pair (Espanol-Revenga; any kernel) or hessian (the thesis' "
-     "Hessian form; a kernel with second derivatives). Both conserve sum V v."},
-    {"correction", CSPH_P_CHOICE, offsetof(ms_cfg, correct), "tensor", NULL, 0, 0,
-     "none|tensor|weights|positive|entropic",
-     "none: the kernel's analytic weights (a lattice keeps an error of a few percent whatever "
-     "the resolution); tensor: each particle's kernel moments corrected, exact for quadratic "
-     "fields on lattices away from the surface; weights: also the least change of the "
-     "symmetric pair weights that makes them exact for quadratic fields on any cloud (a "
-     "global solve at the start); positive: each particle's own row replaced, where one "
-     "exists, by non-negative weights exact for quadratic fields (a minimal positive stencil, "
-     "by non-negative least squares: a maximum principle on any cloud; rows not symmetric); "
-     "surface rows exact for the quadratics that meet the no-flux condition; a row with no "
-     "such stencil keeps its non-negative weights (counted: ep.operator_infeasible_rows); "
-     "region interfaces keep their tensor-corrected weights; entropic: the same "
-     "conditions met by the positive weights nearest the kernel's own (an entropic "
-     "projection: dense, smooth weights instead of a sparse stencil)."},
-    {"scheme", CSPH_P_CHOICE, offsetof(ms_cfg, scheme), "split", NULL, 0, 0, "split|euler",
-     "split: diffusion by forward Euler, then the reaction and stimulus sub-stepped below the "
-     "reaction's limit, the gate by Rush-Larsen (the step is limited by diffusion only); "
-     "euler: forward Euler for v and w at one step (the thesis)."},
-    {"cfl", CSPH_P_REAL, offsetof(ms_cfg, cfl), "0.5", NULL, 0, 1, NULL,
-     "Stable step = cfl * the smallest limit (diffusion; reaction with euler). A fixed step "
-     "above it is refused.",
-     CSPH_PF_MIN_OPEN},
-    {"kernel", CSPH_P_PLUGIN, offsetof(ms_cfg, kernel), NULL, NULL, 0, 0, "kernels/",
-     "Kernel of the diffusion operator (the thesis: mueller_viscosity); default the sph "
-     "section's."},
-    {"support_radius", CSPH_P_REAL, offsetof(ms_cfg, support_radius), "0 m", "m", 0, INFINITY, NULL,
-     "Support radius of the operator (the thesis' kernel size, 3 mm); 0: the sph section's."},
-    {"neighbours", CSPH_P_INT, offsetof(ms_cfg, neighbours), "0", NULL, 0, 10000, NULL,
-     "Target neighbour count of the operator instead of a support radius; 0: the sph section's."},
-    {"interface_mean", CSPH_P_CHOICE, offsetof(ms_cfg, interface_mean), "harmonic", NULL, 0, 0,
-     "harmonic|arithmetic",
-     "How two particles' conductivity scales combine in their pair: harmonic (series "
-     "resistances: the weaker side dominates) or arithmetic (as the thesis' D_i form couples "
-     "a slow zone to healthy tissue); a zero scale always insulates."},
-    {"regions", CSPH_P_LIST, offsetof(ms_cfg, regions), NULL, NULL, 0, 0, NULL,
-     "Conductivity regions (scar, grey zone), applied in order.", 0, region_params,
-     sizeof(ms_zone)},
-    {"stimuli", CSPH_P_LIST, offsetof(ms_cfg, stimuli), NULL, NULL, 0, 0, NULL,
-     "Stimulus regions with their pulses.", 0, stimulus_params, sizeof(ms_zone)},
-    {"cycle_length", CSPH_P_REAL, offsetof(ms_cfg, cycle_length), "0 s", "s", 0, INFINITY, NULL,
-     "Basic cycle length of repeated beats (0.8 s: 75 bpm); 0: one pulse per stimulus."},
-    {"v_rest", CSPH_P_REAL, offsetof(ms_cfg, v_rest), "-80 mV", "V", -INFINITY, INFINITY, NULL,
-     "Transmembrane potential at v = 0 (for V_m)."},
-    {"v_peak", CSPH_P_REAL, offsetof(ms_cfg, v_peak), "20 mV", "V", -INFINITY, INFINITY, NULL,
-     "Transmembrane potential at v = 1 (for V_m)."},
-    {"v0", CSPH_P_REAL, offsetof(ms_cfg, v0), "0", NULL, 0, 1, NULL,
-     "Initial v (a provider of v_initial overrides it)."},
-    {"w0", CSPH_P_REAL, offsetof(ms_cfg, w0), "1", NULL, 0, 1, NULL, "Initial gate w (1: rest)."},
+    CSPH_PARAM_REAL_F("tau_in", ms_cfg, tau_in, "0.3 ms", "s", 0, INFINITY,
+                      "Time constant of the inward (depolarising) current.", CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_REAL_F("tau_out", ms_cfg, tau_out, "6 ms", "s", 0, INFINITY,
+                      "Time constant of the outward (repolarising) current.", CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_REAL_F("tau_open", ms_cfg, tau_open, "120 ms", "s", 0, INFINITY,
+                      "Time constant of the gate's recovery (v < v_gate).", CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_REAL_F("tau_close", ms_cfg, tau_close, "150 ms", "s", 0, INFINITY,
+                      "Time constant of the gate's closing (v >= v_gate); sets the APD.",
+                      CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_REAL("v_gate", ms_cfg, v_gate, "0.13", NULL, 0, 1,
+                    "Potential at which the gate switches."),
+    CSPH_PARAM_REAL_F("v_threshold", ms_cfg, v_threshold, "0.5", NULL, 0, 1,
+                      "Activation threshold: activation and repolarisation are crossings of it.",
+                      CSPH_PF_MIN_OPEN | CSPH_PF_MAX_OPEN),
+    CSPH_PARAM_REAL(
+        "d_f", ms_cfg, d_f, "3e-4 m^2/s", "m^2/s", 0, INFINITY,
+        "Diffusivity along the fibre (gives about 0.6 m/s along and 0.25 m/s across the fibres "
+        "with ar = 0.16)."),
+    CSPH_PARAM_REAL_F(
+        "ar", ms_cfg, ar, "0.16", NULL, 0, 1,
+        "Anisotropy ratio: transverse over fibre diffusivity (1: isotropic, needs no fibres).",
+        CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_CHOICE(
+        "operator", ms_cfg, op, "pair", "pair|hessian",
+        "Discrete div(D grad v): pair (Espanol-Revenga; any kernel) or hessian (the thesis' "
+        "Hessian form; a kernel with second derivatives). Both conserve sum V v."),
+    CSPH_PARAM_CHOICE(
+        "correction", ms_cfg, correct, "tensor", "none|tensor|weights|positive|entropic",
+        "none: the kernel's analytic weights (a lattice keeps an error of a few percent whatever "
+        "the resolution); tensor: each particle's kernel moments corrected, exact for quadratic "
+        "fields on lattices away from the surface; weights: also the least change of the "
+        "symmetric pair weights that makes them exact for quadratic fields on any cloud (a "
+        "global solve at the start); positive: each particle's own row replaced, where one "
+        "exists, by non-negative weights exact for quadratic fields (a minimal positive stencil, "
+        "by non-negative least squares: a maximum principle on any cloud; rows not symmetric); "
+        "surface rows exact for the quadratics that meet the no-flux condition; a row with no "
+        "such stencil keeps its non-negative weights (counted: ep.operator_infeasible_rows); "
+        "region interfaces keep their tensor-corrected weights; entropic: the same "
+        "conditions met by the positive weights nearest the kernel's own (an entropic "
+        "projection: dense, smooth weights instead of a sparse stencil)."),
+    CSPH_PARAM_CHOICE(
+        "scheme", ms_cfg, scheme, "split", "split|euler",
+        "split: diffusion by forward Euler, then the reaction and stimulus sub-stepped below the "
+        "reaction's limit, the gate by Rush-Larsen (the step is limited by diffusion only); "
+        "euler: forward Euler for v and w at one step (the thesis)."),
+    CSPH_PARAM_REAL_F(
+        "cfl", ms_cfg, cfl, "0.5", NULL, 0, 1,
+        "Stable step = cfl * the smallest limit (diffusion; reaction with euler). A fixed step "
+        "above it is refused.",
+        CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_PLUGIN(
+        "kernel", ms_cfg, kernel, NULL, "kernels/",
+        "Kernel of the diffusion operator (the thesis: mueller_viscosity); default the sph "
+        "section's."),
+    CSPH_PARAM_REAL(
+        "support_radius", ms_cfg, support_radius, "0 m", "m", 0, INFINITY,
+        "Support radius of the operator (the thesis' kernel size, 3 mm); 0: the sph section's."),
+    CSPH_PARAM_INT("neighbours", ms_cfg, neighbours, "0", 0, 10000,
+                   "Target neighbour count of the operator instead of a support radius; 0: the sph "
+                   "section's."),
+    CSPH_PARAM_CHOICE(
+        "interface_mean", ms_cfg, interface_mean, "harmonic", "harmonic|arithmetic",
+        "How two particles' conductivity scales combine in their pair: harmonic (series "
+        "resistances: the weaker side dominates) or arithmetic (as the thesis' D_i form couples "
+        "a slow zone to healthy tissue); a zero scale always insulates."),
+    CSPH_PARAM_LIST("regions", ms_cfg, regions, region_params, ms_zone,
+                    "Conductivity regions (scar, grey zone), applied in order."),
+    CSPH_PARAM_LIST("stimuli", ms_cfg, stimuli, stimulus_params, ms_zone,
+                    "Stimulus regions with their pulses."),
+    CSPH_PARAM_REAL(
+        "cycle_length", ms_cfg, cycle_length, "0 s", "s", 0, INFINITY,
+        "Basic cycle length of repeated beats (0.8 s: 75 bpm); 0: one pulse per stimulus."),
+    CSPH_PARAM_REAL("v_rest", ms_cfg, v_rest, "-80 mV", "V", -INFINITY, INFINITY,
+                    "Transmembrane potential at v = 0 (for V_m)."),
+    CSPH_PARAM_REAL("v_peak", ms_cfg, v_peak, "20 mV", "V", -INFINITY, INFINITY,
+                    "Transmembrane potential at v = 1 (for V_m)."),
+    CSPH_PARAM_REAL("v0", ms_cfg, v0, "0", NULL, 0, 1,
+                    "Initial v (a provider of v_initial overrides it)."),
+    CSPH_PARAM_REAL("w0", ms_cfg, w0, "1", NULL, 0, 1, "Initial gate w (1: rest)."),
     {NULL},
 };
 
@@ -211,8 +209,8 @@ typedef struct state {
   double weakest;        /* and its weakest row, relative to the mean */
   int64_t reactivations;
   double first_reactivation;
-  double last_pulse; /* start of the latest pulse so far; -INFINITY before the first */
-  double op_seconds; /* wall time in the operator's application, for the bandwidth */
+  double last_pulse;    /* start of the latest pulse so far; -INFINITY before the first */
+  double op_seconds;    /* wall time in the operator's application, for the bandwidth */
   double setup_seconds; /* wall time of the operator's assembly and its structure check */
   int64_t op_applies;
 } state;

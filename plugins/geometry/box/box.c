@@ -9,6 +9,7 @@
 #include <stdlib.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
 #include "../common/geo.h"
 
@@ -20,22 +21,23 @@ typedef struct cfg {
 } cfg;
 
 static const csph_param params[] = {
-    {"origin", CSPH_P_VEC3, offsetof(cfg, origin), "[0, 0, 0]", "m", 0, 0, NULL, "Lower corner."},
-    {"size", CSPH_P_VEC3, offsetof(cfg, size), "[10 mm, 10 mm, 10 mm]", "m", 0, INFINITY, NULL,
-     "Edge lengths along x, y and z.", CSPH_PF_MIN_OPEN},
-    {"spacing", CSPH_P_REAL, offsetof(cfg, spacing), "0.5 mm", "m", 0, INFINITY, NULL,
-     "Particle spacing. Lattices round the cell count per axis to fit the size exactly.",
-     CSPH_PF_MIN_OPEN},
-    {"fill", CSPH_P_CHOICE, offsetof(cfg, fill), "vertex", NULL, 0, 0,
-     "vertex|centred|random|blue_noise",
-     "vertex: particles on cell nodes, faces included; centred: at cell centres; random: "
-     "uniform random, about size^3/spacing^3 particles (equal volumes); blue_noise: that "
-     "random cloud relaxed by 40 sweeps of a short-range repulsion (Voronoi volumes)."},
-    {"seed", CSPH_P_INT, offsetof(cfg, seed), "1", NULL, 0, 9.2e18, NULL,
-     "Seed of the random fill and of the jitter."},
-    {"jitter", CSPH_P_REAL, offsetof(cfg, jitter), "0", NULL, 0, 0.5, NULL,
-     "Lattices: move each particle by a uniform random shift of up to this many spacings per "
-     "axis (not across the face a vertex particle lies on); volumes stay the lattice's."},
+    CSPH_PARAM_VEC3("origin", cfg, origin, "[0, 0, 0]", "m", "Lower corner."),
+    CSPH_PARAM_VEC3_F("size", cfg, size, "[10 mm, 10 mm, 10 mm]", "m", 0, INFINITY,
+                      "Edge lengths along x, y and z.", CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_REAL_F(
+        "spacing", cfg, spacing, "0.5 mm", "m", 0, INFINITY,
+        "Particle spacing. Lattices round the cell count per axis to fit the size exactly.",
+        CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_CHOICE(
+        "fill", cfg, fill, "vertex", "vertex|centred|random|blue_noise",
+        "vertex: particles on cell nodes, faces included; centred: at cell centres; random: "
+        "uniform random, about size^3/spacing^3 particles (equal volumes); blue_noise: that "
+        "random cloud relaxed by 40 sweeps of a short-range repulsion (Voronoi volumes)."),
+    CSPH_PARAM_INT("seed", cfg, seed, "1", 0, 9.2e18, "Seed of the random fill and of the jitter."),
+    CSPH_PARAM_REAL(
+        "jitter", cfg, jitter, "0", NULL, 0, 0.5,
+        "Lattices: move each particle by a uniform random shift of up to this many spacings per "
+        "axis (not across the face a vertex particle lies on); volumes stay the lattice's."),
     {NULL},
 };
 

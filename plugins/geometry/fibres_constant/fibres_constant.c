@@ -7,16 +7,17 @@
 #include <stdlib.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
 typedef struct cfg {
   double direction[3], sheet[3];
 } cfg;
 
 static const csph_param params[] = {
-    {"direction", CSPH_P_VEC3, offsetof(cfg, direction), "[1, 0, 0]", NULL, 0, 0, NULL,
-     "Fibre direction (normalised)."},
-    {"sheet", CSPH_P_VEC3, offsetof(cfg, sheet), "[0, 1, 0]", NULL, 0, 0, NULL,
-     "Sheet direction; its part orthogonal to the fibre is used."},
+    CSPH_PARAM_VEC3("direction", cfg, direction, "[1, 0, 0]", NULL,
+                    "Fibre direction (normalised)."),
+    CSPH_PARAM_VEC3("sheet", cfg, sheet, "[0, 1, 0]", NULL,
+                    "Sheet direction; its part orthogonal to the fibre is used."),
     {NULL},
 };
 

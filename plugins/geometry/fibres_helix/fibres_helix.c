@@ -34,16 +34,16 @@ typedef struct cfg {
 #define PLUGIN_NAME "geometry/fibres_helix"
 #define PLUGIN_SUMMARY "Rule-based helix fibres, angle linear in the transmural coordinate"
 static const csph_param params[] = {
-    {"endo_angle", CSPH_P_REAL, offsetof(cfg, endo_angle), "60 deg", "rad", -CSPH_PI, CSPH_PI, NULL,
-     "Helix angle at the endocardium (t = 0), from e_circ towards e_long."},
-    {"epi_angle", CSPH_P_REAL, offsetof(cfg, epi_angle), "-60 deg", "rad", -CSPH_PI, CSPH_PI, NULL,
-     "Helix angle at the epicardium (t = 1)."},
-    {"endo_transverse", CSPH_P_REAL, offsetof(cfg, endo_transverse), "0 deg", "rad", -CSPH_PI / 2,
-     CSPH_PI / 2, NULL,
-     "Transverse angle at the endocardium: the fibre tilted from the wall's plane towards "
-     "the outward normal e_t, f0 = cos(beta) f_helix + sin(beta) e_t."},
-    {"epi_transverse", CSPH_P_REAL, offsetof(cfg, epi_transverse), "0 deg", "rad", -CSPH_PI / 2,
-     CSPH_PI / 2, NULL, "Transverse angle at the epicardium (linear in t between)."},
+    CSPH_PARAM_REAL("endo_angle", cfg, endo_angle, "60 deg", "rad", -CSPH_PI, CSPH_PI,
+                    "Helix angle at the endocardium (t = 0), from e_circ towards e_long."),
+    CSPH_PARAM_REAL("epi_angle", cfg, epi_angle, "-60 deg", "rad", -CSPH_PI, CSPH_PI,
+                    "Helix angle at the epicardium (t = 1)."),
+    CSPH_PARAM_REAL(
+        "endo_transverse", cfg, endo_transverse, "0 deg", "rad", -CSPH_PI / 2, CSPH_PI / 2,
+        "Transverse angle at the endocardium: the fibre tilted from the wall's plane towards "
+        "the outward normal e_t, f0 = cos(beta) f_helix + sin(beta) e_t."),
+    CSPH_PARAM_REAL("epi_transverse", cfg, epi_transverse, "0 deg", "rad", -CSPH_PI / 2,
+                    CSPH_PI / 2, "Transverse angle at the epicardium (linear in t between)."),
     CSPH_PARAM_CHOICE("sheet", cfg, in_plane, "transmural", "transmural|in_plane",
                       "transmural: s0 = e_t, the outward wall normal, and n0 = f0 x s0 in the "
                       "wall; in_plane: s0 = e_t x f0 in the wall across the fibre and n0 = e_t."),

@@ -9,6 +9,7 @@
 #include <stdlib.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
 #include "../common/geo.h"
 
@@ -19,12 +20,13 @@ typedef struct cfg {
 } cfg;
 
 static const csph_param params[] = {
-    {"divisions", CSPH_P_INT, offsetof(cfg, divisions), "4", NULL, 1, 200, NULL,
-     "Cells across the 1 mm side (10x as many along the beam); spacing = 1 mm / divisions."},
-    {"fill", CSPH_P_CHOICE, offsetof(cfg, fill), "vertex", NULL, 0, 0, "vertex|centred|random",
-     "Lattice on cell nodes (the thesis' clouds), at cell centres, or uniform random."},
-    {"seed", CSPH_P_INT, offsetof(cfg, seed), "1", NULL, 0, 9.2e18, NULL,
-     "Seed of the random fill."},
+    CSPH_PARAM_INT(
+        "divisions", cfg, divisions, "4", 1, 200,
+        "Cells across the 1 mm side (10x as many along the beam); spacing = 1 mm / divisions."),
+    CSPH_PARAM_CHOICE(
+        "fill", cfg, fill, "vertex", "vertex|centred|random",
+        "Lattice on cell nodes (the thesis' clouds), at cell centres, or uniform random."),
+    CSPH_PARAM_INT("seed", cfg, seed, "1", 0, 9.2e18, "Seed of the random fill."),
     {NULL},
 };
 

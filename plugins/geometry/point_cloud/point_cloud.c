@@ -47,17 +47,19 @@ typedef struct cfg {
 enum { FMT_AUTO = 0, FMT_CSV = 1, FMT_PLY = 2, FMT_STL = 3, FMT_NIFTI = 4 };
 
 static const csph_param params[] = {
-    {"file", CSPH_P_PATH, offsetof(cfg, file), NULL, NULL, 0, 0, NULL,
-     "Cloud file (.csv or .ply), a closed surface to fill (.stl, or a .ply with faces), or "
-     "a labelled image (.nii, .nii.gz); relative to the scene's folder.",
-     CSPH_PF_REQUIRED},
-    {"format", CSPH_P_CHOICE, offsetof(cfg, format), "auto", NULL, 0, 0, "auto|csv|ply|stl|nifti",
-     "File format; auto picks it from the extension."},
-    {"length_unit", CSPH_P_REAL, offsetof(cfg, length_unit), "1 m", "m", 0, INFINITY, NULL,
-     "Length of one coordinate unit of the file, e.g. 1 mm.", CSPH_PF_MIN_OPEN},
-    {"tag_names", CSPH_P_STRINGS, offsetof(cfg, tag_names), NULL, NULL, 0, 0, NULL,
-     "Set names of the bits of the tags column: bit 0 first (e.g. [endo, epi, base]); for a "
-     "PLY surface, the names of its face labels 0, 1, ... (every name must label a face)."},
+    CSPH_PARAM_PATH(
+        "file", cfg, file,
+        "Cloud file (.csv or .ply), a closed surface to fill (.stl, or a .ply with faces), or "
+        "a labelled image (.nii, .nii.gz); relative to the scene's folder.",
+        CSPH_PF_REQUIRED),
+    CSPH_PARAM_CHOICE("format", cfg, format, "auto", "auto|csv|ply|stl|nifti",
+                      "File format; auto picks it from the extension."),
+    CSPH_PARAM_REAL_F("length_unit", cfg, length_unit, "1 m", "m", 0, INFINITY,
+                      "Length of one coordinate unit of the file, e.g. 1 mm.", CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_STRINGS(
+        "tag_names", cfg, tag_names, NULL,
+        "Set names of the bits of the tags column: bit 0 first (e.g. [endo, epi, base]); for a "
+        "PLY surface, the names of its face labels 0, 1, ... (every name must label a face)."),
     CSPH_PARAM_REAL_F(
         "resolution", cfg, resolution, "0 m", "m", 0, INFINITY,
         "The particle spacing of a surface's fill: required for an STL file; for a PLY with a "
@@ -70,11 +72,13 @@ static const csph_param params[] = {
     CSPH_PARAM_INT("seed", cfg, seed, "1", 0, 9.2e18, "Surfaces, blue_noise: the random seed."),
     CSPH_PARAM_INT("relax", cfg, relax, "40", 0, 1e6,
                    "Surfaces, blue_noise: sweeps of the repulsion that relaxes the random cloud."),
-    {"tissue_labels", CSPH_P_STRINGS, offsetof(cfg, tissue_labels), "[1]", NULL, 0, 0, NULL,
-     "Images (.nii, .nii.gz): the labels of the tissue's voxels, one particle each."},
-    {"label_tags", CSPH_P_STRINGS, offsetof(cfg, label_tags), NULL, NULL, 0, 0, NULL,
-     "Images: 'VALUE NAME' items; a tissue voxel facing a voxel of label VALUE (0 also "
-     "outside the image) is in the set NAME, e.g. ['2 endo', '0 epi', '3 base']."},
+    CSPH_PARAM_STRINGS(
+        "tissue_labels", cfg, tissue_labels, "[1]",
+        "Images (.nii, .nii.gz): the labels of the tissue's voxels, one particle each."),
+    CSPH_PARAM_STRINGS(
+        "label_tags", cfg, label_tags, NULL,
+        "Images: 'VALUE NAME' items; a tissue voxel facing a voxel of label VALUE (0 also "
+        "outside the image) is in the set NAME, e.g. ['2 endo', '0 epi', '3 base']."),
     {NULL},
 };
 

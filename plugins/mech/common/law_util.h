@@ -92,40 +92,17 @@ typedef struct law_vol_cfg {
 
 /* Table rows for a config struct `type` with a law_vol_cfg member `m`. */
 #define LAW_VOL_PARAMS(type, m)                                                                    \
-  {                                                                                                \
-      "kappa",                                                                                     \
-      CSPH_P_REAL,                                                                                 \
-      offsetof(type, m.kappa),                                                                     \
-      "0 Pa",                                                                                      \
-      "Pa",                                                                                        \
-      0,                                                                                           \
-      INFINITY,                                                                                    \
-      NULL,                                                                                        \
-      "Bulk modulus of the volumetric penalty; 0 takes it from poisson_ratio."},                   \
-      {"poisson_ratio",                                                                            \
-       CSPH_P_REAL,                                                                                \
-       offsetof(type, m.nu),                                                                       \
-       "0.495",                                                                                    \
-       NULL,                                                                                       \
-       0,                                                                                          \
-       0.5,                                                                                        \
-       NULL,                                                                                       \
-       "Equivalent Poisson ratio giving kappa from the law's reference shear modulus (the "        \
-       "thesis used 0.495).",                                                                      \
-       CSPH_PF_MAX_OPEN},                                                                          \
-      {"volumetric",                                                                               \
-       CSPH_P_CHOICE,                                                                              \
-       offsetof(type, m.form),                                                                     \
-       "log",                                                                                      \
-       NULL,                                                                                       \
-       0,                                                                                          \
-       0,                                                                                          \
-       "log|quadratic",                                                                            \
-       "Penalty U(J): log = kappa/4 (J^2 - 1 - 2 ln J), quadratic = kappa/2 (J - 1)^2."},          \
-  {                                                                                                \
-    "isochoric", CSPH_P_BOOL, offsetof(type, m.isochoric), "false", NULL, 0, 0, NULL,              \
-        "Apply the deviatoric energy to the isochoric C_bar = J^(-2/3) C."                         \
-  }
+  CSPH_PARAM_REAL("kappa", type, m.kappa, "0 Pa", "Pa", 0, INFINITY,                               \
+                  "Bulk modulus of the volumetric penalty; 0 takes it from poisson_ratio."),       \
+      CSPH_PARAM_REAL_F("poisson_ratio", type, m.nu, "0.495", NULL, 0, 0.5,                        \
+                        "Equivalent Poisson ratio giving kappa from the law's reference shear "    \
+                        "modulus (the thesis used 0.495).",                                        \
+                        CSPH_PF_MAX_OPEN),                                                         \
+      CSPH_PARAM_CHOICE("volumetric", type, m.form, "log", "log|quadratic",                        \
+                        "Penalty U(J): log = kappa/4 (J^2 - 1 - 2 ln J), quadratic = kappa/2 "     \
+                        "(J - 1)^2."),                                                             \
+      CSPH_PARAM_BOOL("isochoric", type, m.isochoric, "false",                                     \
+                      "Apply the deviatoric energy to the isochoric C_bar = J^(-2/3) C.")
 
 static inline law_vol law_vol_from(const law_vol_cfg *c, double mu0) {
   law_vol v = {law_bulk_modulus(c->kappa, c->nu, mu0), c->form == 0, c->isochoric};

@@ -19,13 +19,11 @@ typedef struct cfg {
 } cfg;
 
 static const csph_param params[] = {
-    {"C", CSPH_P_REAL, offsetof(cfg, C), "2 kPa", "Pa", 0, INFINITY, NULL, "Stiffness scale C.",
-     CSPH_PF_MIN_OPEN},
-    {"bf", CSPH_P_REAL, offsetof(cfg, bf), "8", NULL, 0, 1e4, NULL, "Fibre exponent."},
-    {"bt", CSPH_P_REAL, offsetof(cfg, bt), "2", NULL, 0, 1e4, NULL, "Transverse exponent.",
-     CSPH_PF_MIN_OPEN},
-    {"bfs", CSPH_P_REAL, offsetof(cfg, bfs), "4", NULL, 0, 1e4, NULL,
-     "Fibre-sheet shear exponent."},
+    CSPH_PARAM_REAL_F("C", cfg, C, "2 kPa", "Pa", 0, INFINITY, "Stiffness scale C.",
+                      CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_REAL("bf", cfg, bf, "8", NULL, 0, 1e4, "Fibre exponent."),
+    CSPH_PARAM_REAL_F("bt", cfg, bt, "2", NULL, 0, 1e4, "Transverse exponent.", CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_REAL("bfs", cfg, bfs, "4", NULL, 0, 1e4, "Fibre-sheet shear exponent."),
     LAW_VOL_PARAMS(cfg, vol),
     {NULL},
 };

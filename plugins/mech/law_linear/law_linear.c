@@ -16,10 +16,10 @@ typedef struct cfg {
 } cfg;
 
 static const csph_param params[] = {
-    {"youngs_modulus", CSPH_P_REAL, offsetof(cfg, E), "10 kPa", "Pa", 0, INFINITY, NULL,
-     "Young's modulus.", CSPH_PF_MIN_OPEN},
-    {"poisson_ratio", CSPH_P_REAL, offsetof(cfg, nu), "0.3", NULL, -1, 0.5, NULL, "Poisson ratio.",
-     CSPH_PF_MIN_OPEN | CSPH_PF_MAX_OPEN},
+    CSPH_PARAM_REAL_F("youngs_modulus", cfg, E, "10 kPa", "Pa", 0, INFINITY, "Young's modulus.",
+                      CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_REAL_F("poisson_ratio", cfg, nu, "0.3", NULL, -1, 0.5, "Poisson ratio.",
+                      CSPH_PF_MIN_OPEN | CSPH_PF_MAX_OPEN),
     {NULL},
 };
 

@@ -15,8 +15,8 @@ typedef struct cfg {
 } cfg;
 
 static const csph_param params[] = {
-    {"mu", CSPH_P_REAL, offsetof(cfg, mu), "10 kPa", "Pa", 0, INFINITY, NULL, "Shear modulus.",
-     CSPH_PF_MIN_OPEN},
+    CSPH_PARAM_REAL_F("mu", cfg, mu, "10 kPa", "Pa", 0, INFINITY, "Shear modulus.",
+                      CSPH_PF_MIN_OPEN),
     LAW_VOL_PARAMS(cfg, vol),
     {NULL},
 };

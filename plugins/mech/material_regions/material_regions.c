@@ -36,8 +36,8 @@ static const csph_param params[] = {
     CSPH_PARAM_STRING("field", cfg, field, "material_scale", "Name of the field it provides."),
     CSPH_PARAM_REAL_F("value", cfg, value, "1", NULL, 0, INFINITY, "The scale outside the regions.",
                       CSPH_PF_MIN_OPEN),
-    {"regions", CSPH_P_LIST, offsetof(cfg, regions), NULL, NULL, 0, 0, NULL,
-     "Regions and their scales, applied in order.", 0, region_params, sizeof(region)},
+    CSPH_PARAM_LIST("regions", cfg, regions, region_params, region,
+                    "Regions and their scales, applied in order."),
     CSPH_PARAM_END,
 };
 

@@ -44,22 +44,24 @@ typedef struct cfg {
 } cfg;
 
 static const csph_param params[] = {
-    {"data", CSPH_P_PATH, offsetof(cfg, data), NULL, NULL, 0, 0, NULL,
-     "Tracks to compare with (CSV: point,frame,time_s,x_mm,y_mm,z_mm; see the summary); give "
-     "data or record."},
-    {"record", CSPH_P_STRING, offsetof(cfg, record), NULL, NULL, 0, 0, NULL,
-     "Instead of comparing, write the model's tracks to this CSV file (relative to the working "
-     "folder)."},
-    {"points", CSPH_P_INT, offsetof(cfg, points), "200", NULL, 1, 1000000, NULL,
-     "record: how many random material points."},
-    {"every", CSPH_P_REAL, offsetof(cfg, every), "0 s", "s", 0, INFINITY, NULL,
-     "record: the time between frames; 0: every step."},
-    {"noise", CSPH_P_REAL, offsetof(cfg, noise), "0 m", "m", 0, INFINITY, NULL,
-     "record: standard deviation of the Gaussian noise added to each coordinate."},
-    {"seed", CSPH_P_INT, offsetof(cfg, seed), "1", NULL, 0, 1e15, NULL,
-     "record: seed of the points and the noise."},
-    {"neighbours", CSPH_P_INT, offsetof(cfg, neighbours), "16", NULL, 4, 64, NULL,
-     "Particles in each point's interpolation."},
+    CSPH_PARAM_PATH(
+        "data", cfg, data,
+        "Tracks to compare with (CSV: point,frame,time_s,x_mm,y_mm,z_mm; see the summary); give "
+        "data or record.",
+        0),
+    CSPH_PARAM_STRING(
+        "record", cfg, record, NULL,
+        "Instead of comparing, write the model's tracks to this CSV file (relative to the working "
+        "folder)."),
+    CSPH_PARAM_INT("points", cfg, points, "200", 1, 1000000,
+                   "record: how many random material points."),
+    CSPH_PARAM_REAL("every", cfg, every, "0 s", "s", 0, INFINITY,
+                    "record: the time between frames; 0: every step."),
+    CSPH_PARAM_REAL("noise", cfg, noise, "0 m", "m", 0, INFINITY,
+                    "record: standard deviation of the Gaussian noise added to each coordinate."),
+    CSPH_PARAM_INT("seed", cfg, seed, "1", 0, 1e15, "record: seed of the points and the noise."),
+    CSPH_PARAM_INT("neighbours", cfg, neighbours, "16", 4, 64,
+                   "Particles in each point's interpolation."),
     {NULL},
 };
 
@@ -243,9 +245,8 @@ static int alloc_tracks(state *st, int frames) {
   st->model = malloc(sizeof *st->model * 3 * np * nf);
   st->prev = malloc(sizeof *st->prev * 3 * np);
   st->cur = malloc(sizeof *st->cur * 3 * np);
-  return st->ref && (st->data || st->c.record) && st->model && st->prev && st->cur
-             ? CSPH_OK
-             : CSPH_ERR_NOMEM;
+  return st->ref && (st->data || st->c.record) && st->model && st->prev && st->cur ? CSPH_OK
+                                                                                   : CSPH_ERR_NOMEM;
 }
 
 /* The tracks of the file into st: points and frames sorted by number, checked. */

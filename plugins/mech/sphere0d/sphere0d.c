@@ -48,10 +48,11 @@ typedef struct cfg {
 } cfg;
 
 static const csph_param params[] = {
-    {"law", CSPH_P_PLUGIN, offsetof(cfg, law), NULL, NULL, 0, 0, "mech/law_",
-     "Constitutive law of the wall (under mech/law_, e.g. guccione), with its parameters in the "
-     "long form; evaluated at J = 1, so its volumetric part does not enter.",
-     CSPH_PF_REQUIRED},
+    CSPH_PARAM_PLUGIN_F(
+        "law", cfg, law, NULL, "mech/law_",
+        "Constitutive law of the wall (under mech/law_, e.g. guccione), with its parameters in the "
+        "long form; evaluated at J = 1, so its volumetric part does not enter.",
+        CSPH_PF_REQUIRED),
     CSPH_PARAM_REAL_F("radius", cfg, radius, "24 mm", "m", 0, INFINITY,
                       "Reference radius R0 of the cavity (MODEL.md section 6: about 24 mm).",
                       CSPH_PF_MIN_OPEN),

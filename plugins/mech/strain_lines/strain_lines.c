@@ -34,20 +34,20 @@ typedef struct line_cfg {
 } line_cfg;
 
 static const csph_param line_params[] = {
-    {"name", CSPH_P_STRING, offsetof(line_cfg, name), NULL, NULL, 0, 0, NULL,
-     "Line name, the middle part of its metric names.", CSPH_PF_REQUIRED},
-    {"from", CSPH_P_VEC3, offsetof(line_cfg, from), "[0, 0, 0]", "m", 0, 0, NULL,
-     "Straight line: its start (reference configuration)."},
-    {"to", CSPH_P_VEC3, offsetof(line_cfg, to), "[0, 0, 0]", "m", 0, 0, NULL,
-     "Straight line: its end; give either from/to or ellipsoid."},
-    {"ellipsoid", CSPH_P_VEC3, offsetof(line_cfg, ellipsoid), "[0, 0, 0]", "m", 0, 0, NULL,
-     "Meridian: the ellipsoid's short radius, long radius, and 0."},
-    {"base_z", CSPH_P_REAL, offsetof(line_cfg, base_z), "5 mm", "m", 0, 0, NULL,
-     "Meridian: it ends at the plane z = base_z."},
-    {"v", CSPH_P_REAL, offsetof(line_cfg, v), "0", NULL, -CSPH_PI, CSPH_PI, NULL,
-     "Meridian: its circumferential angle v (radians)."},
-    {"points", CSPH_P_INT, offsetof(line_cfg, points), "11", NULL, 2, 10000, NULL,
-     "Points on the line, equally spaced in its parameter."},
+    CSPH_PARAM_STRING_F("name", line_cfg, name, NULL,
+                        "Line name, the middle part of its metric names.", CSPH_PF_REQUIRED),
+    CSPH_PARAM_VEC3("from", line_cfg, from, "[0, 0, 0]", "m",
+                    "Straight line: its start (reference configuration)."),
+    CSPH_PARAM_VEC3("to", line_cfg, to, "[0, 0, 0]", "m",
+                    "Straight line: its end; give either from/to or ellipsoid."),
+    CSPH_PARAM_VEC3("ellipsoid", line_cfg, ellipsoid, "[0, 0, 0]", "m",
+                    "Meridian: the ellipsoid's short radius, long radius, and 0."),
+    CSPH_PARAM_REAL("base_z", line_cfg, base_z, "5 mm", "m", 0, 0,
+                    "Meridian: it ends at the plane z = base_z."),
+    CSPH_PARAM_REAL("v", line_cfg, v, "0", NULL, -CSPH_PI, CSPH_PI,
+                    "Meridian: its circumferential angle v (radians)."),
+    CSPH_PARAM_INT("points", line_cfg, points, "11", 2, 10000,
+                   "Points on the line, equally spaced in its parameter."),
     {NULL},
 };
 
@@ -57,10 +57,9 @@ typedef struct cfg {
 } cfg;
 
 static const csph_param params[] = {
-    {"lines", CSPH_P_LIST, offsetof(cfg, lines), NULL, NULL, 0, 0, NULL, "The lines.",
-     CSPH_PF_REQUIRED, line_params, sizeof(line_cfg)},
-    {"neighbours", CSPH_P_INT, offsetof(cfg, neighbours), "20", NULL, 4, 200, NULL,
-     "Particles in each point's least-squares fit."},
+    CSPH_PARAM_LIST_F("lines", cfg, lines, line_params, line_cfg, "The lines.", CSPH_PF_REQUIRED),
+    CSPH_PARAM_INT("neighbours", cfg, neighbours, "20", 4, 200,
+                   "Particles in each point's least-squares fit."),
     {NULL},
 };
 

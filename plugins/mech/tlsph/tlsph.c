@@ -16,9 +16,10 @@
 #include "tlsph.h"
 
 static const csph_param params[] = {
-    {"law", CSPH_P_PLUGIN, offsetof(tl_cfg, law), NULL, NULL, 0, 0, "mech/law_",
-     "Constitutive law (under mech/law_, e.g. guccione), with its parameters in the long form.",
-     CSPH_PF_REQUIRED},
+    CSPH_PARAM_PLUGIN_F(
+        "law", tl_cfg, law, NULL, "mech/law_",
+        "Constitutive law (under mech/law_, e.g. guccione), with its parameters in the long form.",
+        CSPH_PF_REQUIRED),
     CSPH_PARAM_REAL_F("density", tl_cfg, density, "1000 kg/m^3", "kg/m^3", 0, INFINITY,
                       "Reference density rho0.", CSPH_PF_MIN_OPEN),
     CSPH_PARAM_CHOICE("integrator", tl_cfg, integrator, "rk4", "rk4|verlet|quasi_static",
@@ -111,7 +112,8 @@ static const csph_field_spec provides[] = {
      "Its rate f0 . (dE/dt) f0, of the same state (x, v).", CSPH_FF_OPTIONAL},
     {"stable_step", CSPH_SCALAR, CSPH_PER_PARTICLE, "s",
      "Each particle's own limit of the tissue's step (spacing over its wave speed, times cfl), "
-     "at the latest step: where the step is limited.", CSPH_FF_OPTIONAL},
+     "at the latest step: where the step is limited.",
+     CSPH_FF_OPTIONAL},
     {"kinetic_energy", CSPH_SCALAR, CSPH_GLOBAL, "J", "Kinetic energy, at the end of each step."},
     {NULL},
 };
@@ -564,8 +566,7 @@ static int finalize(csph_ctx *ctx, void *state) {
   CSPH_TRY(api->metric(ctx, "kinetic_energy", s->st.ke_prev));
   CSPH_TRY(api->metric(ctx, "stable_step", s->st.dt_limit));
   CSPH_TRY(api->metric(ctx, "stable_step_reference", s->st.dt_limit0));
-  if (isfinite(s->st.dt_bc_min))
-    CSPH_TRY(api->metric(ctx, "stable_step_bc_min", s->st.dt_bc_min));
+  if (isfinite(s->st.dt_bc_min)) CSPH_TRY(api->metric(ctx, "stable_step_bc_min", s->st.dt_bc_min));
   CSPH_TRY(api->metric(ctx, "substeps", (double)(s->st.substeps > 1 ? s->st.substeps : 1)));
   CSPH_TRY(api->metric(ctx, "residual", s->st.residual));
   if (!s->started) return CSPH_OK;
@@ -601,12 +602,12 @@ static void destroy(void *state) {
   tl_state *s = state;
   if (s == NULL) return;
   tl_work *w = &s->w;
-  double *arrays[] = {s->nbr.vg,     s->nbr.vg_sum,  s->nbr.spacing, w->mass,       w->frame,
-                      w->P,          w->A,           w->Fdot,        w->a,          w->f_ext,
-                      w->f_dyn,      w->x0,          w->v0,          w->kx,         w->kv,
-                      w->xs,         w->vs,          w->psi,         s->acc.f_prev, s->acc.x_prev,
-                      s->acc.e_prev, s->acc.sig_prev, w->e1d,        w->e1d_rate,   w->sig,
-                      w->dsig,       s->act.y,       s->act.dy,      s->act.y0,     s->act.ky};
+  double *arrays[] = {
+      s->nbr.vg,     s->nbr.vg_sum, s->nbr.spacing, w->mass,         w->frame,  w->P,
+      w->A,          w->Fdot,       w->a,           w->f_ext,        w->f_dyn,  w->x0,
+      w->v0,         w->kx,         w->kv,          w->xs,           w->vs,     w->psi,
+      s->acc.f_prev, s->acc.x_prev, s->acc.e_prev,  s->acc.sig_prev, w->e1d,    w->e1d_rate,
+      w->sig,        w->dsig,       s->act.y,       s->act.dy,       s->act.y0, s->act.ky};
   for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; k++) free(arrays[k]);
   free(s->bc);
   free(s);
