@@ -214,11 +214,18 @@ static inline void csph_v3_cross(const double *a, const double *b, double *c) {
 }
 
 /* ---- Small dense systems ------------------------------------------------------------ */
+/* The one Gaussian elimination of the tree (MLS weights, the EP's corrected operators and
+   stencils, the pericardium's ellipsoid, strain lines): LU with partial pivoting of an
+   n x n row-major matrix, n <= CSPH_DENSE_MAX, and the solves and inverse built on it. */
 
-/* Solves the n x n system M y = b (M row-major) in place by Gaussian elimination with
-   partial pivoting: b becomes y, M is destroyed. Returns 0, leaving b undefined, when a pivot
-   is not above `tiny` in magnitude (singular, or too ill-conditioned for the caller). */
-static inline int csph_dense_solve(int n, double *M, double *b, double tiny) {
+enum { CSPH_DENSE_MAX = 16 };
+
+/* Factors M in place into L (unit lower, below the diagonal) and U, rows permuted: row i of
+   the factors is row perm[i] of the original. Returns 0 when a pivot is not above `tiny` in
+   magnitude (singular, or too ill-conditioned for the caller), or n is out of range. */
+static inline int csph_dense_lu(int n, double *M, int *perm, double tiny) {
+  if (n < 1 || n > CSPH_DENSE_MAX) return 0;
+  for (int k = 0; k < n; k++) perm[k] = k;
   for (int k = 0; k < n; k++) {
     int p = k;
     for (int r = k + 1; r < n; r++)
@@ -229,19 +236,71 @@ static inline int csph_dense_solve(int n, double *M, double *b, double tiny) {
       M[k * n + c] = M[p * n + c];
       M[p * n + c] = t;
     }
-    double t = b[k];
-    b[k] = b[p];
-    b[p] = t;
+    int t = perm[k];
+    perm[k] = perm[p];
+    perm[p] = t;
     for (int r = k + 1; r < n; r++) {
       double f = M[r * n + k] / M[k * n + k];
-      for (int c = k; c < n; c++) M[r * n + c] -= f * M[k * n + c];
-      b[r] -= f * b[k];
+      for (int c = k + 1; c < n; c++) M[r * n + c] -= f * M[k * n + c];
+      M[r * n + k] = f;
     }
   }
-  for (int k = n - 1; k >= 0; k--) {
-    for (int c = k + 1; c < n; c++) b[k] -= M[k * n + c] * b[c];
-    b[k] /= M[k * n + k];
+  return 1;
+}
+
+/* Solves LU y = P b with the factors of csph_dense_lu: b becomes y. */
+static inline void csph_dense_lu_solve(int n, const double *LU, const int *perm, double *b) {
+  double y[CSPH_DENSE_MAX];
+  for (int i = 0; i < n; i++) {
+    y[i] = b[perm[i]];
+    for (int j = 0; j < i; j++) y[i] -= LU[i * n + j] * y[j];
   }
+  for (int i = n - 1; i >= 0; i--) {
+    for (int j = i + 1; j < n; j++) y[i] -= LU[i * n + j] * y[j];
+    y[i] /= LU[i * n + i];
+  }
+  for (int i = 0; i < n; i++) b[i] = y[i];
+}
+
+/* Solves M y = b in place: b becomes y, M is destroyed. Returns 0, leaving b undefined, when
+   csph_dense_lu refuses M. */
+static inline int csph_dense_solve(int n, double *M, double *b, double tiny) {
+  int perm[CSPH_DENSE_MAX];
+  if (!csph_dense_lu(n, M, perm, tiny)) return 0;
+  csph_dense_lu_solve(n, M, perm, b);
+  return 1;
+}
+
+/* Inverts M in place by Gauss-Jordan elimination with partial pivoting (the EP's
+   preconditioner blocks and Newton steps). Returns 0 when a pivot is not above `tiny` in
+   magnitude, or n is out of range. */
+static inline int csph_dense_invert(int n, double *M, double tiny) {
+  enum { W = 2 * CSPH_DENSE_MAX };
+  double A[CSPH_DENSE_MAX][W];
+  if (n < 1 || n > CSPH_DENSE_MAX) return 0;
+  for (int r = 0; r < n; r++)
+    for (int c = 0; c < 2 * n; c++) A[r][c] = c < n ? M[n * r + c] : (c - n == r);
+  for (int c = 0; c < n; c++) {
+    int piv = c;
+    for (int r = c + 1; r < n; r++)
+      if (fabs(A[r][c]) > fabs(A[piv][c])) piv = r;
+    if (!(fabs(A[piv][c]) > tiny)) return 0;
+    if (piv != c)
+      for (int k = 0; k < 2 * n; k++) {
+        double t = A[c][k];
+        A[c][k] = A[piv][k];
+        A[piv][k] = t;
+      }
+    double d = A[c][c];
+    for (int k = 0; k < 2 * n; k++) A[c][k] /= d;
+    for (int r = 0; r < n; r++) {
+      if (r == c || A[r][c] == 0) continue;
+      double f = A[r][c];
+      for (int k = 0; k < 2 * n; k++) A[r][k] -= f * A[c][k];
+    }
+  }
+  for (int r = 0; r < n; r++)
+    for (int c = 0; c < n; c++) M[n * r + c] = A[r][n + c];
   return 1;
 }
 

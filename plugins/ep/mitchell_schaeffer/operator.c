@@ -59,38 +59,6 @@ static void radial(int op, const csph_neighbours *nb, int64_t p, double *alpha, 
   *alpha = op == MS_HESSIAN ? nb->d2wdr2[p] - dw_r : -5 * dw_r;
 }
 
-/* Solves the 6 x 6 system M x = b by Gaussian elimination with partial pivoting; returns 0
-   when M is singular. */
-static int solve6(double M[6][6], double b[6], double x[6]) {
-  for (int c = 0; c < 6; c++) {
-    int piv = c;
-    for (int r = c + 1; r < 6; r++)
-      if (fabs(M[r][c]) > fabs(M[piv][c])) piv = r;
-    if (!(fabs(M[piv][c]) > 1e-300)) return 0;
-    if (piv != c) {
-      for (int k = 0; k < 6; k++) {
-        double t = M[c][k];
-        M[c][k] = M[piv][k];
-        M[piv][k] = t;
-      }
-      double t = b[c];
-      b[c] = b[piv];
-      b[piv] = t;
-    }
-    for (int r = c + 1; r < 6; r++) {
-      double m = M[r][c] / M[c][c];
-      for (int k = c; k < 6; k++) M[r][k] -= m * M[c][k];
-      b[r] -= m * b[c];
-    }
-  }
-  for (int c = 5; c >= 0; c--) {
-    double s = b[c];
-    for (int k = c + 1; k < 6; k++) s -= M[c][k] * x[k];
-    x[c] = s / M[c][c];
-  }
-  return 1;
-}
-
 /* A_i from the moment system, or D_i where the neighbourhood is truncated. Returns 1 when
    corrected. */
 static int corrected_tensor(int op, const csph_neighbours *nb, const double *X, const double *V,
@@ -121,10 +89,9 @@ static int corrected_tensor(int op, const csph_neighbours *nb, const double *X, 
   }
   memcpy(A, D, 6 * sizeof(double));
   if (!(dev < 0.0625 * norm)) return 0; /* more than 25% off */
-  double b[6];
-  memcpy(b, D, sizeof b);
   double x[6];
-  if (!solve6(M, b, x)) return 0;
+  memcpy(x, D, sizeof x);
+  if (!csph_dense_solve(6, &M[0][0], x, 1e-300)) return 0;
   memcpy(A, x, sizeof x);
   return 1;
 }
@@ -148,33 +115,12 @@ static void moments9(const double *y, double L, double g[9]) {
   g[6] = 0.5 * u[0] * u[1], g[7] = 0.5 * u[1] * u[2], g[8] = 0.5 * u[0] * u[2];
 }
 
-/* Inverts a symmetric positive definite 9 x 9 matrix in place (Gauss-Jordan); 0 if singular. */
+/* Inverts a symmetric positive definite 9 x 9 matrix in place; 0 when a pivot falls below
+   1e-14 of the first (singular at the moments' precision). */
 static int invert9(double M[81]) {
-  double A[9][18];
-  for (int r = 0; r < 9; r++)
-    for (int c = 0; c < 18; c++) A[r][c] = c < 9 ? M[9 * r + c] : (c - 9 == r);
-  for (int c = 0; c < 9; c++) {
-    int piv = c;
-    for (int r = c + 1; r < 9; r++)
-      if (fabs(A[r][c]) > fabs(A[piv][c])) piv = r;
-    if (!(fabs(A[piv][c]) > 1e-14 * (fabs(A[0][0]) + 1e-300))) return 0;
-    if (piv != c)
-      for (int k = 0; k < 18; k++) {
-        double t = A[c][k];
-        A[c][k] = A[piv][k];
-        A[piv][k] = t;
-      }
-    double d = A[c][c];
-    for (int k = 0; k < 18; k++) A[c][k] /= d;
-    for (int r = 0; r < 9; r++) {
-      if (r == c || A[r][c] == 0) continue;
-      double f = A[r][c];
-      for (int k = 0; k < 18; k++) A[r][k] -= f * A[c][k];
-    }
-  }
-  for (int r = 0; r < 9; r++)
-    for (int c = 0; c < 9; c++) M[9 * r + c] = A[r][9 + c];
-  return 1;
+  double first = 0;
+  for (int r = 0; r < 9; r++) first = fmax(first, fabs(M[9 * r]));
+  return csph_dense_invert(9, M, 1e-14 * (first + 1e-300));
 }
 
 typedef struct wsys {
@@ -386,41 +332,22 @@ enum { NN_ROWS = 9, NN_MAX = 256 };
    9 per column): z = argmin |G_P z - t|, by the normal equations with partial pivoting.
    Returns 0 when they are singular. */
 static int nn_ls(const double *G, const double *t, const int *P, int k, double *z) {
-  double M[NN_ROWS][NN_ROWS + 1];
+  double M[NN_ROWS * NN_ROWS], first = 0;
   for (int a = 0; a < k; a++) {
     const double *ga = G + NN_ROWS * P[a];
     for (int b = 0; b <= a; b++) {
       const double *gb = G + NN_ROWS * P[b];
       double s = 0;
       for (int q = 0; q < NN_ROWS; q++) s += ga[q] * gb[q];
-      M[a][b] = M[b][a] = s;
+      M[k * a + b] = M[k * b + a] = s;
     }
     double s = 0;
     for (int q = 0; q < NN_ROWS; q++) s += ga[q] * t[q];
-    M[a][k] = s;
+    z[a] = s;
+    first = fmax(first, fabs(M[k * a]));
   }
-  for (int c = 0; c < k; c++) {
-    int piv = c;
-    for (int r = c + 1; r < k; r++)
-      if (fabs(M[r][c]) > fabs(M[piv][c])) piv = r;
-    if (!(fabs(M[piv][c]) > 1e-13 * (fabs(M[0][0]) + 1e-300))) return 0;
-    if (piv != c)
-      for (int q = 0; q <= k; q++) {
-        double tmp = M[c][q];
-        M[c][q] = M[piv][q];
-        M[piv][q] = tmp;
-      }
-    for (int r = c + 1; r < k; r++) {
-      double f = M[r][c] / M[c][c];
-      for (int q = c; q <= k; q++) M[r][q] -= f * M[c][q];
-    }
-  }
-  for (int c = k - 1; c >= 0; c--) {
-    double v = M[c][k];
-    for (int q = c + 1; q < k; q++) v -= M[c][q] * z[q];
-    z[c] = v / M[c][c];
-  }
-  return 1;
+  /* a pivot below 1e-13 of the first: the columns are dependent */
+  return csph_dense_solve(k, M, z, 1e-13 * (first + 1e-300));
 }
 
 /* min |G x - t| over x >= 0 (m columns, m <= NN_MAX), Lawson-Hanson; returns the residual's

@@ -152,45 +152,13 @@ static int cmp_near(const void *a, const void *b) {
   return (x > y) - (x < y);
 }
 
-/* Solves the 4x4 system A z = r in place (Gaussian elimination, partial pivoting) for
-   `nr` right-hand sides stored as rows r[k][0..3]. Returns -1 when singular. */
+/* Solves the 4x4 system A z = r in place for `nr` right-hand sides stored as rows r[k][0..3].
+   Returns -1 when a pivot falls below 1e-12 of A's diagonal (singular). */
 static int solve4(double A[4][4], double (*r)[4], int nr) {
-  int piv[4] = {0, 1, 2, 3};
-  double M[4][4];
-  for (int i = 0; i < 4; i++)
-    for (int j = 0; j < 4; j++) M[i][j] = A[i][j];
-  double scale = fabs(M[0][0]) + fabs(M[1][1]) + fabs(M[2][2]) + fabs(M[3][3]);
-  for (int c = 0; c < 4; c++) {
-    int p = c;
-    for (int i = c + 1; i < 4; i++)
-      if (fabs(M[i][c]) > fabs(M[p][c])) p = i;
-    if (fabs(M[p][c]) <= 1e-12 * scale) return -1;
-    for (int j = 0; j < 4; j++) {
-      double t = M[c][j];
-      M[c][j] = M[p][j];
-      M[p][j] = t;
-    }
-    int t = piv[c];
-    piv[c] = piv[p];
-    piv[p] = t;
-    for (int i = c + 1; i < 4; i++) {
-      double f = M[i][c] / M[c][c];
-      for (int j = c; j < 4; j++) M[i][j] -= f * M[c][j];
-      M[i][c] = f;
-    }
-  }
-  for (int k = 0; k < nr; k++) {
-    double y[4];
-    for (int i = 0; i < 4; i++) {
-      y[i] = r[k][piv[i]];
-      for (int j = 0; j < i; j++) y[i] -= M[i][j] * y[j];
-    }
-    for (int i = 3; i >= 0; i--) {
-      for (int j = i + 1; j < 4; j++) y[i] -= M[i][j] * y[j];
-      y[i] /= M[i][i];
-    }
-    for (int i = 0; i < 4; i++) r[k][i] = y[i];
-  }
+  int perm[4];
+  double scale = fabs(A[0][0]) + fabs(A[1][1]) + fabs(A[2][2]) + fabs(A[3][3]);
+  if (!csph_dense_lu(4, &A[0][0], perm, 1e-12 * scale)) return -1;
+  for (int k = 0; k < nr; k++) csph_dense_lu_solve(4, &A[0][0], perm, r[k]);
   return 0;
 }
 
