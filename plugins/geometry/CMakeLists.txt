@@ -26,5 +26,5 @@ cardiosph_add_plugin(geometry/fibres_constant SOURCES fibres_constant/fibres_con
 cardiosph_add_plugin(geometry/fibres_helix SOURCES fibres_helix/fibres_helix.c)
 cardiosph_add_plugin(geometry/fibres_land_p3 SOURCES fibres_helix/fibres_helix.c)
 target_compile_definitions(${CARDIOSPH_LAST_PLUGIN_TARGET} PRIVATE LAND_P3)
-cardiosph_add_plugin(geometry/laplace_frame SOURCES laplace_frame/laplace_frame.c)
-target_link_libraries(${CARDIOSPH_LAST_PLUGIN_TARGET} PRIVATE csph_ep_operator)
+cardiosph_add_plugin(geometry/laplace_frame SOURCES laplace_frame/laplace_frame.c
+  ../common/diffusion.c)

@@ -201,11 +201,11 @@ typedef struct state {
   double *jstim;     /* stimulus current of the step per particle (1/s); NULL without stimuli */
   double *scale;     /* owned unless it is the field */
   double *tau_close; /* per particle, only when a region changes it; NULL: c.tau_close */
-  ms_matrix m;
+  diff_matrix m;
   zone *stim;
   int n_stim;
   double dt_diffusion, dt_reaction;
-  csph_index components; /* the operator's connected parts (ms_structure) */
+  csph_index components; /* the operator's connected parts (diff_structure) */
   double weakest;        /* and its weakest row, relative to the mean */
   int64_t reactivations;
   double first_reactivation;
@@ -307,6 +307,23 @@ static void write_vm(state *s) {
   for (csph_index i = 0; i < s->n; i++) s->vm[i] = a + b * s->v[i];
 }
 
+/* The particle's diffusivity tensor D = d_f [ar I + (1 - ar) f (x) f] (xx, yy, zz, xy, yz,
+   xz; isotropic without a fibre), before the regions' scales. */
+static void d_tensor(const double *f, double d_f, double ar, double t[6]) {
+  if (f == NULL) {
+    t[0] = t[1] = t[2] = d_f;
+    t[3] = t[4] = t[5] = 0;
+    return;
+  }
+  double b = d_f * (1 - ar);
+  t[0] = d_f * ar + b * f[0] * f[0];
+  t[1] = d_f * ar + b * f[1] * f[1];
+  t[2] = d_f * ar + b * f[2] * f[2];
+  t[3] = b * f[0] * f[1];
+  t[4] = b * f[1] * f[2];
+  t[5] = b * f[0] * f[2];
+}
+
 static double wall_seconds(void) {
   struct timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -404,26 +421,33 @@ static int init(csph_ctx *ctx, void *st) {
   const csph_neighbours *nb;
   int own = c->kernel || c->support_radius > 0 || c->neighbours > 0;
   CSPH_TRY(api->neighbours(ctx, own ? &req : NULL, &nb));
-  if (c->op == MS_HESSIAN && nb->d2wdr2 == NULL)
+  if (c->op == DIFF_HESSIAN && nb->d2wdr2 == NULL)
     return api->error(ctx, CSPH_ERR_INPUT,
                       "operator hessian needs a kernel with second derivatives; kernel %s has "
                       "none (use operator: pair, or another kernel)",
                       nb->kernel);
   csph_index bad = -1;
   double t_setup = wall_seconds();
-  ms_wall wall = {csph_field_data(ctx, "wall_distance", 0, &rc),
-                  csph_field_data(ctx, "wall_normal", 0, &rc)};
+  diff_wall wall = {csph_field_data(ctx, "wall_distance", 0, &rc),
+                    csph_field_data(ctx, "wall_normal", 0, &rc)};
   if (rc != CSPH_OK) return rc;
-  rc = ms_assemble(&s->m, c->op, c->correct, nb, s->X, s->V, c->ar < 1 ? s->fibre : NULL, s->scale,
-                   wall.distance && wall.normal ? &wall : NULL, c->interface_mean == MS_ARITHMETIC,
-                   c->d_f, c->ar, &bad);
+  double *D = malloc(sizeof *D * 6 * (size_t)(nb->n ? nb->n : 1)); /* until assembled */
+  if (D == NULL) return CSPH_ERR_NOMEM;
+  const double *fibre = c->ar < 1 ? s->fibre : NULL;
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < nb->n; i++)
+    d_tensor(fibre ? fibre + 3 * i : NULL, c->d_f, c->ar, D + 6 * i);
+  rc = diff_assemble(&s->m, c->op, c->correct, nb, s->X, s->V, D, s->scale,
+                     wall.distance && wall.normal ? &wall : NULL,
+                     c->interface_mean == MS_ARITHMETIC, &bad);
+  free(D);
   if (rc == CSPH_ERR_INPUT)
     return api->fail_at(ctx, CSPH_ERR_INPUT, bad,
                         "a larger support_radius or neighbours, or remove the stray point from "
                         "the cloud",
                         "particle is isolated: no neighbour within the operator's support");
   if (rc != CSPH_OK) return rc;
-  CSPH_TRY(ms_structure(&s->m, s->scale, &s->components, &s->weakest));
+  CSPH_TRY(diff_structure(&s->m, s->scale, &s->components, &s->weakest));
   s->setup_seconds = wall_seconds() - t_setup;
   if (s->components > 1)
     api->log(ctx, CSPH_LOG_WARN,
@@ -449,14 +473,14 @@ static int init(csph_ctx *ctx, void *st) {
            "%lld of %lld particles moment-corrected, %lld constrained in %d iterations to %.1e, "
            "%lld positive rows (%lld at the surface), %lld without one; %lld connected part%s, "
            "weakest row %.2f of the mean); limits: diffusion %.4g ms, reaction %.4g ms%s",
-           c->op == MS_HESSIAN ? "hessian" : "pair", nb->kernel, (long long)nb->pairs,
+           c->op == DIFF_HESSIAN ? "hessian" : "pair", nb->kernel, (long long)nb->pairs,
            nb->mean_count, nb->pairs ? 100.0 * (double)s->m.negative / (double)nb->pairs : 0.0,
            (long long)s->m.corrected, (long long)s->n, (long long)s->m.constrained,
            s->m.cg_iterations, s->m.cg_residual, (long long)s->m.positive, (long long)s->m.boundary,
            (long long)s->m.infeasible, (long long)s->components, s->components == 1 ? "" : "s",
            s->weakest, 1e3 * s->dt_diffusion, 1e3 * s->dt_reaction,
            c->scheme == MS_SPLIT ? " (sub-stepped)" : "");
-  ms_apply(&s->m, s->v, s->lv);
+  diff_apply(&s->m, s->v, s->lv);
   return CSPH_OK;
 }
 
@@ -522,7 +546,7 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
   const double vg = c->v_gate;
   const double *js = s->jstim, *tcl = s->tau_close;
   double t0 = wall_seconds();
-  ms_apply(&s->m, v, lv);
+  diff_apply(&s->m, v, lv);
   s->op_seconds += wall_seconds() - t0;
   s->op_applies++;
   stimulate(s, t, dt);
@@ -624,7 +648,7 @@ static int finalize(csph_ctx *ctx, void *st) {
   /* The operator's traffic per application: per pair the weight (8 bytes), the column (4)
      and the gathered v_j (8); per row its offset (8), v_i and the result (16). */
   double bytes = 20.0 * (double)s->m.row[s->m.n] + 24.0 * (double)s->m.n;
-  if (s->c.correct == MS_CORRECT_POSITIVE || s->c.correct == MS_CORRECT_ENTROPIC) {
+  if (s->c.correct == DIFF_CORRECT_POSITIVE || s->c.correct == DIFF_CORRECT_ENTROPIC) {
     CSPH_TRY(api->metric(ctx, "operator_positive_rows", (double)s->m.positive));
     CSPH_TRY(api->metric(ctx, "operator_infeasible_rows", (double)s->m.infeasible));
   }
@@ -640,7 +664,7 @@ static int finalize(csph_ctx *ctx, void *st) {
 static void destroy(void *st) {
   state *s = st;
   if (s == NULL) return;
-  ms_matrix_free(&s->m);
+  diff_free(&s->m);
   for (int k = 0; k < s->n_stim; k++) free(s->stim[k].idx);
   free(s->stim);
   if (s->scale != s->scale_field) free(s->scale);

@@ -24,7 +24,7 @@
 #include <cardiosph/plugin.h>
 #include <cardiosph/plugin_util.h>
 
-#include "../../ep/mitchell_schaeffer/ms.h"
+#include "../../common/diffusion.h"
 
 typedef struct cfg {
   const char *endo, *epi, *base, *apex;
@@ -81,8 +81,8 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
 }
 
 /* y = A x: identity on the fixed rows, the operator elsewhere. */
-static void apply(const ms_matrix *m, const unsigned char *fixed, const double *x, double *y) {
-  ms_apply(m, x, y);
+static void apply(const diff_matrix *m, const unsigned char *fixed, const double *x, double *y) {
+  diff_apply(m, x, y);
 #pragma omp parallel for schedule(static)
   for (csph_index i = 0; i < m->n; i++)
     if (fixed[i]) y[i] = x[i];
@@ -97,7 +97,7 @@ static double dotn(const double *a, const double *b, csph_index n) {
 
 /* Solves A u = b (b = u on the fixed rows, 0 elsewhere) from u, by Jacobi-preconditioned
    BiCGSTAB. Returns the iterations, or -1 when it did not reach tol. */
-static int bicgstab(const ms_matrix *m, const unsigned char *fixed, double *u, double tol,
+static int bicgstab(const diff_matrix *m, const unsigned char *fixed, double *u, double tol,
                     int max_it, double *res_out, double *work) {
   csph_index n = m->n;
   double *r = work, *r0 = work + n, *p = work + 2 * n, *v = work + 3 * n, *s = work + 4 * n;
@@ -191,10 +191,14 @@ static int init(csph_ctx *ctx, void *state_) {
   const double *x = X.data, *vol = V.data;
   csph_index n = nb->n;
 
-  ms_matrix m = {0};
+  diff_matrix m = {0};
   csph_index bad = -1;
-  int rc = ms_assemble(&m, MS_PAIR, MS_CORRECT_POSITIVE, nb, x, vol, NULL, NULL, NULL, 0, 1.0, 1.0,
-                       &bad);
+  double *D = malloc(sizeof *D * 6 * (size_t)(n ? n : 1)); /* the Laplacian: D = I */
+  if (D == NULL) return CSPH_ERR_NOMEM;
+  for (csph_index i = 0; i < n; i++)
+    for (int k = 0; k < 6; k++) D[6 * i + k] = k < 3 ? 1.0 : 0.0;
+  int rc = diff_assemble(&m, DIFF_PAIR, DIFF_CORRECT_POSITIVE, nb, x, vol, D, NULL, NULL, 0, &bad);
+  free(D);
   if (rc == CSPH_ERR_INPUT)
     return api->fail_at(ctx, rc, bad, "check the cloud and the support radius",
                         "a particle has no neighbours");
@@ -365,7 +369,7 @@ static int init(csph_ctx *ctx, void *state_) {
   free(work);
   free(gphi);
   free(gpsi);
-  ms_matrix_free(&m);
+  diff_free(&m);
   return rc;
 }
 

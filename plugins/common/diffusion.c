@@ -1,4 +1,4 @@
-/* Assembly and application of the diffusion operator; see ms.h for the formulas.
+/* Assembly and application of the SPH diffusion operator; see diffusion.h for the formulas.
 
    Both operators have pair weights a_ij = V_j [alpha_ij e.A e + beta_ij tr A] with radial
    factors of the kernel (pair: alpha = -5 W'/r, beta = W'/r; hessian: alpha = W'' - W'/r,
@@ -15,7 +15,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "ms.h"
+#include "diffusion.h"
+
+#include <cardiosph/plugin_util.h>
 
 /* The pair's share of two conductivity scales: zero when either is zero (a scar insulates);
    otherwise their harmonic mean (series resistances) or, with `arithmetic`, the pair mean
@@ -25,21 +27,7 @@ static double pair_scale(double a, double b, int arithmetic) {
   return arithmetic ? 0.5 * (a + b) : 2 * a * b / (a + b);
 }
 
-/* Symmetric tensors as 6-vectors (xx, yy, zz, xy, yz, xz). */
-static void d_tensor(const double *f, double d_f, double ar, double t[6]) {
-  if (f == NULL) {
-    t[0] = t[1] = t[2] = d_f;
-    t[3] = t[4] = t[5] = 0;
-    return;
-  }
-  double b = d_f * (1 - ar);
-  t[0] = d_f * ar + b * f[0] * f[0];
-  t[1] = d_f * ar + b * f[1] * f[1];
-  t[2] = d_f * ar + b * f[2] * f[2];
-  t[3] = b * f[0] * f[1];
-  t[4] = b * f[1] * f[2];
-  t[5] = b * f[0] * f[2];
-}
+/* Symmetric tensors are 6-vectors (xx, yy, zz, xy, yz, xz). */
 
 /* out = T e for the symmetric T stored as (xx, yy, zz, xy, yz, xz). */
 static void sym_apply(const double t[6], const double e[3], double out[3]) {
@@ -56,7 +44,7 @@ static double quad(const double t[6], const double e[3]) {
 static void radial(int op, const csph_neighbours *nb, int64_t p, double *alpha, double *beta) {
   double dw_r = nb->dwdr[p] / nb->r[p];
   *beta = dw_r;
-  *alpha = op == MS_HESSIAN ? nb->d2wdr2[p] - dw_r : -5 * dw_r;
+  *alpha = op == DIFF_HESSIAN ? nb->d2wdr2[p] - dw_r : -5 * dw_r;
 }
 
 /* A_i from the moment system, or D_i where the neighbourhood is truncated. Returns 1 when
@@ -217,7 +205,7 @@ static int complete(const csph_neighbours *nb, const double *X, const double *V,
   return vol > 0.7 * ball && lop < 0.3;
 }
 
-static int correct_weights(ms_matrix *m, const csph_neighbours *nb, const double *X,
+static int correct_weights(diff_matrix *m, const csph_neighbours *nb, const double *X,
                            const double *V, const double *D, const double *scale,
                            unsigned char *in) {
   size_t n9 = 9 * (size_t)(nb->n ? nb->n : 1);
@@ -483,9 +471,9 @@ static double entropic9(const double *G, const double *t, const double *w0, int 
 }
 
 /* Replaces each row that has a positive stencil (and no region interface) by it. */
-static int correct_positive(ms_matrix *m, int entropic, const csph_neighbours *nb, const double *X,
-                            const double *V, const double *D, const double *scale,
-                            const ms_wall *wall) {
+static int correct_positive(diff_matrix *m, int entropic, const csph_neighbours *nb,
+                            const double *X, const double *V, const double *D, const double *scale,
+                            const diff_wall *wall) {
   csph_index positive = 0, infeasible = 0, boundary = 0;
   int oom = 0;
 #pragma omp parallel reduction(+ : positive, infeasible, boundary) reduction(| : oom)
@@ -644,26 +632,24 @@ static int correct_positive(ms_matrix *m, int entropic, const csph_neighbours *n
   return oom ? CSPH_ERR_NOMEM : CSPH_OK;
 }
 
-int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, const double *X,
-                const double *V, const double *fibre, const double *scale, const ms_wall *wall,
-                int arithmetic, double d_f, double ar, csph_index *bad) {
+int diff_assemble(diff_matrix *m, int op, int correct, const csph_neighbours *nb, const double *X,
+                  const double *V, const double *D, const double *scale, const diff_wall *wall,
+                  int arithmetic, csph_index *bad) {
   m->n = nb->n;
   m->row = nb->offset;
   m->col = nb->j;
   m->a = malloc(sizeof *m->a * (size_t)(nb->pairs ? nb->pairs : 1));
   double *A = malloc(sizeof *A * 6 * (size_t)(nb->n ? nb->n : 1));
-  double *D = malloc(sizeof *D * 6 * (size_t)(nb->n ? nb->n : 1));
   unsigned char *in = calloc((size_t)(nb->n ? nb->n : 1), 1);
-  if (m->a == NULL || A == NULL || D == NULL || in == NULL) {
-    free(A), free(D), free(in);
+  if (m->a == NULL || A == NULL || in == NULL) {
+    free(A), free(in);
     return CSPH_ERR_NOMEM;
   }
   csph_index first_bad = nb->n, corrected = 0;
 #pragma omp parallel for schedule(static) reduction(min : first_bad) reduction(+ : corrected)
   for (csph_index i = 0; i < nb->n; i++) {
     if (nb->offset[i + 1] == nb->offset[i] && i < first_bad) first_bad = i;
-    d_tensor(fibre ? fibre + 3 * i : NULL, d_f, ar, D + 6 * i);
-    if (correct >= MS_CORRECT_TENSOR) {
+    if (correct >= DIFF_CORRECT_TENSOR) {
       in[i] = (unsigned char)corrected_tensor(op, nb, X, V, i, D + 6 * i, A + 6 * i);
       corrected += in[i];
     } else {
@@ -671,7 +657,7 @@ int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, co
     }
   }
   if (first_bad < nb->n) {
-    free(A), free(D), free(in);
+    free(A), free(in);
     *bad = first_bad;
     return CSPH_ERR_INPUT;
   }
@@ -691,7 +677,7 @@ int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, co
   m->cg_iterations = 0;
   m->cg_residual = 0;
   m->constrained = 0;
-  if (correct == MS_CORRECT_WEIGHTS) {
+  if (correct == DIFF_CORRECT_WEIGHTS) {
 #pragma omp parallel for schedule(static)
     for (csph_index i = 0; i < nb->n; i++) {
       int iface = 0;
@@ -703,9 +689,9 @@ int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, co
     rc = correct_weights(m, nb, X, V, D, scale, in);
   }
   m->positive = m->infeasible = 0;
-  if (correct == MS_CORRECT_POSITIVE || correct == MS_CORRECT_ENTROPIC)
-    rc = correct_positive(m, correct == MS_CORRECT_ENTROPIC, nb, X, V, D, scale, wall);
-  free(A), free(D), free(in);
+  if (correct == DIFF_CORRECT_POSITIVE || correct == DIFF_CORRECT_ENTROPIC)
+    rc = correct_positive(m, correct == DIFF_CORRECT_ENTROPIC, nb, X, V, D, scale, wall);
+  free(A), free(in);
   if (rc != CSPH_OK) return rc;
   double gersh = 0;
   int64_t negative = 0;
@@ -724,7 +710,7 @@ int ms_assemble(ms_matrix *m, int op, int correct, const csph_neighbours *nb, co
   return CSPH_OK;
 }
 
-void ms_apply(const ms_matrix *m, const double *v, double *out) {
+void diff_apply(const diff_matrix *m, const double *v, double *out) {
   const int64_t *row = m->row;
   const csph_index *col = m->col;
   const double *a = m->a;
@@ -744,7 +730,8 @@ static csph_index find_root(csph_index *parent, csph_index i) {
   return i;
 }
 
-int ms_structure(const ms_matrix *m, const double *scale, csph_index *components, double *weakest) {
+int diff_structure(const diff_matrix *m, const double *scale, csph_index *components,
+                   double *weakest) {
   csph_index n = m->n, *parent = malloc(sizeof *parent * (size_t)(n ? n : 1));
   double *rowsum = malloc(sizeof *rowsum * (size_t)(n ? n : 1));
   if (parent == NULL || rowsum == NULL) {
@@ -783,7 +770,7 @@ int ms_structure(const ms_matrix *m, const double *scale, csph_index *components
   return CSPH_OK;
 }
 
-void ms_matrix_free(ms_matrix *m) {
+void diff_free(diff_matrix *m) {
   free(m->a);
   m->a = NULL;
 }

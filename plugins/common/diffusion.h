@@ -1,0 +1,82 @@
+/*
+ * The SPH diffusion operator (L v)_i = sum_j a_ij (v_j - v_i) of a per-particle diffusivity
+ * tensor D_i: the monodomain's (ep/mitchell_schaeffer) and the Laplace frame's
+ * (geometry/laplace_frame, D = I). Compiled into each plug-in that uses it.
+ *
+ * It is linear and fixed in the reference configuration, so it is assembled once into a
+ * sparse matrix. The caller gives each particle's tensor D_i (6 per particle: xx, yy, zz, xy,
+ * yz, xz; unscaled) and optionally a scale s_i. With the pair mean
+ * Dbar_ij = s_ij (D_i + D_j) / 2, s_ij the harmonic mean of the scales (0 when either is 0:
+ * a scar conducts nothing, in or out; arithmetic as an option), e = (X_i - X_j)/r, W' and W''
+ * the kernel's radial derivatives:
+ *   pair    (Espanol & Revenga 2003; Brookshaw when D is isotropic)
+ *           a_ij = -V_j (W'/r) [ (d + 2) e.Dbar e - tr Dbar ],   d = 3
+ *   hessian (the thesis' eq 4.18-4.19, D : sum_j V_j (v_j - v_i) Hess W_ij + div(D) . grad v)
+ *           a_ij =  V_j Dbar : Hess W_ij = V_j [ W'' e.Dbar e + (W'/r)(tr Dbar - e.Dbar e) ].
+ *           Taking D at the pair mean folds the thesis' div(D) . grad v term into the Hessian
+ *           term: in the continuum limit sum_j V_j (D_j - D_i)/2 : Hess W_ij (v_j - v_i)
+ *           tends to div(D) . grad v.
+ * In both V_i a_ij is symmetric in i, j, so sum_i V_i (L v)_i = 0 to round-off (no flux
+ * leaves the body: the natural no-flux boundary of SPH). The corrections that make them exact
+ * for quadratic fields (`tensor` on lattices, `weights` on any cloud) keep that symmetry;
+ * `positive` and `entropic` instead give each particle its own row of non-negative weights
+ * exact for quadratic fields (a maximum principle; not symmetric); diffusion.c describes them.
+ */
+#ifndef CSPH_COMMON_DIFFUSION_H
+#define CSPH_COMMON_DIFFUSION_H
+
+#include <stdint.h>
+
+#include <cardiosph/plugin.h>
+
+enum { DIFF_PAIR = 0, DIFF_HESSIAN = 1 };
+enum {
+  DIFF_CORRECT_NONE = 0,
+  DIFF_CORRECT_TENSOR = 1,
+  DIFF_CORRECT_WEIGHTS = 2,
+  DIFF_CORRECT_POSITIVE = 3,
+  DIFF_CORRECT_ENTROPIC = 4
+};
+
+/* The assembled operator: (L v)_i = sum_p a[p] (v[col[p]] - v[i]), p in [row[i], row[i+1]). */
+typedef struct diff_matrix {
+  csph_index n;
+  const int64_t *row;     /* the neighbour list's offsets (owned by the kernel) */
+  const csph_index *col;  /* its neighbour indices (owned by the kernel) */
+  double *a;              /* one weight per pair (1/s), owned here */
+  double gersh;           /* max_i sum_j |a_ij| (1/s) */
+  int64_t negative;       /* entries below zero (anti-diffusive pairs; allowed, counted) */
+  csph_index corrected;   /* particles whose moments were corrected */
+  csph_index constrained; /* correction weights: particles whose moments were imposed */
+  int cg_iterations;      /* correction weights: conjugate-gradient iterations */
+  double cg_residual;     /* and the final relative residual */
+  csph_index positive;    /* correction positive: rows replaced by a positive stencil */
+  csph_index infeasible;  /* and rows for which none exists (kept as they were) */
+  csph_index boundary;    /* of the positive rows, those with the no-flux conditions */
+} diff_matrix;
+
+/* The body's surface as its geometry knows it, per particle: the distance (m) to the nearest
+   surface point and the outward unit normal there. Borrowed from the registry. */
+typedef struct diff_wall {
+  const double *distance, *normal;
+} diff_wall;
+
+/* Assembles the operator from the neighbour list, the reference positions X and volumes V,
+   the tensors D (6 per particle, m^2/s; the caller's, read during the call) and the scales
+   s (NULL: all 1), with the moment correction `correct`; `wall` (NULL: unknown) places the
+   positive corrections' no-flux conditions on the surface rather than at the particle.
+   `arithmetic`: the scales' pair mean is arithmetic, not harmonic. Returns CSPH_OK,
+   CSPH_ERR_NOMEM, or CSPH_ERR_INPUT with *bad the first particle without neighbours. */
+int diff_assemble(diff_matrix *m, int op, int correct, const csph_neighbours *nb, const double *X,
+                  const double *V, const double *D, const double *scale, const diff_wall *wall,
+                  int arithmetic, csph_index *bad);
+/* The operator's graph, over the conducting particles (scale > 0; all without scales): its
+   connected components through positive weights, and the weakest row's sum of positive
+   weights relative to the mean row's (a particle that barely exchanges current). */
+int diff_structure(const diff_matrix *m, const double *scale, csph_index *components,
+                   double *weakest);
+/* out_i = (L v)_i for all rows. */
+void diff_apply(const diff_matrix *m, const double *v, double *out);
+void diff_free(diff_matrix *m);
+
+#endif
