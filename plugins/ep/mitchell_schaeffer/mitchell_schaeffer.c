@@ -1,7 +1,7 @@
 /*
  * ep/mitchell_schaeffer: monodomain Mitchell-Schaeffer electrophysiology with an SPH
- * diffusion operator assembled once (ms.h), conductivity regions (scar, grey zone),
- * stimulus protocols, and activation / repolarisation tracking.
+ * diffusion operator of plugins/common/diffusion.h assembled once, conductivity regions (scar, grey
+ * zone), stimulus protocols, and activation / repolarisation tracking.
  *
  * Activation: the first upward crossing of v_threshold since the particle last repolarised,
  * its time interpolated linearly inside the step; repolarisation: the next downward
