@@ -2,14 +2,17 @@
  * cardiosph/plugin_util.h -- inline helpers for plug-ins, built only on plugin.h.
  *
  * Header only, no state and no kernel symbol: rows for the parameter tables, field views,
- * and the 3x3 algebra of mechanics (row-major, 9 doubles). Plug-ins in the tree and out of
- * it include it next to plugin.h; nothing here is part of the ABI, so it may grow freely.
+ * the 3x3 algebra of mechanics (row-major, 9 doubles), small dense solves, the cell grid
+ * (fixed-radius and nearest queries) and linear MLS weights. The kernel uses the same code.
+ * Plug-ins in the tree and out of it include it next to plugin.h; nothing here is part of
+ * the ABI, so it may grow freely.
  */
 #ifndef CARDIOSPH_PLUGIN_UTIL_H
 #define CARDIOSPH_PLUGIN_UTIL_H
 
 #include <math.h>
 #include <stddef.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include <cardiosph/plugin.h>
@@ -304,32 +307,232 @@ static inline int csph_dense_invert(int n, double *M, double tiny) {
   return 1;
 }
 
-/* ---- Moving least squares ------------------------------------------------------------ */
+/* ---- Cell grid ----------------------------------------------------------------------- */
+/* The one uniform grid of the tree, for fixed-radius and nearest queries: the kernel's
+   neighbour lists, the geometries' fills, the surfaces' triangle index, probes and tracked
+   points. Cell (i, j, k) spans lo + [i, i + 1) cell along x, and so on; a point outside the
+   grid belongs to the nearest border cell. Items of cell c: items[start[c] .. start[c + 1]),
+   in increasing order of the item's index. */
 
-/* The k nearest of the n points X (3 doubles each) to q: their indices into idx and squared
-   distances into d2, nearest first. Returns how many (k, or n when fewer). O(n k): for
-   set-up, never for a loop over pairs. */
-static inline int csph_nearest(const double *X, csph_index n, const double *q, int k,
-                               csph_index *idx, double *d2) {
-  int have = 0;
-  for (csph_index i = 0; i < n && k > 0; i++) {
-    double d = 0;
-    for (int a = 0; a < 3; a++) d += (X[3 * i + a] - q[a]) * (X[3 * i + a] - q[a]);
-    if (have == k && d >= d2[have - 1]) continue;
-    int j = have < k ? have++ : have - 1;
-    while (j > 0 && d2[j - 1] > d) {
-      d2[j] = d2[j - 1];
-      idx[j] = idx[j - 1];
-      j--;
+typedef struct csph_grid {
+  double lo[3], cell;
+  int dims[3];
+  int64_t ncell;
+  int64_t *start;    /* ncell + 1 */
+  csph_index *items; /* malloc'ed with start; csph_grid_free frees both */
+} csph_grid;
+
+static inline void csph_grid_free(csph_grid *g) {
+  free(g->start);
+  free(g->items);
+  g->start = NULL;
+  g->items = NULL;
+}
+
+/* Sizes g over the box [lo, hi]: cells of `cell` (1 when not positive), grown by the factor
+   `grow` until there are at most max_cells (and at most 1e6 along an axis). */
+static inline void csph_grid_fit(csph_grid *g, const double lo[3], const double hi[3], double cell,
+                                 int64_t max_cells, double grow) {
+  if (!(cell > 0)) cell = 1;
+  for (;;) {
+    int64_t total = 1;
+    for (int a = 0; a < 3; a++) {
+      g->dims[a] = (int)fmin(floor((hi[a] - lo[a]) / cell) + 1, 1e6);
+      total *= g->dims[a];
     }
-    d2[j] = d;
-    idx[j] = i;
+    if (total <= max_cells) {
+      g->ncell = total;
+      break;
+    }
+    cell *= grow;
+  }
+  g->cell = cell;
+  for (int a = 0; a < 3; a++) g->lo[a] = lo[a];
+}
+
+/* The cell index along axis a of the coordinate x, and the cell of the point x as (i, j, k). */
+static inline int csph_grid_axis(const csph_grid *g, double x, int a) {
+  int k = (int)floor((x - g->lo[a]) / g->cell);
+  return k < 0 ? 0 : k >= g->dims[a] ? g->dims[a] - 1 : k;
+}
+
+static inline void csph_grid_cell(const csph_grid *g, const double *x, int c[3]) {
+  for (int a = 0; a < 3; a++) c[a] = csph_grid_axis(g, x[a], a);
+}
+
+static inline int64_t csph_grid_id(const csph_grid *g, int i, int j, int k) {
+  return ((int64_t)k * g->dims[1] + j) * g->dims[0] + i;
+}
+
+/* Fills a sized grid with the n points X (3 each). CSPH_OK or CSPH_ERR_NOMEM. */
+static inline int csph_grid_points(csph_grid *g, const double *X, csph_index n) {
+  g->start = (int64_t *)calloc((size_t)g->ncell + 1, sizeof *g->start);
+  g->items = (csph_index *)malloc(sizeof *g->items * (size_t)(n ? n : 1));
+  int64_t *cid = (int64_t *)malloc(sizeof *cid * (size_t)(n ? n : 1));
+  int64_t *fill = (int64_t *)malloc(sizeof *fill * (size_t)(g->ncell ? g->ncell : 1));
+  if (!g->start || !g->items || !cid || !fill) {
+    free(cid);
+    free(fill);
+    csph_grid_free(g);
+    return CSPH_ERR_NOMEM;
+  }
+  for (csph_index i = 0; i < n; i++) {
+    int c[3];
+    csph_grid_cell(g, X + 3 * i, c);
+    cid[i] = csph_grid_id(g, c[0], c[1], c[2]);
+    g->start[cid[i] + 1]++;
+  }
+  for (int64_t c = 0; c < g->ncell; c++) g->start[c + 1] += g->start[c];
+  memcpy(fill, g->start, sizeof *fill * (size_t)g->ncell);
+  for (csph_index i = 0; i < n; i++) g->items[fill[cid[i]]++] = i;
+  free(fill);
+  free(cid);
+  return CSPH_OK;
+}
+
+/* Fills a sized grid with n boxes (lo, hi: 3 each per box), each in every cell its box
+   meets. CSPH_OK or CSPH_ERR_NOMEM. */
+static inline int csph_grid_boxes(csph_grid *g, const double *lo, const double *hi, csph_index n) {
+  g->items = NULL;
+  g->start = (int64_t *)calloc((size_t)g->ncell + 1, sizeof *g->start);
+  if (g->start == NULL) return CSPH_ERR_NOMEM;
+  for (int pass = 0; pass < 2; pass++) {
+    for (csph_index t = 0; t < n; t++) {
+      int i0[3], i1[3];
+      csph_grid_cell(g, lo + 3 * t, i0);
+      csph_grid_cell(g, hi + 3 * t, i1);
+      for (int k = i0[2]; k <= i1[2]; k++)
+        for (int j = i0[1]; j <= i1[1]; j++)
+          for (int i = i0[0]; i <= i1[0]; i++) {
+            int64_t c = csph_grid_id(g, i, j, k);
+            if (pass == 0)
+              g->start[c + 1]++;
+            else
+              g->items[g->start[c]++] = t;
+          }
+    }
+    if (pass == 0) {
+      for (int64_t c = 0; c < g->ncell; c++) g->start[c + 1] += g->start[c];
+      int64_t total = g->start[g->ncell];
+      g->items = (csph_index *)malloc(sizeof *g->items * (size_t)(total ? total : 1));
+      if (g->items == NULL) {
+        csph_grid_free(g);
+        return CSPH_ERR_NOMEM;
+      }
+    } else {
+      for (int64_t c = g->ncell; c > 0; c--) g->start[c] = g->start[c - 1];
+      g->start[0] = 0;
+    }
+  }
+  return CSPH_OK;
+}
+
+/* The cells of p's 3 x 3 x 3 block inside the grid, z slowest, into cells; returns their
+   number. With cell >= R they hold every point within R of p. */
+static inline int csph_grid_near(const csph_grid *g, const double *p, int64_t cells[27]) {
+  int c0[3], n = 0;
+  csph_grid_cell(g, p, c0);
+  for (int k = c0[2] - 1; k <= c0[2] + 1; k++)
+    for (int j = c0[1] - 1; j <= c0[1] + 1; j++)
+      for (int i = c0[0] - 1; i <= c0[0] + 1; i++)
+        if (k >= 0 && j >= 0 && i >= 0 && k < g->dims[2] && j < g->dims[1] && i < g->dims[0])
+          cells[n++] = csph_grid_id(g, i, j, k);
+  return n;
+}
+
+/* The squared distance from p to cell (i, j, k)'s box; how far p lies outside the grid's. */
+static inline double csph_grid_gap2(const csph_grid *g, const double *p, int i, int j, int k) {
+  int ijk[3] = {i, j, k};
+  double gap2 = 0;
+  for (int a = 0; a < 3; a++) {
+    double lo = g->lo[a] + ijk[a] * g->cell, hi = lo + g->cell;
+    double d = p[a] < lo ? lo - p[a] : p[a] > hi ? p[a] - hi : 0;
+    gap2 += d * d;
+  }
+  return gap2;
+}
+
+static inline double csph_grid_outside(const csph_grid *g, const double *p) {
+  double outside = 0;
+  for (int a = 0; a < 3; a++) {
+    double lo = g->lo[a], hi = g->lo[a] + g->dims[a] * g->cell;
+    outside = fmax(outside, p[a] < lo ? lo - p[a] : p[a] > hi ? p[a] - hi : 0);
+  }
+  return outside;
+}
+
+/* The k points of a point grid over X nearest to q: their indices into idx and squared
+   distances into d2, nearest first, ties to the lower index. Cells are searched in rings
+   around q's until no closer point can remain. Returns how many (k, or all when fewer). */
+static inline int csph_grid_nearest(const csph_grid *g, const double *X, const double *q, int k,
+                                    csph_index *idx, double *d2) {
+  int c0[3], have = 0;
+  if (k <= 0) return 0;
+  csph_grid_cell(g, q, c0);
+  double outside = csph_grid_outside(g, q);
+  int rmax = g->dims[0] + g->dims[1] + g->dims[2];
+  for (int r = 0; r <= rmax; r++) {
+    for (int kk = c0[2] - r; kk <= c0[2] + r; kk++) {
+      if (kk < 0 || kk >= g->dims[2]) continue;
+      for (int j = c0[1] - r; j <= c0[1] + r; j++) {
+        if (j < 0 || j >= g->dims[1]) continue;
+        for (int i = c0[0] - r; i <= c0[0] + r; i++) {
+          if (i < 0 || i >= g->dims[0]) continue;
+          if (abs(i - c0[0]) != r && abs(j - c0[1]) != r && abs(kk - c0[2]) != r) continue;
+          if (have == k && csph_grid_gap2(g, q, i, j, kk) > d2[have - 1]) continue;
+          int64_t c = csph_grid_id(g, i, j, kk);
+          for (int64_t p = g->start[c]; p < g->start[c + 1]; p++) {
+            csph_index o = g->items[p];
+            double d = 0;
+            for (int a = 0; a < 3; a++) d += (X[3 * o + a] - q[a]) * (X[3 * o + a] - q[a]);
+            if (have == k && (d > d2[have - 1] || (d == d2[have - 1] && o > idx[have - 1])))
+              continue;
+            int at = have < k ? have++ : k - 1; /* k - 1: have == k here */
+            while (at > 0 && (d2[at - 1] > d || (d2[at - 1] == d && idx[at - 1] > o))) {
+              d2[at] = d2[at - 1];
+              idx[at] = idx[at - 1];
+              at--;
+            }
+            d2[at] = d;
+            idx[at] = o;
+          }
+        }
+      }
+    }
+    /* what is left lies beyond ring r: r cells from q's cell along one axis at least, and
+       `outside` away from the grid's box */
+    if (have == k && d2[have - 1] <= outside * outside + (r * g->cell) * (r * g->cell)) break;
   }
   return have;
 }
 
+/* A point grid over the n points X with about `per_cell` points per cell (at most 8 n + 1024
+   cells), for csph_grid_nearest. CSPH_OK, CSPH_ERR_NOMEM, or CSPH_ERR_INPUT when a position
+   is not finite. */
+static inline int csph_grid_over(csph_grid *g, const double *X, csph_index n, double per_cell) {
+  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  memset(g, 0, sizeof *g);
+  for (csph_index i = 0; i < n; i++)
+    for (int a = 0; a < 3; a++) {
+      double v = X[3 * i + a];
+      if (!isfinite(v)) return CSPH_ERR_INPUT;
+      lo[a] = fmin(lo[a], v);
+      hi[a] = fmax(hi[a], v);
+    }
+  if (n == 0)
+    for (int a = 0; a < 3; a++) lo[a] = hi[a] = 0;
+  double vol = 1;
+  for (int a = 0; a < 3; a++) vol *= fmax(hi[a] - lo[a], 1e-300);
+  double cell = cbrt(per_cell * vol / (n ? n : 1));
+  double span = fmax(hi[0] - lo[0], fmax(hi[1] - lo[1], hi[2] - lo[2]));
+  csph_grid_fit(g, lo, hi, fmax(cell, 1e-6 * span), 8 * (int64_t)n + 1024, 1.26);
+  return csph_grid_points(g, X, n);
+}
+
+/* ---- Moving least squares ------------------------------------------------------------ */
+
 /* Linear moving-least-squares weights at q over m points of X (indices idx, squared
-   distances d2, nearest first, as from csph_nearest): w_k = phi_k e0 . A^-1 p_k with
+   distances d2, nearest first, as from csph_grid_nearest): w_k = phi_k e0 . A^-1 p_k with
    p = (1, (X - q) / R), A = sum phi p p^T and phi the Wendland C2 weight of r / R, R 1.2
    times the farthest distance. Then sum w = 1 and sum w X = q: the value sum w f is exact
    for fields linear in X. Returns 0 when the points lie on a plane or a line. */

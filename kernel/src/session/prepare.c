@@ -258,14 +258,15 @@ static const csk_field *position_field(csph_session *s) {
 
 /* Moving-least-squares weights of an mls probe over its CSK_PROBE_MLS_POINTS nearest
    particles in X (plugin_util.h): exact for fields linear in X. */
-static int probe_weights(csph_session *s, csk_probe *pr, const double *X, csph_index n) {
+static int probe_weights(csph_session *s, csk_probe *pr, const csph_grid *g, const double *X,
+                         csph_index n) {
   enum { K = CSK_PROBE_MLS_POINTS };
   if (n < 4)
     return csk_err_set(&s->err, CSPH_ERR_INPUT,
                        "probe '%s' (sample: mls) needs at least 4 particles", pr->name);
   csph_index best[K];
   double d2[K];
-  int have = csph_nearest(X, n, pr->ref, K, best, d2);
+  int have = csph_grid_nearest(g, X, pr->ref, K, best, d2);
   pr->index = csk_arena_alloc(&s->arena, sizeof *pr->index * (size_t)have);
   pr->weight = csk_arena_alloc(&s->arena, sizeof *pr->weight * (size_t)have);
   if (pr->index == NULL || pr->weight == NULL) return CSPH_ERR_NOMEM;
@@ -287,21 +288,19 @@ static int setup_probes(csph_session *s) {
     return csk_err_set(&s->err, CSPH_ERR_INPUT,
                        "probes need particles with reference positions X: add a geometry");
   const double *Xd = X->data;
-  for (int p = 0; p < s->n_probes; p++) {
+  csph_grid g;
+  int rc = csph_grid_over(&g, Xd, s->reg.n_owned, 2.0);
+  if (rc != CSPH_OK) return csk_err_set(&s->err, rc, "probes: no grid over the particles");
+  for (int p = 0; p < s->n_probes && rc == CSPH_OK; p++) {
     csk_probe *pr = &s->probes[p];
-    double best = INFINITY;
-    for (csph_index i = 0; i < s->reg.n_owned; i++) {
-      double d = 0;
-      for (int a = 0; a < 3; a++) d += (Xd[3 * i + a] - pr->ref[a]) * (Xd[3 * i + a] - pr->ref[a]);
-      if (d < best) {
-        best = d;
-        pr->particle = i;
-      }
-    }
-    if (pr->sample == CSK_PROBE_MLS) CSK_TRY(&s->err, probe_weights(s, pr, Xd, s->reg.n_owned));
+    double best;
+    csph_grid_nearest(&g, Xd, pr->ref, 1, &pr->particle, &best);
+    if (pr->sample == CSK_PROBE_MLS) rc = probe_weights(s, pr, &g, Xd, s->reg.n_owned);
+    if (rc != CSPH_OK) break;
     int cap = s->reg.n_fields + 1;
     pr->cols = csk_arena_alloc(&s->arena, sizeof *pr->cols * (size_t)cap);
-    if (pr->cols == NULL) return CSPH_ERR_NOMEM;
+    if (pr->cols == NULL) rc = CSPH_ERR_NOMEM;
+    if (rc != CSPH_OK) break;
     pr->cols[pr->n_cols++] = pos;
     for (int f = 0; f < s->reg.n_fields; f++) {
       const csk_field *fd = s->reg.fields[f];
@@ -311,7 +310,8 @@ static int setup_probes(csph_session *s) {
       if (want) pr->cols[pr->n_cols++] = fd;
     }
   }
-  return CSPH_OK;
+  csph_grid_free(&g);
+  return rc;
 }
 
 static const char *comp_suffix(int ncomp, int c) {

@@ -5,6 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cardiosph/plugin_util.h"
+
 /* ---- 3x3 helpers ------------------------------------------------------------------- */
 
 double csk_mat3_det(const double a[9]) {
@@ -33,86 +35,24 @@ double csk_mat3_norm1(const double a[9]) {
 
 /* ---- cell grid --------------------------------------------------------------------- */
 
-typedef struct grid {
-  double lo[3], cell;
-  int dims[3];
-  int64_t ncell;
-  int64_t *start;    /* ncell + 1 */
-  csph_index *items; /* particle indices grouped by cell */
-} grid;
+typedef csph_grid grid; /* plugin_util.h's, shared with the plug-ins */
 
-static void cell_coords(const grid *g, const double *x, int c[3]) {
-  for (int a = 0; a < 3; a++) {
-    int k = (int)floor((x[a] - g->lo[a]) / g->cell);
-    c[a] = k < 0 ? 0 : k >= g->dims[a] ? g->dims[a] - 1 : k;
-  }
-}
-
-static int64_t cell_id(const grid *g, int cx, int cy, int cz) {
-  return ((int64_t)cz * g->dims[1] + cy) * g->dims[0] + cx;
-}
-
-static void grid_free(grid *g) {
-  free(g->start);
-  free(g->items);
-  g->start = NULL;
-  g->items = NULL;
-}
-
+/* About 8 particles' worth of cells at most: a tiny support on a big box would otherwise ask
+   for billions of empty cells. Bigger cells stay correct. */
 static int grid_build(grid *g, const double *X, csph_index n, double cell, csk_err *e) {
   memset(g, 0, sizeof *g);
-  double hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-  for (int a = 0; a < 3; a++) g->lo[a] = INFINITY;
+  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
   for (csph_index i = 0; i < n; i++)
     for (int a = 0; a < 3; a++) {
       double v = X[3 * i + a];
       if (!isfinite(v))
         return csk_err_set(e, CSPH_ERR_INPUT, "particle %d has a non-finite position", (int)i);
-      if (v < g->lo[a]) g->lo[a] = v;
+      if (v < lo[a]) lo[a] = v;
       if (v > hi[a]) hi[a] = v;
     }
-  if (!(cell > 0)) cell = 1;
-  /* Keep the cell count near the particle count: a tiny support on a big box would
-     otherwise ask for billions of empty cells. Bigger cells stay correct. */
-  for (;;) {
-    int64_t total = 1;
-    for (int a = 0; a < 3; a++) {
-      double span = hi[a] - g->lo[a];
-      g->dims[a] = (int)fmin(floor(span / cell) + 1, 1e6);
-      total *= g->dims[a];
-    }
-    if (total <= 8 * (int64_t)n + 1024) {
-      g->ncell = total;
-      break;
-    }
-    cell *= 1.26;
-  }
-  g->cell = cell;
-  g->start = calloc((size_t)g->ncell + 1, sizeof *g->start);
-  g->items = malloc(sizeof *g->items * (size_t)(n ? n : 1));
-  int64_t *cid = malloc(sizeof *cid * (size_t)(n ? n : 1));
-  if (!g->start || !g->items || !cid) {
-    free(cid);
-    grid_free(g);
+  csph_grid_fit(g, lo, hi, cell, 8 * (int64_t)n + 1024, 1.26);
+  if (csph_grid_points(g, X, n) != CSPH_OK)
     return csk_err_set(e, CSPH_ERR_NOMEM, "out of memory for the cell list");
-  }
-  for (csph_index i = 0; i < n; i++) {
-    int c[3];
-    cell_coords(g, X + 3 * i, c);
-    cid[i] = cell_id(g, c[0], c[1], c[2]);
-    g->start[cid[i] + 1]++;
-  }
-  for (int64_t c = 0; c < g->ncell; c++) g->start[c + 1] += g->start[c];
-  int64_t *fill = malloc(sizeof *fill * (size_t)g->ncell);
-  if (fill == NULL) {
-    free(cid);
-    grid_free(g);
-    return csk_err_set(e, CSPH_ERR_NOMEM, "out of memory for the cell list");
-  }
-  memcpy(fill, g->start, sizeof *fill * (size_t)g->ncell);
-  for (csph_index i = 0; i < n; i++) g->items[fill[cid[i]]++] = i;
-  free(fill);
-  free(cid);
   return CSPH_OK;
 }
 
@@ -166,7 +106,7 @@ static int dbuf_push(dbuf *b, double x) {
 static double target_radius(const grid *g, const double *X, csph_index i, int k, dbuf *buf,
                             int *oom) {
   int c[3];
-  cell_coords(g, X + 3 * i, c);
+  csph_grid_cell(g, X + 3 * i, c);
   int max_ring = g->dims[0];
   if (g->dims[1] > max_ring) max_ring = g->dims[1];
   if (g->dims[2] > max_ring) max_ring = g->dims[2];
@@ -178,7 +118,7 @@ static double target_radius(const grid *g, const double *X, csph_index i, int k,
         if (y < 0 || y >= g->dims[1]) continue;
         for (int x = c[0] - ring; x <= c[0] + ring; x++) {
           if (x < 0 || x >= g->dims[0]) continue;
-          int64_t id = cell_id(g, x, y, z);
+          int64_t id = csph_grid_id(g, x, y, z);
           for (int64_t p = g->start[id]; p < g->start[id + 1]; p++) {
             csph_index j = g->items[p];
             if (j == i) continue;
@@ -243,7 +183,7 @@ static int pair_in(const double *R, int fixed, double Rfix, csph_index i, csph_i
 static int64_t scan_block(const grid *g, const double *X, const double *R, int fixed, double Rfix,
                           csph_index i, csph_index *j_out, double *r_out, int *coincide) {
   int c[3];
-  cell_coords(g, X + 3 * i, c);
+  csph_grid_cell(g, X + 3 * i, c);
   int64_t q = 0;
   for (int z = c[2] - 1; z <= c[2] + 1; z++) {
     if (z < 0 || z >= g->dims[2]) continue;
@@ -251,7 +191,7 @@ static int64_t scan_block(const grid *g, const double *X, const double *R, int f
       if (y < 0 || y >= g->dims[1]) continue;
       for (int x = c[0] - 1; x <= c[0] + 1; x++) {
         if (x < 0 || x >= g->dims[0]) continue;
-        int64_t id = cell_id(g, x, y, z);
+        int64_t id = csph_grid_id(g, x, y, z);
         for (int64_t p = g->start[id]; p < g->start[id + 1]; p++) {
           csph_index j = g->items[p];
           if (j == i) continue;
@@ -339,7 +279,7 @@ int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const 
         nb->support[i] = target_radius(&g, X, i, target, &buf, &oom);
       free(buf.v);
     }
-    grid_free(&g);
+    csph_grid_free(&g);
     if (oom) {
       rc = csk_err_set(e, CSPH_ERR_NOMEM, "out of memory in the neighbour search");
       goto fail;
@@ -383,7 +323,7 @@ int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const 
       coincide_i = i;
     }
   }
-  grid_free(&g);
+  csph_grid_free(&g);
   if (coincide_i >= 0) {
     csph_index a = coincide_i, b = a;
     for (int64_t p = nb->offset[a]; p < nb->offset[a + 1]; p++)
@@ -462,7 +402,7 @@ int csk_nbr_build(const double *X, csph_index n, const csph_kernel_fn *k, const 
   *out = nb;
   return CSPH_OK;
 fail:
-  grid_free(&g);
+  csph_grid_free(&g);
   csk_nbr_free(nb);
   return rc;
 }

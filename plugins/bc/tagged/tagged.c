@@ -173,8 +173,8 @@ static int read_hdf5(csph_ctx *ctx, state *s) {
   }
   for (hsize_t k = 1; k < dt[0]; k++)
     if (!(time[k] > time[k - 1])) {
-      rc = ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: frame times must increase (%g after %g)",
-                           path, time[k], time[k - 1]);
+      rc = ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: frame times must increase (%g after %g)", path,
+                           time[k], time[k - 1]);
       goto done;
     }
   int c = h5_read(ctx, g, path, "id", 1, di, H5T_NATIVE_LLONG, (void **)&ids);
@@ -289,24 +289,26 @@ static int init(csph_ctx *ctx, void *st) {
   CSPH_TRY(read_file(ctx, s));
   csph_view Xv;
   CSPH_TRY(ctx->api->field(ctx, "X", CSPH_READ, &Xv));
-  const double *X = Xv.data;
-  for (int k = 0; k < s->n; k++) {
+  csph_particles parts;
+  CSPH_TRY(ctx->api->particles(ctx, &parts));
+  csph_grid g;
+  int rc = csph_grid_over(&g, Xv.data, parts.n_owned, 2.0);
+  if (rc != CSPH_OK) return rc;
+  for (int k = 0; k < s->n && rc == CSPH_OK; k++) {
     track *t = &s->tr[k];
     double best = INFINITY;
-    for (csph_index i = 0; i < Xv.n; i++) {
-      double d[3] = {X[3 * i] - t->p[0], X[3 * i + 1] - t->p[1], X[3 * i + 2] - t->p[2]};
-      double d2 = csph_v3_dot(d, d);
-      if (d2 < best) best = d2, t->particle = i;
-    }
+    if (csph_grid_nearest(&g, Xv.data, t->p, 1, &t->particle, &best) == 0)
+      rc = ctx->api->error(ctx, CSPH_ERR_INPUT, "%s: the cloud has no particle", s->c.file);
     s->worst_distance = fmax(s->worst_distance, sqrt(best));
-    for (int j = 0; j < k; j++)
+    for (int j = 0; j < k && rc == CSPH_OK; j++)
       if (s->tr[j].particle == t->particle)
-        return ctx->api->error(ctx, CSPH_ERR_INPUT,
-                               "%s: points %ld and %ld share their nearest particle: the cloud is "
-                               "too coarse for the tracked points",
-                               s->c.file, s->tr[j].id, t->id);
+        rc = ctx->api->error(ctx, CSPH_ERR_INPUT,
+                             "%s: points %ld and %ld share their nearest particle: the cloud is "
+                             "too coarse for the tracked points",
+                             s->c.file, s->tr[j].id, t->id);
   }
-  return CSPH_OK;
+  csph_grid_free(&g);
+  return rc;
 }
 
 /* The displacement P(t) - P(t_0) and its rate; 0 when the particle is released. */

@@ -6,124 +6,18 @@
 #include <string.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
-void geo_grid_free(geo_grid *g) {
-  free(g->first);
-  free(g->list);
-  memset(g, 0, sizeof *g);
-}
-
-int geo_grid_cell(const geo_grid *g, double x, int a) {
-  int i = (int)floor((x - g->lo[a]) / g->cell);
-  return i < 0 ? 0 : i >= g->dims[a] ? g->dims[a] - 1 : i;
-}
-
-int geo_grid_build(geo_grid *g, const double *x, int n, double cell) {
-  geo_grid_free(g);
+int geo_grid_build(csph_grid *g, const double *x, int n, double cell) {
+  csph_grid_free(g);
   double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
   for (int i = 0; i < n; i++)
     for (int a = 0; a < 3; a++) {
       lo[a] = fmin(lo[a], x[3 * i + a]);
       hi[a] = fmax(hi[a], x[3 * i + a]);
     }
-  int64_t cells;
-  for (;;) {
-    cells = 1;
-    for (int a = 0; a < 3; a++) {
-      g->dims[a] = (int)floor((hi[a] - lo[a]) / cell) + 1;
-      cells *= g->dims[a];
-    }
-    if (cells <= 8000000) break;
-    cell *= 1.5;
-  }
-  g->cell = cell;
-  memcpy(g->lo, lo, sizeof lo);
-  g->first = calloc((size_t)cells + 1, sizeof *g->first);
-  g->list = malloc(sizeof *g->list * (size_t)(n ? n : 1));
-  if (g->first == NULL || g->list == NULL) return CSPH_ERR_NOMEM;
-  int64_t *at = g->first + 1;
-  for (int i = 0; i < n; i++) {
-    int64_t c = ((int64_t)geo_grid_cell(g, x[3 * i + 2], 2) * g->dims[1] +
-                 geo_grid_cell(g, x[3 * i + 1], 1)) *
-                    g->dims[0] +
-                geo_grid_cell(g, x[3 * i], 0);
-    at[c]++;
-  }
-  for (int64_t c = 0; c < cells; c++) g->first[c + 1] += g->first[c];
-  int64_t *fill = malloc(sizeof *fill * (size_t)cells);
-  if (fill == NULL) return CSPH_ERR_NOMEM;
-  memcpy(fill, g->first, sizeof *fill * (size_t)cells);
-  for (int i = 0; i < n; i++) {
-    int64_t c = ((int64_t)geo_grid_cell(g, x[3 * i + 2], 2) * g->dims[1] +
-                 geo_grid_cell(g, x[3 * i + 1], 1)) *
-                    g->dims[0] +
-                geo_grid_cell(g, x[3 * i], 0);
-    g->list[fill[c]++] = i;
-  }
-  free(fill);
-  return CSPH_OK;
-}
-
-int geo_grid_near(const geo_grid *g, const double p[3], int64_t cells[27]) {
-  int c0[3], n = 0;
-  for (int a = 0; a < 3; a++) c0[a] = geo_grid_cell(g, p[a], a);
-  for (int k = c0[2] - 1; k <= c0[2] + 1; k++)
-    for (int j = c0[1] - 1; j <= c0[1] + 1; j++)
-      for (int l = c0[0] - 1; l <= c0[0] + 1; l++)
-        if (k >= 0 && j >= 0 && l >= 0 && k < g->dims[2] && j < g->dims[1] && l < g->dims[0])
-          cells[n++] = ((int64_t)k * g->dims[1] + j) * g->dims[0] + l;
-  return n;
-}
-
-int geo_grid_nearest(const geo_grid *g, const double *x, const double *p, int hint) {
-  int c0[3];
-  double outside = 0;
-  for (int a = 0; a < 3; a++) {
-    c0[a] = geo_grid_cell(g, p[a], a);
-    double lo = g->lo[a], hi = g->lo[a] + g->dims[a] * g->cell;
-    outside = fmax(outside, p[a] < lo ? lo - p[a] : p[a] > hi ? p[a] - hi : 0);
-  }
-  double best = INFINITY;
-  int bi = -1, rmax = g->dims[0] + g->dims[1] + g->dims[2];
-  if (hint >= 0) { /* a good guess prunes most cells at once */
-    const double *y = x + 3 * hint;
-    best = (y[0] - p[0]) * (y[0] - p[0]) + (y[1] - p[1]) * (y[1] - p[1]) +
-           (y[2] - p[2]) * (y[2] - p[2]);
-    bi = hint;
-  }
-  for (int r = 0; r <= rmax; r++) {
-    for (int k = c0[2] - r; k <= c0[2] + r; k++) {
-      if (k < 0 || k >= g->dims[2]) continue;
-      for (int j = c0[1] - r; j <= c0[1] + r; j++) {
-        if (j < 0 || j >= g->dims[1]) continue;
-        for (int i = c0[0] - r; i <= c0[0] + r; i++) {
-          if (i < 0 || i >= g->dims[0]) continue;
-          if (abs(i - c0[0]) != r && abs(j - c0[1]) != r && abs(k - c0[2]) != r) continue;
-          int ijk[3] = {i, j, k};
-          double gap2 = 0; /* from p to the cell's box */
-          for (int a = 0; a < 3; a++) {
-            double lo = g->lo[a] + ijk[a] * g->cell, hi = lo + g->cell;
-            double d = p[a] < lo ? lo - p[a] : p[a] > hi ? p[a] - hi : 0;
-            gap2 += d * d;
-          }
-          if (gap2 > best) continue;
-          int64_t c = ((int64_t)k * g->dims[1] + j) * g->dims[0] + i;
-          for (int64_t q = g->first[c]; q < g->first[c + 1]; q++) {
-            const double *y = x + 3 * g->list[q];
-            double d2 = (y[0] - p[0]) * (y[0] - p[0]) + (y[1] - p[1]) * (y[1] - p[1]) +
-                        (y[2] - p[2]) * (y[2] - p[2]);
-            if (d2 < best || (d2 == best && g->list[q] < bi)) {
-              best = d2;
-              bi = g->list[q];
-            }
-          }
-        }
-      }
-    }
-    /* what is left lies beyond ring r: at least r cells from p's cell */
-    if (bi >= 0 && sqrt(best) <= outside + r * g->cell) break;
-  }
-  return bi;
+  csph_grid_fit(g, lo, hi, cell, 8000000, 1.5);
+  return csph_grid_points(g, x, n);
 }
 
 int geo_blue_noise(const geo_solid *m, double h, uint64_t seed, int relax, geo_cloud *c,
@@ -135,7 +29,7 @@ int geo_blue_noise(const geo_solid *m, double h, uint64_t seed, int relax, geo_c
   rng_seed(&r, seed);
   double *x = malloc(sizeof *x * 3 * (size_t)n), *dx = malloc(sizeof *dx * 3 * (size_t)n);
   unsigned char *far = malloc((size_t)n);
-  geo_grid g = {0};
+  csph_grid g = {0};
   if (x == NULL || dx == NULL || far == NULL) {
     free(x);
     free(dx);
@@ -157,18 +51,18 @@ int geo_blue_noise(const geo_solid *m, double h, uint64_t seed, int relax, geo_c
     if ((rc = geo_grid_build(&g, x, n, R)) != CSPH_OK) break;
     /* Particles in the grid's cell order: neighbours close in memory, here and in every
        later loop over the cloud. */
-    for (int k = 0; k < n; k++) memcpy(dx + 3 * k, x + 3 * g.list[k], 3 * sizeof(double));
+    for (int k = 0; k < n; k++) memcpy(dx + 3 * k, x + 3 * g.items[k], 3 * sizeof(double));
     memcpy(x, dx, sizeof *x * 3 * (size_t)n);
-    for (int k = 0; k < n; k++) g.list[k] = k;
+    for (int k = 0; k < n; k++) g.items[k] = k;
 #pragma omp parallel for schedule(dynamic, 256)
     for (int i = 0; i < n; i++) {
       const double *p = x + 3 * i;
       double d[3] = {0, 0, 0};
       int64_t near[27];
-      int nc = geo_grid_near(&g, p, near);
+      int nc = csph_grid_near(&g, p, near);
       for (int b = 0; b < nc; b++)
-        for (int64_t q = g.first[near[b]]; q < g.first[near[b] + 1]; q++) {
-          int o = g.list[q];
+        for (int64_t q = g.start[near[b]]; q < g.start[near[b] + 1]; q++) {
+          int o = g.items[q];
           if (o == i) continue;
           double e[3] = {p[0] - x[3 * o], p[1] - x[3 * o + 1], p[2] - x[3 * o + 2]};
           double rr = sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
@@ -215,7 +109,7 @@ int geo_blue_noise(const geo_solid *m, double h, uint64_t seed, int relax, geo_c
         double xs[GEO_MAX_CROSSINGS];
         double y = m->lo[1] + (j + 0.5) * s, z = m->lo[2] + (k + 0.5) * s;
         int nc = m->crossings ? m->crossings(m->ud, y, z, xs, GEO_MAX_CROSSINGS) : -1;
-        int q = 0, last = -1;
+        int q = 0;
         for (int i = 0; i < ns[0]; i++) {
           double p[3] = {m->lo[0] + (i + 0.5) * s, y, z};
           if (nc >= 0) {
@@ -224,7 +118,9 @@ int geo_blue_noise(const geo_solid *m, double h, uint64_t seed, int relax, geo_c
           } else if (!m->inside(m->ud, p)) {
             continue;
           }
-          int o = last = geo_grid_nearest(&g, x, p, last);
+          csph_index o = 0; /* the grid holds n >= 1 particles: one is nearest */
+          double d2;
+          csph_grid_nearest(&g, x, p, 1, &o, &d2);
 #pragma omp atomic
           hits[o]++;
         }
@@ -242,10 +138,10 @@ int geo_blue_noise(const geo_solid *m, double h, uint64_t seed, int relax, geo_c
     for (int i = 0; i < n; i++) {
       const double *p = x + 3 * i;
       int64_t near[27];
-      int nc = geo_grid_near(&g, p, near);
+      int nc = csph_grid_near(&g, p, near);
       for (int b = 0; b < nc; b++)
-        for (int64_t q = g.first[near[b]]; q < g.first[near[b] + 1]; q++) {
-          int o = g.list[q];
+        for (int64_t q = g.start[near[b]]; q < g.start[near[b] + 1]; q++) {
+          int o = g.items[q];
           if (o == i) continue;
           double e[3] = {p[0] - x[3 * o], p[1] - x[3 * o + 1], p[2] - x[3 * o + 2]};
           dmin = fmin(dmin, sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]));
@@ -254,7 +150,7 @@ int geo_blue_noise(const geo_solid *m, double h, uint64_t seed, int relax, geo_c
     *min_distance = dmin / h;
   }
   free(hits);
-  geo_grid_free(&g);
+  csph_grid_free(&g);
   free(x);
   free(dx);
   free(far);

@@ -186,8 +186,8 @@ static int tag_patches(const pc_mesh *m, double h, char *const *names, geo_cloud
     total += (int64_t)per[t] * per[t];
   }
   int64_t *first = malloc(sizeof *first * ((size_t)m->nt + 1));
-  int *owner = malloc(sizeof *owner * (size_t)(total ? total : 1));
-  geo_grid g = {0};
+  csph_index *owner = malloc(sizeof *owner * (size_t)(total ? total : 1));
+  csph_grid g = {0};
   int rc = first && owner ? geo_grid_build(&g, c->X, (int)c->n, h) : CSPH_ERR_NOMEM;
   if (rc == CSPH_OK) {
     first[0] = 0;
@@ -206,7 +206,8 @@ static int tag_patches(const pc_mesh *m, double h, char *const *names, geo_cloud
             double bu = (i + (up ? 2.0 : 1.0) / 3) / s, bv = (j + (up ? 2.0 : 1.0) / 3) / s;
             double p[3];
             for (int a = 0; a < 3; a++) p[a] = A[a] + bu * (B[a] - A[a]) + bv * (C[a] - A[a]);
-            owner[q] = geo_grid_nearest(&g, c->X, p, q > first[t] ? owner[q - 1] : -1);
+            double d2;
+            csph_grid_nearest(&g, c->X, p, 1, &owner[q], &d2);
             q++;
           }
     }
@@ -234,7 +235,7 @@ static int tag_patches(const pc_mesh *m, double h, char *const *names, geo_cloud
     free(area);
     free(nrm);
   }
-  geo_grid_free(&g);
+  csph_grid_free(&g);
   free(per);
   free(first);
   free(owner);

@@ -453,61 +453,34 @@ static void tri_box(const pc_mesh *m, int t, double lo[3], double hi[3]) {
   }
 }
 
-static int cell_of(const pc_mesh *m, double x, int a) {
-  int i = (int)floor((x - m->glo[a]) / m->cell);
-  return i < 0 ? 0 : i >= m->dims[a] ? m->dims[a] - 1 : i;
-}
+static int cell_of(const pc_mesh *m, double x, int a) { return csph_grid_axis(&m->grid, x, a); }
 
 static int build_index(pc_mesh *m) {
+  csph_grid *g = &m->grid;
   double size[3], vol = 1;
   for (int a = 0; a < 3; a++) {
     size[a] = m->hi[a] - m->lo[a];
     vol *= fmax(size[a], 1e-30);
   }
   double diag = sqrt(size[0] * size[0] + size[1] * size[1] + size[2] * size[2]);
-  m->cell = fmax(2 * cbrt(vol / m->nt), 1e-3 * diag);
-  int64_t cells = 1;
+  g->cell = fmax(2 * cbrt(vol / m->nt), 1e-3 * diag);
   for (;;) {
-    cells = 1;
+    g->ncell = 1;
     for (int a = 0; a < 3; a++) {
-      m->dims[a] = (int)ceil(size[a] / m->cell) + 2;
-      cells *= m->dims[a];
+      g->dims[a] = (int)ceil(size[a] / g->cell) + 2;
+      g->ncell *= g->dims[a];
     }
-    if (cells <= 4000000) break;
-    m->cell *= 1.5;
+    if (g->ncell <= 4000000) break;
+    g->cell *= 1.5;
   }
-  for (int a = 0; a < 3; a++) m->glo[a] = m->lo[a] - m->cell;
-  m->first = calloc((size_t)cells + 1, sizeof(int64_t));
-  if (m->first == NULL) return CSPH_ERR_NOMEM;
-  for (int pass = 0; pass < 2; pass++) {
-    for (int t = 0; t < m->nt; t++) {
-      double lo[3], hi[3];
-      tri_box(m, t, lo, hi);
-      int i0[3], i1[3];
-      for (int a = 0; a < 3; a++) {
-        i0[a] = cell_of(m, lo[a], a);
-        i1[a] = cell_of(m, hi[a], a);
-      }
-      for (int k = i0[2]; k <= i1[2]; k++)
-        for (int j = i0[1]; j <= i1[1]; j++)
-          for (int i = i0[0]; i <= i1[0]; i++) {
-            int64_t c = ((int64_t)k * m->dims[1] + j) * m->dims[0] + i;
-            if (pass == 0)
-              m->first[c + 1]++;
-            else
-              m->list[m->first[c]++] = t;
-          }
-    }
-    if (pass == 0) {
-      for (int64_t c = 0; c < cells; c++) m->first[c + 1] += m->first[c];
-      m->list = malloc(sizeof(int) * (size_t)(m->first[cells] ? m->first[cells] : 1));
-      if (m->list == NULL) return CSPH_ERR_NOMEM;
-    } else {
-      for (int64_t c = cells; c > 0; c--) m->first[c] = m->first[c - 1];
-      m->first[0] = 0;
-    }
-  }
-  return CSPH_OK;
+  for (int a = 0; a < 3; a++) g->lo[a] = m->lo[a] - g->cell;
+  double *lo = malloc(sizeof *lo * 3 * (size_t)m->nt), *hi = malloc(sizeof *hi * 3 * (size_t)m->nt);
+  int rc = lo && hi ? CSPH_OK : CSPH_ERR_NOMEM;
+  for (int t = 0; rc == CSPH_OK && t < m->nt; t++) tri_box(m, t, lo + 3 * t, hi + 3 * t);
+  if (rc == CSPH_OK) rc = csph_grid_boxes(g, lo, hi, m->nt);
+  free(lo);
+  free(hi);
+  return rc;
 }
 
 int pc_mesh_index(pc_mesh *m) {
@@ -533,8 +506,8 @@ static int cmp_double(const void *a, const void *b) {
 /* The lines along x of the inside test and of the crossings: moved off any edge or vertex
    they might project onto, so that every crossing is a clean one. */
 static void generic_line(const pc_mesh *m, double y, double z, double p[3]) {
-  p[1] = y + 0.7071067811865476e-7 * m->cell;
-  p[2] = z + 0.3183098861837907e-7 * m->cell;
+  p[1] = y + 0.7071067811865476e-7 * m->grid.cell;
+  p[2] = z + 0.3183098861837907e-7 * m->grid.cell;
 }
 
 /* Where the line (., p[1], p[2]) crosses triangle t, if it does (its yz projection). */
@@ -555,12 +528,12 @@ int pc_mesh_crossings(const pc_mesh *m, double y, double z, double *xs, int max)
   generic_line(m, y, z, p);
   if (p[1] < m->lo[1] || p[1] > m->hi[1] || p[2] < m->lo[2] || p[2] > m->hi[2]) return 0;
   int j = cell_of(m, p[1], 1), k = cell_of(m, p[2], 2), n = 0;
-  for (int i = 0; i < m->dims[0]; i++) {
-    int64_t c = ((int64_t)k * m->dims[1] + j) * m->dims[0] + i;
-    for (int64_t q = m->first[c]; q < m->first[c + 1]; q++) {
+  for (int i = 0; i < m->grid.dims[0]; i++) {
+    int64_t c = csph_grid_id(&m->grid, i, j, k);
+    for (int64_t q = m->grid.start[c]; q < m->grid.start[c + 1]; q++) {
       double xh;
       /* each crossing is kept in the one cell that holds it */
-      if (line_hit(m, m->list[q], p, &xh) && cell_of(m, xh, 0) == i && n < max) xs[n++] = xh;
+      if (line_hit(m, m->grid.items[q], p, &xh) && cell_of(m, xh, 0) == i && n < max) xs[n++] = xh;
     }
   }
   qsort(xs, (size_t)n, sizeof *xs, cmp_double);
@@ -574,11 +547,11 @@ int pc_mesh_inside(const pc_mesh *m, const double x[3]) {
     if (p[a] < m->lo[a] || p[a] > m->hi[a]) return 0;
   int j = cell_of(m, p[1], 1), k = cell_of(m, p[2], 2);
   int crossings = 0;
-  for (int i = cell_of(m, p[0], 0); i < m->dims[0]; i++) { /* the ray from x along +x */
-    int64_t c = ((int64_t)k * m->dims[1] + j) * m->dims[0] + i;
-    for (int64_t q = m->first[c]; q < m->first[c + 1]; q++) {
+  for (int i = cell_of(m, p[0], 0); i < m->grid.dims[0]; i++) { /* the ray from x along +x */
+    int64_t c = csph_grid_id(&m->grid, i, j, k);
+    for (int64_t q = m->grid.start[c]; q < m->grid.start[c + 1]; q++) {
       double xh;
-      if (line_hit(m, m->list[q], p, &xh) && xh > p[0] && cell_of(m, xh, 0) == i) crossings++;
+      if (line_hit(m, m->grid.items[q], p, &xh) && xh > p[0] && cell_of(m, xh, 0) == i) crossings++;
     }
   }
   return crossings & 1;
@@ -637,34 +610,21 @@ double pc_mesh_nearest(const pc_mesh *m, const double x[3], double limit, int *t
   for (int a = 0; a < 3; a++) c0[a] = cell_of(m, x[a], a);
   double best = INFINITY;
   int bt = -1;
-  int rmax = m->dims[0] + m->dims[1] + m->dims[2];
-  /* The cells at Chebyshev ring r lie at least (r - 1) cells from x (x may sit outside the
-     grid, where its cell is clamped; the bound below then holds from the clamped cell). */
-  double outside = 0;
-  for (int a = 0; a < 3; a++) {
-    double lo = m->glo[a], hi = m->glo[a] + m->dims[a] * m->cell;
-    double d = x[a] < lo ? lo - x[a] : x[a] > hi ? x[a] - hi : 0;
-    outside = fmax(outside, d);
-  }
+  int rmax = m->grid.dims[0] + m->grid.dims[1] + m->grid.dims[2];
+  double outside = csph_grid_outside(&m->grid, x);
   for (int r = 0; r <= rmax; r++) {
     for (int k = c0[2] - r; k <= c0[2] + r; k++) {
-      if (k < 0 || k >= m->dims[2]) continue;
+      if (k < 0 || k >= m->grid.dims[2]) continue;
       for (int j = c0[1] - r; j <= c0[1] + r; j++) {
-        if (j < 0 || j >= m->dims[1]) continue;
+        if (j < 0 || j >= m->grid.dims[1]) continue;
         for (int i = c0[0] - r; i <= c0[0] + r; i++) {
-          if (i < 0 || i >= m->dims[0]) continue;
+          if (i < 0 || i >= m->grid.dims[0]) continue;
           if (abs(i - c0[0]) != r && abs(j - c0[1]) != r && abs(k - c0[2]) != r) continue;
-          int ijk[3] = {i, j, k};
-          double gap2 = 0; /* from x to the cell's box */
-          for (int a = 0; a < 3; a++) {
-            double lo = m->glo[a] + ijk[a] * m->cell, hi = lo + m->cell;
-            double g = x[a] < lo ? lo - x[a] : x[a] > hi ? x[a] - hi : 0;
-            gap2 += g * g;
-          }
+          double gap2 = csph_grid_gap2(&m->grid, x, i, j, k);
           if (gap2 > best || gap2 > limit * limit) continue;
-          int64_t c = ((int64_t)k * m->dims[1] + j) * m->dims[0] + i;
-          for (int64_t q = m->first[c]; q < m->first[c + 1]; q++) {
-            int t = m->list[q];
+          int64_t c = csph_grid_id(&m->grid, i, j, k);
+          for (int64_t q = m->grid.start[c]; q < m->grid.start[c + 1]; q++) {
+            int t = m->grid.items[q];
             const int *v = m->tri + 3 * t;
             double y[3];
             closest_on_triangle(x, m->v + 3 * v[0], m->v + 3 * v[1], m->v + 3 * v[2], y);
@@ -679,7 +639,9 @@ double pc_mesh_nearest(const pc_mesh *m, const double x[3], double limit, int *t
         }
       }
     }
-    double bound = outside + r * m->cell; /* nothing nearer is left beyond this ring */
+    /* nothing nearer is left beyond this ring: r cells away along one axis, and `outside`
+       away from the grid's box */
+    double bound = sqrt(outside * outside + (r * m->grid.cell) * (r * m->grid.cell));
     if ((bt >= 0 && sqrt(best) <= bound) || bound > limit) break;
   }
   if (tri) *tri = bt;
@@ -809,9 +771,9 @@ int pc_mesh_check(csph_ctx *ctx, const char *path, pc_mesh *m) {
       for (int z = i0[2]; z <= i1[2]; z++)
         for (int y = i0[1]; y <= i1[1]; y++)
           for (int x = i0[0]; x <= i1[0]; x++) {
-            int64_t c = ((int64_t)z * m->dims[1] + y) * m->dims[0] + x;
-            for (int64_t r = m->first[c]; r < m->first[c + 1]; r++) {
-              int s = m->list[r];
+            int64_t c = ((int64_t)z * m->grid.dims[1] + y) * m->grid.dims[0] + x;
+            for (int64_t r = m->grid.start[c]; r < m->grid.start[c + 1]; r++) {
+              int s = m->grid.items[r];
               const int *w = m->tri + 3 * s;
               if (w[0] == a || w[1] == a || w[2] == a || w[0] == b || w[1] == b || w[2] == b)
                 continue;
@@ -844,7 +806,6 @@ void pc_mesh_free(pc_mesh *m) {
   free(m->where);
   for (int k = 0; k < m->n_names; k++) free(m->names[k]);
   free(m->names);
-  free(m->first);
-  free(m->list);
+  csph_grid_free(&m->grid);
   memset(m, 0, sizeof *m);
 }

@@ -11,6 +11,7 @@
 #include <stdint.h>
 
 #include <cardiosph/plugin.h>
+#include <cardiosph/plugin_util.h>
 
 typedef struct pc_mesh {
   int nv, nt;
@@ -23,12 +24,9 @@ typedef struct pc_mesh {
   int n_names;
   double lo[3], hi[3]; /* bounding box */
   double volume;       /* enclosed volume (m^3), after pc_mesh_check */
-  /* Index: a uniform grid of cells of size `cell` over [glo, glo + dims cell]; the
-     triangles whose bounding box meets cell c are list[first[c] .. first[c+1]). */
-  double cell, glo[3];
-  int dims[3];
-  int64_t *first;
-  int *list;
+  /* Index: the triangles whose bounding box meets a cell, on a grid one cell wider than the
+     bounding box on every side (plugin_util.h). */
+  csph_grid grid;
 } pc_mesh;
 
 /* Reads `path` (STL when it ends in .stl, else PLY), scaling coordinates by `unit`. For PLY,

@@ -339,7 +339,8 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
 
 /* Record: n points inside the tissue, each a random particle moved a random fraction of the
    way towards one of its six nearest. */
-static int pick_points(csph_ctx *ctx, state *st, const double *X, csph_index n) {
+static int pick_points(csph_ctx *ctx, state *st, const csph_grid *g, const double *X,
+                       csph_index n) {
   st->n_pts = (int)st->c.points;
   st->cap_frames = 16;
   st->n_frames = 1;
@@ -355,7 +356,7 @@ static int pick_points(csph_ctx *ctx, state *st, const double *X, csph_index n) 
     csph_index i = (csph_index)(rng_uniform(&r) * (double)n), near[7];
     double d2[7], u = rng_uniform(&r);
     if (i >= n) i = n - 1;
-    csph_nearest(X, n, X + 3 * i, 7, near, d2);
+    csph_grid_nearest(g, X, X + 3 * i, 7, near, d2);
     csph_index j = near[1 + (int)(6 * rng_uniform(&r)) % 6];
     st->point_id[p] = p;
     for (int a = 0; a < 3; a++)
@@ -377,6 +378,36 @@ static void interpolate(const state *st, const double *x, double *q) {
   }
 }
 
+/* Each point's linear MLS weights over its `neighbours` nearest particles. */
+static int weigh_points(csph_ctx *ctx, state *st, const csph_grid *g, const double *X,
+                        const double *V, csph_index n) {
+  st->n_w = (int)(st->c.neighbours < n ? st->c.neighbours : n);
+  st->w_idx = malloc(sizeof *st->w_idx * (size_t)st->n_pts * (size_t)st->n_w);
+  st->w = malloc(sizeof *st->w * (size_t)st->n_pts * (size_t)st->n_w);
+  if (st->w_idx == NULL || st->w == NULL) return CSPH_ERR_NOMEM;
+  for (int p = 0; p < st->n_pts; p++) {
+    csph_index *idx = st->w_idx + (size_t)p * (size_t)st->n_w;
+    double *w = st->w + (size_t)p * (size_t)st->n_w, d2[64];
+    const double *q = st->ref + 3 * p;
+    int m = csph_grid_nearest(g, X, q, st->n_w, idx, d2);
+    double spacing = cbrt(V[idx[0]]);
+    if (m > 0 && sqrt(d2[0]) > 1.5 * spacing)
+      return ctx->api->error(
+          ctx, CSPH_ERR_INPUT,
+          "%s: point %lld at (%g, %g, %g) mm lies %g mm from the nearest particle "
+          "(spacing %g mm): outside the tissue? Check the units in the header and "
+          "that frame 0 is the scene's reference configuration",
+          st->path, (long long)st->point_id[p], q[0] * 1e3, q[1] * 1e3, q[2] * 1e3,
+          sqrt(d2[0]) * 1e3, spacing * 1e3);
+    if (!csph_mls_weights(X, m, idx, d2, q, w))
+      return ctx->api->error(ctx, CSPH_ERR_INPUT,
+                             "%s: point %lld: its %d nearest particles lie on a plane or a line; "
+                             "raise neighbours",
+                             st->path, (long long)st->point_id[p], m);
+  }
+  return CSPH_OK;
+}
+
 static int init(csph_ctx *ctx, void *vs) {
   state *st = vs;
   const csph_api *api = ctx->api;
@@ -388,30 +419,12 @@ static int init(csph_ctx *ctx, void *vs) {
   CSPH_TRY(api->particles(ctx, &parts));
   csph_index n = parts.n_owned;
   const double *X = Xv.data, *V = Vv.data;
-  if (st->c.record) CSPH_TRY(pick_points(ctx, st, X, n));
-  st->n_w = (int)(st->c.neighbours < n ? st->c.neighbours : n);
-  st->w_idx = malloc(sizeof *st->w_idx * (size_t)st->n_pts * (size_t)st->n_w);
-  st->w = malloc(sizeof *st->w * (size_t)st->n_pts * (size_t)st->n_w);
-  if (st->w_idx == NULL || st->w == NULL) return CSPH_ERR_NOMEM;
-  for (int p = 0; p < st->n_pts; p++) {
-    csph_index *idx = st->w_idx + (size_t)p * (size_t)st->n_w;
-    double *w = st->w + (size_t)p * (size_t)st->n_w, d2[64];
-    const double *q = st->ref + 3 * p;
-    int m = csph_nearest(X, n, q, st->n_w, idx, d2);
-    double spacing = cbrt(V[idx[0]]);
-    if (m > 0 && sqrt(d2[0]) > 1.5 * spacing)
-      return api->error(ctx, CSPH_ERR_INPUT,
-                        "%s: point %lld at (%g, %g, %g) mm lies %g mm from the nearest particle "
-                        "(spacing %g mm): outside the tissue? Check the units in the header and "
-                        "that frame 0 is the scene's reference configuration",
-                        st->path, (long long)st->point_id[p], q[0] * 1e3, q[1] * 1e3, q[2] * 1e3,
-                        sqrt(d2[0]) * 1e3, spacing * 1e3);
-    if (!csph_mls_weights(X, m, idx, d2, q, w))
-      return api->error(ctx, CSPH_ERR_INPUT,
-                        "%s: point %lld: its %d nearest particles lie on a plane or a line; "
-                        "raise neighbours",
-                        st->path, (long long)st->point_id[p], m);
-  }
+  csph_grid g;
+  CSPH_TRY(csph_grid_over(&g, X, n, 2.0));
+  int rc = st->c.record ? pick_points(ctx, st, &g, X, n) : CSPH_OK;
+  if (rc == CSPH_OK) rc = weigh_points(ctx, st, &g, X, V, n);
+  csph_grid_free(&g);
+  if (rc != CSPH_OK) return rc;
   interpolate(st, xv.data, st->prev);
   for (int p = 0; p < 3 * st->n_pts; p++) st->model[p] = st->prev[p];
   st->t_prev = 0;

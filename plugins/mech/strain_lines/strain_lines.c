@@ -147,11 +147,6 @@ typedef struct near {
   csph_index i;
 } near;
 
-static int cmp_near(const void *a, const void *b) {
-  double x = ((const near *)a)->d2, y = ((const near *)b)->d2;
-  return (x > y) - (x < y);
-}
-
 /* Solves the 4x4 system A z = r in place for `nr` right-hand sides stored as rows r[k][0..3].
    Returns -1 when a pivot falls below 1e-12 of A's diagonal (singular). */
 static int solve4(double A[4][4], double (*r)[4], int nr) {
@@ -203,22 +198,25 @@ static int finalize(csph_ctx *ctx, void *st) {
     return api->error(ctx, CSPH_ERR_INPUT, "strain lines need at least 4 particles, not %d",
                       (int)np);
   const double *X = Xv.data, *x = xv.data, *F = Fv.data;
-  near *all = malloc(sizeof *all * (size_t)np);
-  if (all == NULL) return CSPH_ERR_NOMEM;
+  near *all = malloc(sizeof *all * (size_t)nn);
+  csph_index *idx = malloc(sizeof *idx * (size_t)nn);
+  double *d2 = malloc(sizeof *d2 * (size_t)nn);
+  csph_grid g;
+  int rc = all && idx && d2 ? csph_grid_over(&g, X, np, 2.0) : CSPH_ERR_NOMEM;
+  if (rc != CSPH_OK) {
+    free(all), free(idx), free(d2);
+    return rc;
+  }
   const line_cfg *lines = c->lines.items;
   static const char *axes[3] = {"e_x", "e_y", "e_z"};
   static const char *cardiac[3] = {"e_circ", "e_long", "e_trans"};
-  int rc = CSPH_OK;
   for (int k = 0; k < c->lines.n && rc == CSPH_OK; k++) {
     const line_cfg *l = &lines[k];
     for (int64_t p = 0; p < l->points && rc == CSPH_OK; p++) {
       double q[3], s, val[NVAL], dirs[3][3];
       line_point(l, p, q, &s, dirs);
-      for (csph_index i = 0; i < np; i++) {
-        double d[3] = {X[3 * i] - q[0], X[3 * i + 1] - q[1], X[3 * i + 2] - q[2]};
-        all[i] = (near){dot3(d, d), i};
-      }
-      qsort(all, (size_t)np, sizeof *all, cmp_near); /* finalize only: clarity over speed */
+      csph_grid_nearest(&g, X, q, nn, idx, d2);
+      for (int m = 0; m < nn; m++) all[m] = (near){d2[m], idx[m]};
       if (sample(all, nn, q, X, F, x, val) != 0) {
         rc = api->error(ctx, CSPH_ERR_INPUT,
                         "line %s, point %d at (%g, %g, %g) mm: its %d nearest particles lie "
@@ -242,7 +240,8 @@ static int finalize(csph_ctx *ctx, void *st) {
       }
     }
   }
-  free(all);
+  csph_grid_free(&g);
+  free(all), free(idx), free(d2);
   return rc;
 }
 
