@@ -816,6 +816,33 @@ START_TEST(energy_balance_of_a_dynamic_run) {
 }
 END_TEST
 
+/* summary.json names the term that set the run's smallest step: the wave speed of the
+   tissue, or its viscosity once eta is large enough (issue 23). */
+START_TEST(step_limit_named) {
+  const char *eta[2] = {"0 Pa*s", "2000 Pa*s"}, *term[2] = {"\"term\": \"wave\"",
+                                                           "\"term\": \"viscosity\""};
+  for (int k = 0; k < 2; k++) {
+    char yaml[2048];
+    snprintf(yaml, sizeof yaml,
+             "%stime: {end: 0.2 ms}\n"
+             "mech: {plugin: mech/tlsph, integrator: rk4, law: guccione, tissue_viscosity: %s}\n"
+             "clamp: {plugin: bc/fixed, set: x0}\n",
+             beam, eta[k]);
+    tu_run r = run_ok(yaml);
+    char *js = tu_read(tu_join(r.out, "summary.json"));
+    ck_assert_ptr_nonnull(js);
+    const char *small = strstr(js, "\"smallest_step\": {");
+    ck_assert_msg(small && strstr(small, "\"instance\": \"mech\"") &&
+                      strstr(small, term[k]) < strstr(small, "}"),
+                  "eta %s: expected %s in %s", eta[k], term[k], small ? small : js);
+    ck_assert_double_eq_tol(strtod(strstr(small, "\"dt\": ") + 6, NULL), r.s->dt,
+                            1e-12 * r.s->dt); /* mech sets the scene's step */
+    free(js);
+    tu_done(&r);
+  }
+}
+END_TEST
+
 START_TEST(momentum_drift_reported) {
   /* A free, spinning, noisy block: no constraint acts, so the run reports its momentum
      balance, to round-off. */
@@ -924,6 +951,7 @@ int main(void) {
                        cavity_volumes_of_the_biventricle,
                        quasi_static_reaches_equilibrium,
                        energy_balance_of_a_dynamic_run,
+                       step_limit_named,
                        momentum_drift_reported,
                        inversion_stops_the_run,
                        step_above_stability_refused,

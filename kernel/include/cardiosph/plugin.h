@@ -552,6 +552,12 @@ typedef struct csph_api {
 
   /* The calling instance itself: its scene name, plug-in, state (NULL in create) and ctx. */
   int (*self)(csph_ctx *ctx, csph_instance_view *out);
+
+  /* Reports a step the instance asked for or took (its stable_dt, or a sub-step inside its
+     step), in s, and the term of its physics that set it ("wave", "viscosity", "bc base",
+     ...; copied, at most 63 characters). The kernel keeps each instance's smallest, and
+     summary.json names the smallest of the run: which instance, which term. */
+  int (*step_limit)(csph_ctx *ctx, double dt, const char *term);
 } csph_api;
 
 /* Whether the running kernel's api has the member `slot` and fills it. Slots are only ever

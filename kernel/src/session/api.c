@@ -385,6 +385,17 @@ static int api_self(csph_ctx *ctx, csph_instance_view *out) {
   return CSPH_OK;
 }
 
+static int api_step_limit(csph_ctx *ctx, double dt, const char *term) {
+  csk_inst *in = csk_inst_of(ctx);
+  if (!(dt > 0))
+    return csk_inst_error(in, CSPH_ERR_INTERNAL, "step_limit: a step of %g s, not > 0", dt);
+  if (dt < in->limit_dt) {
+    in->limit_dt = dt;
+    snprintf(in->limit_term, sizeof in->limit_term, "%s", term ? term : "");
+  }
+  return CSPH_OK;
+}
+
 const csph_api csk_api_table = {
     .abi_version = CSPH_ABI_VERSION,
     .size = sizeof(csph_api),
@@ -406,4 +417,5 @@ const csph_api csk_api_table = {
     .reduce = api_reduce,
     .provider = api_provider,
     .self = api_self,
+    .step_limit = api_step_limit,
 };

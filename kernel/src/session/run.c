@@ -279,6 +279,47 @@ static void json_probe_value(csk_buf *b, const csk_probe *pr, const csk_field *f
   csk_buf_puts(b, "]");
 }
 
+/* "smallest_step": the smallest step of the run, the scene's or one an instance reported
+   through api->step_limit (a sub-step), with who and which term set it; "step_limits": each
+   reporting instance's smallest. */
+static void json_step_limits(const csph_session *s, csk_buf *b) {
+  const csk_inst *best = NULL;
+  for (int k = 0; k < s->n_order; k++)
+    if (isfinite(s->order[k]->limit_dt) && (!best || s->order[k]->limit_dt < best->limit_dt))
+      best = s->order[k];
+  if (best == NULL && !(s->dt > 0)) return;
+  csk_buf_puts(b, ",\n  \"smallest_step\": {\"dt\": ");
+  if (best && !(s->dt > 0 && s->dt < best->limit_dt)) {
+    csk_json_number(b, best->limit_dt);
+    csk_buf_puts(b, ", \"instance\": ");
+    csk_json_string(b, best->name);
+    csk_buf_puts(b, ", \"term\": ");
+    csk_json_string(b, best->limit_term);
+  } else { /* the scene's step, from time.dt or an instance that named no term */
+    csk_json_number(b, s->dt);
+    csk_buf_puts(b, ", \"instance\": ");
+    csk_json_string(b, s->dt_from ? s->dt_from : "");
+    csk_buf_puts(b, ", \"term\": ");
+    csk_json_string(b, s->dt_from && strcmp(s->dt_from, "time.dt") == 0 ? "time.dt" : "stable_dt");
+  }
+  csk_buf_puts(b, "}");
+  if (best == NULL) return;
+  csk_buf_puts(b, ",\n  \"step_limits\": {");
+  int n = 0;
+  for (int k = 0; k < s->n_order; k++) {
+    const csk_inst *in = s->order[k];
+    if (!isfinite(in->limit_dt)) continue;
+    csk_buf_puts(b, n++ ? ", " : "");
+    csk_json_string(b, in->name);
+    csk_buf_puts(b, ": {\"dt\": ");
+    csk_json_number(b, in->limit_dt);
+    csk_buf_puts(b, ", \"term\": ");
+    csk_json_string(b, in->limit_term);
+    csk_buf_puts(b, "}");
+  }
+  csk_buf_puts(b, "}");
+}
+
 int csk_write_summary(csph_session *s, int status) {
   const char *dir = output_dir(s);
   csk_err e;
@@ -309,6 +350,7 @@ int csk_write_summary(csph_session *s, int status) {
   csk_json_number(&b, s->t);
   csk_buf_puts(&b, ",\n  \"dt\": ");
   csk_json_number(&b, s->dt);
+  json_step_limits(s, &b);
   csk_buf_puts(&b, ",\n  \"wall_seconds\": ");
   csk_json_number(&b, csk_wall_seconds() - s->wall_start);
   csk_buf_puts(&b, ",\n  \"step_seconds\": ");

@@ -51,6 +51,7 @@ static csk_inst *new_inst(csph_session *s, const char *name, csk_lib *lib, const
   in->section = section;
   in->parent = parent;
   in->dt_stable = INFINITY;
+  in->limit_dt = INFINITY;
   in->handle.inst = in;
   in->config = csk_arena_alloc(&s->arena, desc->config_size ? desc->config_size : 1);
   if (!in->name || !in->label || !in->config) return NULL;

@@ -51,6 +51,8 @@ struct csk_inst {
   double dt_fixed;          /* the section's `dt`, 0 when absent */
   double dt_stable;         /* from the stable_dt hook; INFINITY when none */
   double dt_chosen;         /* the step the instance asked for */
+  double limit_dt;          /* the smallest step it reported through api->step_limit */
+  char limit_term[64];      /* and the term that set it */
   int64_t cadence;          /* steps of the finest step between calls; 0: never stepped */
   int created;              /* create was called: destroy must be too */
   csk_phase phase;

@@ -491,10 +491,11 @@ static double limit(const state *s) {
 }
 
 static int stable_dt(csph_ctx *ctx, void *st, double *dt) {
-  (void)ctx;
   state *s = st;
   *dt = s->c.cfl * limit(s);
-  return CSPH_OK;
+  if (!CSPH_API_HAS(ctx->api, step_limit)) return CSPH_OK;
+  int reaction = s->c.scheme == MS_EULER && s->dt_reaction < s->dt_diffusion;
+  return ctx->api->step_limit(ctx, *dt, reaction ? "reaction" : "diffusion");
 }
 
 /* Overlap of [a, b] with [c, d]. */
@@ -565,6 +566,8 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
     int sub = (int)ceil(dt / (c->cfl * s->dt_reaction) - 1e-9);
     if (sub < 1) sub = 1;
     double h = dt / sub, eo = exp(-h / top), ec = exp(-h / tc);
+    if (sub > 1 && CSPH_API_HAS(ctx->api, step_limit))
+      CSPH_TRY(ctx->api->step_limit(ctx, h, "reaction (sub-steps of the split)"));
 #pragma omp parallel for schedule(static)
     for (csph_index i = 0; i < s->n; i++) {
       double vi = v[i], wi = w[i], ji = js ? js[i] : 0, eci = tcl ? exp(-h / tcl[i]) : ec;

@@ -9,6 +9,7 @@
  * powers of the energy balance.
  */
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -424,14 +425,18 @@ double tl_stable_step(tl_state *s) {
     if (s->fd.dt_local) s->fd.dt_local[i] = c->cfl * dt;
   }
   s->ctx->api->reduce(s->ctx, CSPH_MIN, &worst, 1);
+  s->st.limit_term = s->w.sig || s->fd.sigma1d ? "wave (with the active stiffness)" : "wave";
   /* Tissue viscosity: the explicit diffusion limit of dv/dt ~ (eta / rho) lap v. */
   if (c->eta > 0) {
-    double hmin = s->nbr.spacing_min;
-    worst = fmin(worst, 0.5 * c->density * hmin * hmin / (3 * c->eta));
+    double hmin = s->nbr.spacing_min, visc = 0.5 * c->density * hmin * hmin / (3 * c->eta);
+    if (visc < worst) s->st.limit_term = "viscosity";
+    worst = fmin(worst, visc);
   }
   /* A sarcomere's fastest relaxation, integrated explicitly with the rest. */
-  if (s->act.fn && s->act.rate_max > 0)
-    return fmin(c->cfl * worst, 1 / s->act.rate_max);
+  if (s->act.fn && s->act.rate_max > 0 && 1 / s->act.rate_max < c->cfl * worst) {
+    s->st.limit_term = "sarcomere relaxation";
+    return 1 / s->act.rate_max;
+  }
   return c->cfl * worst;
 }
 
@@ -446,11 +451,22 @@ int tl_bc_stable_step(tl_state *s, double t, double dt) {
     if (!(h > 0))
       return s->ctx->api->error(s->ctx, CSPH_ERR_INTERNAL,
                                 "%s's stable step is %g s, not > 0", s->bc[b].name, h);
+    if (h < worst) s->st.bc_term = s->bc[b].name;
     worst = fmin(worst, h);
   }
   s->st.dt_bc = s->cfg.cfl * worst;
   s->st.dt_bc_min = fmin(s->st.dt_bc_min, s->st.dt_bc);
   return CSPH_OK;
+}
+
+int tl_report_limit(tl_state *s, double dt) {
+  if (!CSPH_API_HAS(s->ctx->api, step_limit)) return CSPH_OK;
+  char term[64];
+  if (isfinite(s->st.dt_bc) && s->st.dt_bc < s->st.dt_limit)
+    snprintf(term, sizeof term, "bc %s", s->st.bc_term ? s->st.bc_term : "?");
+  else
+    snprintf(term, sizeof term, "%s", s->st.limit_term ? s->st.limit_term : "wave");
+  return s->ctx->api->step_limit(s->ctx, dt, term);
 }
 
 double tl_step_limit(const tl_state *s) {

@@ -367,7 +367,7 @@ static int stable_dt(csph_ctx *ctx, void *state, double *dt) {
   }
   CSPH_TRY(tl_bc_stable_step(s, 0, 0));
   *dt = tl_step_limit(s);
-  return CSPH_OK;
+  return tl_report_limit(s, *dt);
 }
 
 static void momentum(const tl_state *s, double p[4]) {
@@ -519,6 +519,7 @@ static int step(csph_ctx *ctx, void *state, double t, double dt) {
   CSPH_TRY(tl_bc_stable_step(s, t, dt));
   double limit = tl_step_limit(s);
   int64_t sub = dt > limit ? (int64_t)ceil(dt / limit) : 1;
+  if (sub > 1) CSPH_TRY(tl_report_limit(s, dt / (double)sub)); /* the sub-step taken */
   if (sub > s->cfg.max_substeps) {
     if (s->st.dt_bc < s->st.dt_limit)
       return ctx->api->error(

@@ -106,6 +106,8 @@ typedef struct tl_stability {
   double c0;              /* wave speed at rest */
   double dt_limit;        /* the tissue's stable step from the last estimate */
   double dt_bc;           /* the boundary conditions' and cavities' limit, before each step */
+  const char *limit_term; /* the tissue's limiting term: "wave", "viscosity", "sarcomere" */
+  const char *bc_term;    /* the instance that sets dt_bc */
   double dt_bc_min;       /* its smallest value so far */
   double dt_limit0;       /* at rest */
   int64_t substeps;       /* the most sub-steps a kernel step has needed */
@@ -197,6 +199,9 @@ double tl_stable_step(tl_state *s);
 int tl_bc_stable_step(tl_state *s, double t, double dt);
 /* The step the integrator may take: the tissue's and the BCs' limits together (their
    frequencies add in quadrature). */
+/* Reports the step dt to api->step_limit with the term that limits it: the BCs' (by name)
+   when theirs is the smaller, else the tissue's. */
+int tl_report_limit(tl_state *s, double dt);
 double tl_step_limit(const tl_state *s);
 /* Sum_i V_i psi(F_i) at the current F. */
 int tl_stored_energy(tl_state *s, double *psi);
