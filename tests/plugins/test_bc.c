@@ -93,6 +93,35 @@ START_TEST(robin_normal_leaves_the_tangent_free) {
 }
 END_TEST
 
+START_TEST(stiff_springs_set_the_step) {
+  /* Springs far stiffer than the tissue (alpha 1e12 Pa/m: a particle's spring frequency is
+     about 40 times the block's wave limit's) would blow an explicit step up. Their
+     stable_step lowers the mechanics' step instead: the run stays finite, and summary.json
+     names the springs as the term that set the smallest step. */
+  const char *bcs[2] = {"spring: {plugin: bc/robin, set: x0, alpha: 1e12 Pa/m, beta: 1 Pa*s/m}\n",
+                        "spring: {plugin: bc/pericardium, set: x0, alpha: 1e12 Pa/m, "
+                        "center: [5 mm, 1 mm, 1 mm], semi_axes: [5.5 mm, 5.5 mm, 5.5 mm]}\n"};
+  for (int k = 0; k < 2; k++) {
+    char yaml[2048];
+    snprintf(yaml, sizeof yaml,
+             "%stime: {end: 0.2 ms}\n"
+             "mech: {plugin: mech/tlsph, integrator: rk4, body_force: [-1000 m/s^2, 0, 0], "
+             "law: {plugin: neo_hookean, mu: 10 kPa}}\n%s",
+             block, bcs[k]);
+    tu_run r = run_ok(yaml);
+    char *js = tu_read(tu_join(r.out, "summary.json"));
+    ck_assert_ptr_nonnull(js);
+    const char *small = strstr(js, "\"smallest_step\"");
+    ck_assert_msg(small && strstr(small, "\"term\": \"bc spring\""), "%s: %s", bcs[k],
+                  small ? small : js);
+    free(js);
+    const double *x = tu_field(r.s, "x");
+    for (csph_index i = 0; i < 3 * r.s->reg.n_owned; i++) ck_assert(isfinite(x[i]));
+    tu_done(&r);
+  }
+}
+END_TEST
+
 static const char *inflated =
     "geometry: {plugin: geometry/land_ellipsoid, resolution: 1.5 mm}\n"
     "fibres: {plugin: geometry/fibres_land_p3}\n"
@@ -454,6 +483,7 @@ int main(void) {
   tcase_set_timeout(tc, 600);
   tcase_add_test(tc, robin_springs_balance_the_load);
   tcase_add_test(tc, robin_normal_leaves_the_tangent_free);
+  tcase_add_test(tc, stiff_springs_set_the_step);
   tcase_add_test(tc, pericardium_holds_a_large_inflation);
   tcase_add_test(tc, pericardium_springs_carry_the_load);
   tcase_add_test(tc, tagged_points_are_followed);

@@ -97,3 +97,14 @@ void bc_impose(const bc_held *h, const double u[3], const double du[3], double *
     }
   }
 }
+
+double bc_spring_step(const csph_mech_stage *st, const csph_index *idx, const double *area,
+                      csph_index n, double alpha, double beta, const double *mass) {
+  if (st->quasi_static || !(alpha > 0 || beta > 0)) return INFINITY;
+  double rate = 0;
+  for (csph_index k = 0; k < n; k++) {
+    double m = mass[idx[k]];
+    rate = fmax(rate, fmax(sqrt(alpha * area[k] / m), beta * area[k] / m));
+  }
+  return rate > 0 ? 2 / rate : INFINITY;
+}

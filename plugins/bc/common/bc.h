@@ -50,4 +50,12 @@ void bc_held_free(bc_held *h);
 void bc_impose(const bc_held *h, const double u[3], const double du[3], double *x, double *v,
                double *a);
 
+/* The stable step of springs and dashpots of stiffness alpha A_k and damping beta A_k on the
+   particles idx[k] (areas A_k) of masses m: 2 / max_k max(sqrt(alpha A_k / m), beta A_k / m),
+   the bound of an explicit step on the stiffest particle's oscillator (RK4 is stable to 2.8
+   for either); INFINITY without springs or dashpots. A stage of a quasi-static solve has no
+   limit. */
+double bc_spring_step(const csph_mech_stage *st, const csph_index *idx, const double *area,
+                      csph_index n, double alpha, double beta, const double *mass);
+
 #endif

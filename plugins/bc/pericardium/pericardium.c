@@ -27,6 +27,8 @@
 #include <cardiosph/plugin.h>
 #include <cardiosph/plugin_util.h>
 
+#include "../common/bc.h"
+
 typedef struct cfg {
   const char *set, *exclude;
   double margin;
@@ -274,7 +276,17 @@ static void destroy(void *st) {
   free(s);
 }
 
-static const csph_bc_fn fn = {forces, constrain, commit};
+/* The sliding support's springs and dashpots, along the ellipsoid's normal (the contact,
+   alpha = 0, sets no limit: it projects). */
+static int stable_step(csph_ctx *ctx, void *st, const csph_mech_stage *stage, const double *mass,
+                       double *dt) {
+  const state *s = st;
+  *dt = s->gap0 ? bc_spring_step(stage, s->idx, s->area, s->n, s->c.alpha, s->c.beta, mass)
+                : INFINITY;
+  return ctx->api->reduce(ctx, CSPH_MIN, dt, 1);
+}
+
+static const csph_bc_fn fn = {forces, constrain, commit, stable_step};
 
 static const csph_plugin desc = {
     .abi_version = CSPH_ABI_VERSION,

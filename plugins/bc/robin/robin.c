@@ -20,6 +20,8 @@
 #include <cardiosph/plugin.h>
 #include <cardiosph/plugin_util.h>
 
+#include "../common/bc.h"
+
 typedef struct cfg {
   const char *set;
   double alpha, beta;
@@ -110,7 +112,15 @@ static int finalize(csph_ctx *ctx, void *st) {
 
 static void destroy(void *st) { free(st); }
 
-static const csph_bc_fn fn = {forces, NULL, NULL};
+/* The springs' and dashpots' stable step (normal only: the same along n). */
+static int stable_step(csph_ctx *ctx, void *st, const csph_mech_stage *stage, const double *mass,
+                       double *dt) {
+  const state *s = st;
+  *dt = bc_spring_step(stage, s->set.index, s->set.area, s->set.n, s->c.alpha, s->c.beta, mass);
+  return ctx->api->reduce(ctx, CSPH_MIN, dt, 1);
+}
+
+static const csph_bc_fn fn = {forces, NULL, NULL, stable_step};
 
 static const csph_plugin desc = {
     .abi_version = CSPH_ABI_VERSION,
