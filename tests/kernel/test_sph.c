@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cardiosph/plugin_util.h"
 #include "loader/loader.h"
 #include "sph/sph.h"
 #include "testutil.h"
@@ -278,10 +279,67 @@ START_TEST(indicator_surface_of_a_face) {
 }
 END_TEST
 
+/* plugin_util.h's cell grid: its k nearest points against a brute-force search in (squared
+   distance, index) order, on a lattice (many ties) and a random cloud, for query points
+   inside the cloud, on particles and far outside it (where the rings must not stop early). */
+START_TEST(grid_nearest_matches_brute_force) {
+  enum { N = 1000, K = 12 };
+  static double X[3 * N];
+  srand(7);
+  for (int kind = 0; kind < 2; kind++) {
+    for (int i = 0; i < N; i++)
+      for (int a = 0; a < 3; a++)
+        X[3 * i + a] = kind == 0 ? (double)((i / (a == 0   ? 1
+                                                  : a == 1 ? 10
+                                                           : 100)) %
+                                            10)
+                                 : rand() / (double)RAND_MAX;
+    csph_grid g;
+    ck_assert_int_eq(csph_grid_over(&g, X, N, 2.0), CSPH_OK);
+    for (int q = 0; q < 300; q++) {
+      double p[3];
+      for (int a = 0; a < 3; a++) {
+        double u = rand() / (double)RAND_MAX;
+        p[a] = q < 100 ? X[3 * (q * 7) + a] : q < 200 ? 10 * u : -30 + 60 * u;
+      }
+      csph_index idx[K], want[K];
+      double d2[K], wd2[K];
+      int have = csph_grid_nearest(&g, X, p, K, idx, d2), n = 0;
+      for (int i = 0; i < N; i++) { /* insertion into the K best, ties to the lower index */
+        double d = 0;
+        for (int a = 0; a < 3; a++) d += (X[3 * i + a] - p[a]) * (X[3 * i + a] - p[a]);
+        if (n == K && d >= wd2[K - 1]) continue;
+        int at = n < K ? n++ : K - 1;
+        while (at > 0 && wd2[at - 1] > d) {
+          wd2[at] = wd2[at - 1];
+          want[at] = want[at - 1];
+          at--;
+        }
+        wd2[at] = d;
+        want[at] = i;
+      }
+      ck_assert_int_eq(have, K);
+      for (int k = 0; k < K; k++)
+        ck_assert_msg(idx[k] == want[k] && d2[k] == wd2[k],
+                      "cloud %d, query %d: neighbour %d is %d (d2 %g), brute force %d (%g)", kind,
+                      q, k, (int)idx[k], d2[k], (int)want[k], wd2[k]);
+    }
+    csph_grid_free(&g);
+  }
+  csph_grid empty;
+  ck_assert_int_eq(csph_grid_over(&empty, X, 0, 2.0), CSPH_OK);
+  csph_index i0;
+  double d0;
+  ck_assert_int_eq(csph_grid_nearest(&empty, X, X, 1, &i0, &d0), 0);
+  csph_grid_free(&empty);
+}
+END_TEST
+
 static Suite *sph_suite(void) {
   Suite *s = suite_create("sph");
   TCase *tc = tcase_create("neighbours");
   tcase_add_test(tc, fixed_support_matches_brute_force);
+  tcase_add_test(tc, grid_nearest_matches_brute_force);
   tcase_add_test(tc, target_count_matches_brute_force);
   tcase_add_test(tc, coincident_particles_refused);
   suite_add_tcase(s, tc);

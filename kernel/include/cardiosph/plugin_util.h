@@ -337,7 +337,8 @@ static inline void csph_grid_fit(csph_grid *g, const double lo[3], const double 
   for (;;) {
     int64_t total = 1;
     for (int a = 0; a < 3; a++) {
-      g->dims[a] = (int)fmin(floor((hi[a] - lo[a]) / cell) + 1, 1e6);
+      double d = floor((hi[a] - lo[a]) / cell) + 1; /* not >= 1 for an empty box */
+      g->dims[a] = d >= 1 ? (int)fmin(d, 1e6) : 1;
       total *= g->dims[a];
     }
     if (total <= max_cells) {
