@@ -382,10 +382,10 @@ START_TEST(tagged_points_refused) {
   const char *bad = tu_write("bad.csv", "1, 0, 0.01, 0.0005, 0.001\n1, 0.5, 0.01, oops\n");
   /* found by tests/fuzz/fuzz_tracks: an id past 2^53 is "whole", and did not fit a long */
   const char *huge = tu_write("huge.csv", "111111111111111111111111.3 0 1 0 1\n");
+  static const char huge_says[] =
+      "huge.csv:1:1: the point id 1.11111e+23 is not an integer from -2^53 to 2^53";
   const char *paths[3] = {two, bad, huge},
-             *needle[3] = {"share their nearest particle", "bad.csv:2:",
-                           "huge.csv:1:1: the point id 1.11111e+23 is not an integer from -2^53 "
-                           "to 2^53"};
+             *needle[3] = {"share their nearest particle", "bad.csv:2:", huge_says};
   for (int k = 0; k < 3; k++) {
     char yaml[2048];
     snprintf(yaml, sizeof yaml,
