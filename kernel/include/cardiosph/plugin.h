@@ -104,7 +104,8 @@ typedef struct csph_param {
   size_t offset;       /* offsetof(config struct, member) */
   const char *def;     /* default, written as in a scene ("1 mm", "lattice"); NULL: the
                           value is required (CSPH_PF_REQUIRED) or may be absent (left zero) */
-  const char *unit;    /* SI unit of the stored value ("m", "Pa", "m^2/s"); NULL: none */
+  const char *unit;    /* the stored value's unit, which must be SI ("m", "Pa", "m^2/s"): a
+                          scene value is converted into it; NULL: none */
   double min, max;     /* allowed range in SI, inclusive unless flagged; min == max: none */
   const char *choices; /* CHOICE: "a|b|c"; PLUGIN: name prefix, e.g. "kernels/" */
   const char *doc;     /* one sentence for `cardiosph plugins` and docs/PLUGINS.md */
@@ -150,8 +151,9 @@ typedef enum csph_scope {
 
 enum {
   /* On a provided field: provided on demand only. It is allocated only when another
-     plug-in requires it or the output asks for it; otherwise the provider gets a NULL
-     view and skips it. A regular provider of the same field takes precedence.
+     plug-in requires it (an optional requirement asks only with CSPH_FF_WANTED), or
+     output.fields or a probe's fields name it; otherwise the provider gets a NULL view and
+     skips it. A regular provider of the same field takes precedence.
      On a required field: used when it exists (a regular provider, or an on-demand one
      that something else asked for); a NULL view otherwise. It asks for nothing itself. */
   CSPH_FF_OPTIONAL = 1u << 0,
@@ -181,7 +183,8 @@ typedef struct csph_field_spec {
 
 enum { CSPH_READ = 1, CSPH_WRITE = 2 };
 
-/* A view of one field. `data` is NULL for an optional field nobody asked for. */
+/* A view of one field. `data` is NULL for a field that is not allocated: an optional one
+   nobody asked for, or an on-demand provider's field that a regular provider supplies. */
 typedef struct csph_view {
   void *data;
   csph_elem elem;
@@ -200,11 +203,12 @@ typedef struct csph_particles {
 
 /* A named particle set (a tag). `normal` and `area` describe a surface when known.
    Ownership: the kernel owns every array; they stay at the same address until the run ends
-   (destroy), so a plug-in may keep the pointers. Their values change at most once, during
-   init: when a plug-in asks set_get for CSPH_SET_SURFACE and the set has no exact surface
-   (or the scene says sph.surfaces: indicator), the estimate is written into the arrays in
-   place. A set that had no normal or area array then gets one: a NULL taken before stays
-   NULL for the one who took it, so ask with CSPH_SET_SURFACE when you need them. */
+   (destroy), so a plug-in may keep the pointers. Their values change at most once: on the
+   first set_get with CSPH_SET_SURFACE (ask in init) when the set lacks exact normals or
+   areas, or the scene says sph.surfaces: indicator, the estimate of both is written into
+   the arrays in place. A set that had no normal or area array then gets one: a NULL taken
+   before stays NULL for the one who took it, so ask with CSPH_SET_SURFACE when you need
+   them. */
 typedef struct csph_set {
   const char *name;
   csph_index n;
@@ -215,7 +219,8 @@ typedef struct csph_set {
 
 enum {
   /* set_get: make normals and areas available, estimating them with the SPH
-     indicator-gradient method when the geometry did not supply exact ones. */
+     indicator-gradient method when the set's definer gave none (this needs the scene's
+     `sph` section; without it the call fails). */
   CSPH_SET_SURFACE = 1u << 0
 };
 
@@ -307,16 +312,16 @@ typedef struct csph_law_fn {
    doubles per particle, indexed by local index, and belong to the mechanics: valid during
    the call only. F and Fdot are NULL in `constrain` (the stage's x is not final yet). */
 typedef struct csph_mech_stage {
-  const char *mech; /* the mechanics instance's name in the scene */
-  double t;         /* the stage's time (s) */
-  double dt;        /* the kernel step in progress (s); 0 outside a step (init) */
-  csph_index n;     /* particles the mechanics advances (owned) */
-  const double *X;  /* reference positions (m) */
-  const double *x;  /* the stage's positions (m) */
-  const double *v;  /* the stage's velocities (m/s) */
-  const double *F;  /* deformation gradients, row-major; NULL in constrain */
-  int quasi_static; /* 1: x is an iterate of a static solve at the fixed time t, v is a
-                       pseudo-velocity, and dt the scene step the solve spans */
+  const char *mech;   /* the mechanics instance's name in the scene */
+  double t;           /* the stage's time (s) */
+  double dt;          /* the kernel step in progress (s); 0 outside a step (init) */
+  csph_index n;       /* particles the mechanics advances (owned) */
+  const double *X;    /* reference positions (m) */
+  const double *x;    /* the stage's positions (m) */
+  const double *v;    /* the stage's velocities (m/s) */
+  const double *F;    /* deformation gradients, row-major; NULL in constrain */
+  int quasi_static;   /* 1: x is an iterate of a static solve at the fixed time t, v is a
+                         pseudo-velocity, and dt the scene step the solve spans */
   const double *Fdot; /* dF/dt of (x, v), row-major, where F is given and the mechanics
                          computes it (it does with active stress or viscosity); else NULL */
 } csph_mech_stage;
@@ -387,8 +392,8 @@ typedef struct csph_active_fn {
      of y over the particles (1/s; a step much above its inverse is inaccurate). It must not
      change the provider's state. */
   int (*rates)(csph_ctx *ctx, void *state, double t, csph_index n, const double *e1d,
-               const double *e1d_rate, const double *y, double *sigma, double *dydt,
-               double *dsigma, double *rate_max);
+               const double *e1d_rate, const double *y, double *sigma, double *dydt, double *dsigma,
+               double *rate_max);
   /* sigma_1D (and d sigma_1D / d e1D of that step, may be NULL) at time t, at or after the
      committed time, from the provider's implicit step from its committed state with the
      strain e1D at t. It must not change the provider's state. */
@@ -417,7 +422,8 @@ typedef enum csph_kind {
 } csph_kind;
 
 enum {
-  /* The plug-in sub-steps internally: its stable_dt is advice, never a refusal. */
+  /* The plug-in sub-steps internally: its stable_dt is reported only, and neither limits
+     nor sets the kernel's step (a section `dt` still does). */
   CSPH_PLUGIN_SUBSTEPS = 1u << 0
 };
 
@@ -439,10 +445,16 @@ typedef struct csph_plugin {
      create:    config is filled and owned by the kernel; allocate *state. A geometry
                 adds its particles here (api->particles_add).
      init:      fields are allocated; fill what you provide.
-     step:      advance from t to t + dt.
-     stable_dt: the largest stable step from your own estimate (INFINITY: none).
-     finalize:  after the last step; report metrics.
-     destroy:   free state (may be NULL); called even after a failure. */
+     step:      advance from t to t + dt (top-level instances only, in dependency order): dt
+                is the instance's cadence times the kernel's finest step, the last call
+                perhaps shorter. A sub-plug-in's step is never called.
+     stable_dt: the largest stable step from your own estimate, > 0 (INFINITY: none); asked
+                once, after every init, of the top-level instances that step.
+     finalize:  after the last step of a run that succeeded (a stop included), for every
+                instance, sub-plug-ins before their parent; report metrics. The last output
+                is written before it.
+     destroy:   free state (may be NULL); at session destroy, for every instance whose
+                create was reached, after a failure too. */
   int (*create)(csph_ctx *ctx, const void *config, void **state);
   int (*init)(csph_ctx *ctx, void *state);
   int (*step)(csph_ctx *ctx, void *state, double t, double dt);
@@ -486,11 +498,13 @@ typedef struct csph_api {
   uint32_t abi_version;
   uint32_t size; /* sizeof(csph_api) in the running kernel */
 
-  /* Sets the calling instance's error message and returns `code`:
+  /* Appends the message, prefixed with the calling instance, to the session's error (its
+     first code is kept) and returns `code`:
      `return ctx->api->error(ctx, CSPH_ERR_INPUT, "...")`. */
   int (*error)(csph_ctx *ctx, int code, const char *fmt, ...) CSPH_PRINTF(3, 4);
-  /* As error, for a failure at particle i: the kernel adds the time, step, plug-in,
-     global id and position; `hint` says what the user might change (may be NULL). */
+  /* As error, for a failure at particle i: the kernel adds the plug-in, the global id, the
+     position (where x or X exists) and, inside the caller's own step or finalize hook, the
+     time and step; `hint` says what the user might change (may be NULL). */
   int (*fail_at)(csph_ctx *ctx, int code, csph_index i, const char *hint, const char *fmt, ...)
       CSPH_PRINTF(5, 6);
   void (*log)(csph_ctx *ctx, int level, const char *fmt, ...) CSPH_PRINTF(3, 4);
@@ -503,7 +517,9 @@ typedef struct csph_api {
      provided one. Only declared fields are reachable. */
   int (*field)(csph_ctx *ctx, const char *name, int access, csph_view *out);
 
-  /* Sets. set_define copies its arrays; normal and area may be NULL. */
+  /* Sets. set_define (init or later) copies its arrays, sorting the indices (normals and
+     areas follow them); a name is defined once, and its indices are distinct and in range;
+     normal and area may be NULL. */
   int (*set_define)(csph_ctx *ctx, const char *name, csph_index n, const csph_index *index,
                     const double *normal, const double *area);
   int (*set_get)(csph_ctx *ctx, const char *name, unsigned need, csph_set *out);
@@ -533,7 +549,8 @@ typedef struct csph_api {
 
   /* Ends the run cleanly after the current step (a quasi-static solve that converged, a
      steady state): outputs, finalize and summary as at time.end. `reason` goes into
-     summary.json. Call it from step. */
+     summary.json. Call it from your own step hook, not from an interface function that
+     another instance calls; the other instances still finish this kernel step. */
   int (*stop)(csph_ctx *ctx, const char *reason);
 
   /* Combines, in place, n partial values computed over this process's owned particles
@@ -543,10 +560,11 @@ typedef struct csph_api {
      single-process run the partial values are the totals. */
   int (*reduce)(csph_ctx *ctx, int op, double *values, int n);
 
-  /* The instance providing `field` (which the caller must declare), and its typed table
-     when it implements `iface` at `version` (out->iface NULL when it implements another
-     interface or none). out->name is NULL when the field has no provider. Call it from
-     init or later. */
+  /* The top-level instance whose tree provides `field` (which the caller must declare),
+     and its typed table when it implements `iface` at `version` (out->iface NULL when it
+     implements another interface or none; the same interface at another version is an
+     error). out->name is NULL when the field has no provider. Call it from init or
+     later. */
   int (*provider)(csph_ctx *ctx, const char *field, const char *iface, uint32_t version,
                   csph_instance_view *out);
 
@@ -554,9 +572,10 @@ typedef struct csph_api {
   int (*self)(csph_ctx *ctx, csph_instance_view *out);
 
   /* Reports a step the instance asked for or took (its stable_dt, or a sub-step inside its
-     step), in s, and the term of its physics that set it ("wave", "viscosity", "bc base",
-     ...; copied, at most 63 characters). The kernel keeps each instance's smallest, and
-     summary.json names the smallest of the run: which instance, which term. */
+     step), in s and > 0, and the term of its physics that set it ("wave", "viscosity",
+     "bc base", ...; copied, at most 63 characters). The kernel keeps each top-level
+     instance's smallest (a sub-plug-in reports through its parent's ctx), and summary.json
+     names the smallest of the run, or the scene's step when that is smaller. */
   int (*step_limit)(csph_ctx *ctx, double dt, const char *term);
 } csph_api;
 
