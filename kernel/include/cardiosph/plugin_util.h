@@ -353,8 +353,8 @@ static inline void csph_grid_fit(csph_grid *g, const double lo[3], const double 
 
 /* The cell index along axis a of the coordinate x, and the cell of the point x as (i, j, k). */
 static inline int csph_grid_axis(const csph_grid *g, double x, int a) {
-  int k = (int)floor((x - g->lo[a]) / g->cell);
-  return k < 0 ? 0 : k >= g->dims[a] ? g->dims[a] - 1 : k;
+  double k = floor((x - g->lo[a]) / g->cell); /* clamped before it becomes an int */
+  return !(k >= 0) ? 0 : k >= g->dims[a] ? g->dims[a] - 1 : (int)k;
 }
 
 static inline void csph_grid_cell(const csph_grid *g, const double *x, int c[3]) {
