@@ -5,6 +5,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "session/session.h"
@@ -207,13 +208,14 @@ static const char *const coupled_lv =
     "base: {plugin: bc/fixed, set: base}\n"
     "pericardium: {plugin: bc/pericardium, set: epi, exclude: base}\n";
 
-START_TEST(windkessel_coupled_isovolumetric_phases) {
-  /* The shut valves are coupled at the mechanics' own step: through both isovolumetric
-     phases the pressure moves one way only (no reversal above 1 mmHg at 0.5 ms sampling),
-     the volume stays positive and nearly constant, the valves switch once each (no chatter),
-     and the cavity's flow is the rate of its volume. */
+/* One coupled beat's checks, for the scheme that mech_extra picks: through both isovolumetric
+   phases the pressure moves one way only (no reversal above 1 mmHg at 0.5 ms sampling), the
+   volume stays positive and nearly constant, the valves switch once each (no chatter), and
+   the cavity's flow is the rate of its volume. Returns the run, for the caller's checks. */
+static tu_run isovolumetric_phases(const char *label, const char *mech_extra,
+                                   const char *wk_extra) {
   char yaml[4096];
-  snprintf(yaml, sizeof yaml, coupled_lv, "", "");
+  snprintf(yaml, sizeof yaml, coupled_lv, mech_extra, wk_extra);
 #ifdef CSPH_SANITIZED /* the same paths up to the ejection: 4x shorter */
   const char *const span[] = {"time.end=0.09s", NULL};
   const int switches_expected = 2;
@@ -222,7 +224,7 @@ START_TEST(windkessel_coupled_isovolumetric_phases) {
   const int switches_expected = 3;
 #endif
   tu_run r = tu_scene(yaml, span, 1);
-  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  ck_assert_msg(r.status == CSPH_OK, "%s: %s", label, csph_session_error(r.s));
   tu_series p = tu_series_read(r.out, "lv.pressure"), V = tu_series_read(r.out, "lv.volume"),
             Q = tu_series_read(r.out, "lv.flow"), ph = tu_series_read(r.out, "lv.phase");
   ck_assert_int_gt(p.n, 100);
@@ -253,12 +255,13 @@ START_TEST(windkessel_coupled_isovolumetric_phases) {
     }
   }
   fprintf(stderr,
-          "coupled LV: %d valve switches; largest pressure reversal %.3g Pa (contraction), %.3g "
-          "Pa (relaxation); volume change while shut %.3g / %.3g mL; smallest volume %.1f mL; "
-          "V - V0 - int Q dt within %.3g of the stroke; stable_step_bc_min %.3g s\n",
-          switches, reversal[1], reversal[3], (v_shut[1][1] - v_shut[1][0]) * 1e6,
-          (v_shut[3][1] - v_shut[3][0]) * 1e6, vmin * 1e6, qerr / (vmax - vmin),
-          tu_metric(r.s, "mech.stable_step_bc_min"));
+          "coupled LV, %s: %d valve switches; largest pressure reversal %.3g Pa (contraction), "
+          "%.3g Pa (relaxation); volume change while shut %.3g / %.3g mL; smallest volume %.1f "
+          "mL; V - V0 - int Q dt within %.3g of the stroke; scene step %.3g s, mechanics' "
+          "smallest %.3g s\n",
+          label, switches, reversal[1], reversal[3], (v_shut[1][1] - v_shut[1][0]) * 1e6,
+          (v_shut[3][1] - v_shut[3][0]) * 1e6, vmin * 1e6, qerr / (vmax - vmin), r.s->dt,
+          r.s->dt / tu_metric(r.s, "mech.substeps"));
   ck_assert_int_eq(switches, switches_expected);
   ck_assert(seen[1] && seen[2]);
   ck_assert_double_lt(reversal[1], 133.322);
@@ -278,14 +281,61 @@ START_TEST(windkessel_coupled_isovolumetric_phases) {
   tu_series_free(&V);
   tu_series_free(&Q);
   tu_series_free(&ph);
+  return r;
+}
+
+START_TEST(windkessel_coupled_isovolumetric_phases) {
+  /* RK4 couples the cavity explicitly, at the step its stable_step allows. */
+  tu_run r = isovolumetric_phases("rk4, explicit", "", "");
   tu_done(&r);
+}
+END_TEST
+
+/* The scene's step and the term that set it, from summary.json's smallest_step. */
+static void smallest_step(const tu_run *r, char *term, size_t size) {
+  char *js = tu_read(tu_join(r->out, "summary.json"));
+  ck_assert_ptr_nonnull(js);
+  const char *small = strstr(js, "\"smallest_step\": {"), *t = small ? strstr(small, "\"term\": \"") : NULL;
+  ck_assert_ptr_nonnull(t);
+  t += strlen("\"term\": \"");
+  size_t n = strcspn(t, "\"");
+  snprintf(term, size, "%.*s", (int)(n < size ? n : size - 1), t);
+  free(js);
+}
+
+START_TEST(windkessel_coupled_implicitly) {
+  /* cavity_scheme implicit: Verlet takes the cavity's volume mode implicitly, the tissue sets
+     the step (the cavity's explicit limit is below it), the same phases pass, and the beat is
+     the explicit coupling's at its own smaller step: the end-systolic volume, the largest volume and the arteries' peak
+     pressure within 0.5% (measured: 0.04%, 0.01%, 0.02%). */
+  tu_run imp = isovolumetric_phases("verlet, implicit",
+                                    ", integrator: verlet, cavity_scheme: implicit", "");
+  char term[64];
+  smallest_step(&imp, term, sizeof term);
+  ck_assert_msg(strncmp(term, "wave", 4) == 0, "the step was set by '%s'", term);
+  double explicit_need = tu_metric(imp.s, "mech.stable_step_cavities_explicit");
+  ck_assert_double_lt(explicit_need, imp.s->dt);
+  tu_run exp = isovolumetric_phases("verlet, explicit", ", integrator: verlet", "");
+  smallest_step(&exp, term, sizeof term);
+  ck_assert_msg(strcmp(term, "bc lv") == 0, "the explicit step was set by '%s'", term);
+#ifndef CSPH_SANITIZED
+  const char *const idx[] = {"lv.volume_min", "lv.volume_max", "wk.p_ar_max"};
+  for (int k = 0; k < 3; k++) {
+    double a = tu_metric(imp.s, idx[k]), b = tu_metric(exp.s, idx[k]);
+    fprintf(stderr, "coupled LV, %s: implicit %.6g, explicit %.6g (%.3g%%)\n", idx[k], a, b,
+            100 * (a - b) / b);
+    ck_assert_double_lt(fabs(a - b), 5e-3 * fabs(b));
+  }
+#endif
+  tu_done(&exp);
+  tu_done(&imp);
 }
 END_TEST
 
 #ifndef CSPH_SANITIZED /* release only: see main */
 START_TEST(windkessel_too_stiff_shut_valves_are_diagnosed) {
-  /* A shut-valve compliance far below what the wall's step allows: the mechanics refuses to
-     sub-step without end and names the cause. */
+  /* A shut-valve compliance far below what the wall's step allows, coupled explicitly (RK4):
+     the mechanics refuses to sub-step without end and names the cause. */
   char yaml[4096];
   snprintf(yaml, sizeof yaml, coupled_lv, ", max_substeps: 8",
            ", isovolumic_compliance: 1e-17 m^3/Pa");
@@ -471,6 +521,7 @@ int main(void) {
   TCase *coupled = tcase_create("coupled");
   tcase_set_timeout(coupled, 600);
   tcase_add_test(coupled, windkessel_coupled_isovolumetric_phases);
+  tcase_add_test(coupled, windkessel_coupled_implicitly);
   tcase_add_test(coupled, closed_loop_with_a_3d_ventricle);
 #ifndef CSPH_SANITIZED /* the same code paths as above, each a coupled run: release only */
   tcase_add_test(coupled, windkessel_too_stiff_shut_valves_are_diagnosed);

@@ -308,7 +308,7 @@ typedef struct csph_law_fn {
 } csph_law_fn;
 
 /* The state of one integrator stage, handed by a mechanics plug-in to the boundary
-   conditions and cavities it applies (csph_bc version 3). Arrays have 3 (x, v) or 9 (F, Fdot)
+   conditions and cavities it applies (csph_bc version 4). Arrays have 3 (x, v) or 9 (F, Fdot)
    doubles per particle, indexed by local index, and belong to the mechanics: valid during
    the call only. F and Fdot are NULL in `constrain` (the stage's x is not final yet). */
 typedef struct csph_mech_stage {
@@ -331,7 +331,29 @@ typedef struct csph_mech_stage {
    at every integrator stage (every RK4 stage, every relaxation iterate). `ctx` is the BC's
    own context, for errors and its own fields. Any hook may be NULL. */
 #define CSPH_BC_IFACE "csph_bc"
-#define CSPH_BC_IFACE_VERSION 3u
+#define CSPH_BC_IFACE_VERSION 4u
+
+/* One load mode of a stage (csph_bc_fn.mode). The arrays belong to the BC and stay valid until
+   its next `forces`. The mechanics, having added the load -p a_i of `forces`, may add a
+   correction -dp a_i to the same particles (from `mode_solve`) and then writes dp to
+   *correction, so that the BC reports the pressure it applied. */
+typedef struct csph_bc_mode {
+  csph_index n;         /* particles the load acts on */
+  const csph_index *index; /* their local indices */
+  const double *area;   /* a_i (m^2, 3 per particle, in index order) */
+  /* The flow Q(u) of a velocity field u (3 per particle) at the stage's x and F, with dF/dt of
+     u (9 per particle; read at the `index` particles only): dV/dt, linear in u, the owned
+     particles' part (the caller reduces it). The mode's response to a kick: a cloud's wall
+     particles alone moving do not change V by -sum a_i . u_i. `flow_state` is its first
+     argument. */
+  int (*flow)(const void *flow_state, const csph_mech_stage *st, const double *u,
+              const double *Fdot_u, double *Q);
+  const void *flow_state;
+  double p;             /* the pressure applied by forces (Pa) */
+  double Q;             /* the stage's dV/dt (m^3/s) */
+  double dpdV, dpdQ;    /* dp/dV (Pa/m^3), dp/dQ (Pa s/m^3), damping the BC adds included */
+  double *correction;   /* where the mechanics writes its dp (Pa); 0 until it does */
+} csph_bc_mode;
 
 typedef struct csph_bc_fn {
   /* Adds its external forces (N, 3 per particle) for the stage into f. */
@@ -350,7 +372,20 @@ typedef struct csph_bc_fn {
      jump, e.g. when a cavity's valves shut) and combines it with the tissue's own. */
   int (*stable_step)(csph_ctx *ctx, void *state, const csph_mech_stage *st, const double *mass,
                      double *dt);
+  /* For a load that is stiff through one collective mode only, a pressure p(t, V, Q) on a
+     cavity's wall (f_i = -p a_i): after `forces` on the same stage, describes the load just
+     added, so that an explicit mechanics may take the mode implicitly (see csph_bc_mode);
+     `stable_step` then stays a diagnostic. NULL: no mode. */
+  int (*mode)(csph_ctx *ctx, void *state, const csph_mech_stage *st, csph_bc_mode *out);
+  /* With `mode`: the correction dp for which p + dp is the load's own pressure at the mode's
+     state after a kick of h (s), Q' = Q + dQ + h M dp and V' = V + h Q', where dQ (m^3/s) is
+     the kick's change of Q by the other forces and M (m^4/kg) the mode's mobility under the
+     constraints: backward Euler in the mode. The BC solves it with its own, possibly
+     piecewise, p(V, Q) (a valve's branches), never with a linearisation that crosses a kink. */
+  int (*mode_solve)(csph_ctx *ctx, void *state, const csph_mech_stage *st, double h, double dQ,
+                    double M, double *dp);
 } csph_bc_fn;
+
 
 /* Typed interface of a cavity-pressure provider (a circulation model, a prescribed curve),
    iface "csph_pressure". The provider of `<cavity>.pressure` implements it; the cavity asks

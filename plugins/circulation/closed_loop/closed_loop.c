@@ -354,9 +354,13 @@ static double v3_pressure(const state *s, const ventricle3d *v, double t, double
   *dpdV = *dpdQ = 0;
   double up = chamber_pressure(c, v->up, t, s->y[V_LA + v->up]), down = s->y[v->down];
   if (v->branch == VALVES_SHUT) {
-    *dpdV = -1 / c->C_iso;
-    return valves_shut_bounded(v->pv_n + (v->V_n - V) / c->C_iso, up, down, Q, up - c->R_min * Q,
-                               down - c->R_min * Q);
+    double shut = v->pv_n + (v->V_n - V) / c->C_iso;
+    double p = valves_shut_bounded(shut, up, down, Q, up - c->R_min * Q, down - c->R_min * Q);
+    if (p == shut)
+      *dpdV = -1 / c->C_iso;
+    else /* held by the valve that would open: its law */
+      *dpdQ = -c->R_min;
+    return p;
   }
   *dpdQ = -c->R_min;
   return (v->branch == VALVES_FILLING ? up : down) - c->R_min * Q;
@@ -541,7 +545,7 @@ static const csph_plugin desc = {
     .kind = CSPH_KIND_CIRCULATION,
     .summary = "Closed-loop lumped circulation (Regazzoni et al. 2022): four 0D chambers, four "
                "valves, systemic and pulmonary R-C-L",
-    .version = "1.1",
+    .version = "1.2",
     .flags = CSPH_PLUGIN_SUBSTEPS,
     .config_size = sizeof(cfg),
     .params = params,

@@ -183,9 +183,13 @@ static valve valve_law(const cfg *c, int branch, double t, double q, double pc, 
     v.p_v = v.p_at + q / c->K_at;
     v.dpdq = 1 / c->K_at;
   } else if (branch == VALVES_SHUT) {
-    v.p_v = shut_pressure(c, pv_n, v.p_at, h, dV, &v.dpdV);
-    v.p_v = valves_shut_bounded(v.p_v, v.p_at, pc, -q, v.p_at + q / c->K_at,
-                                valve_law(c, VALVES_EJECTING, t, q, pc, qdot, 0, 0, 0).p_v);
+    double shut = shut_pressure(c, pv_n, v.p_at, h, dV, &v.dpdV), filling = v.p_at + q / c->K_at;
+    valve ejecting = valve_law(c, VALVES_EJECTING, t, q, pc, qdot, 0, 0, 0);
+    v.p_v = valves_shut_bounded(shut, v.p_at, pc, -q, filling, ejecting.p_v);
+    if (v.p_v != shut) { /* held by the valve that would open: its law's derivatives */
+      v.dpdV = 0;
+      v.dpdq = v.p_v == filling ? 1 / c->K_at : ejecting.dpdq;
+    }
   } else {
     double g = 1 + c->K_p * c->Z_c, q_leak = c->K_p * (pc - v.p_at);
     v.q_ao = (q - q_leak) / g;
@@ -365,7 +369,7 @@ static const csph_plugin desc = {
     .kind = CSPH_KIND_CIRCULATION,
     .summary = "The thesis' circulation for one cavity: valve law, atrial pressure curve with "
                "the AV delay, and a four-element Windkessel",
-    .version = "1.1",
+    .version = "1.2",
     .config_size = sizeof(cfg),
     .params = params,
     .provides = provides,

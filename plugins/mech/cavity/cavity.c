@@ -22,6 +22,11 @@
  * valves), the cavity's volume mode gets a fraction `volume_damping` of its critical damping,
  * -eta Q, eta = 2 zeta sqrt(|dp/dV| / M), M = sum_i |a_i|^2 / m_i: a closing valve stops the
  * blood, and a stiff spring alone would throw the wall back.
+ *
+ * For a mechanics that takes the load implicitly (csph_bc_fn.mode, mech/tlsph's cavity_scheme
+ * implicit) the cavity describes each stage's load (the area vectors, p, Q, its flow as a
+ * functional of a velocity field) and solves the backward-Euler pressure of its volume mode
+ * with the provider's own law (mode_solve).
  */
 #include <math.h>
 #include <stddef.h>
@@ -89,6 +94,13 @@ typedef struct state {
   double volume0, volume_last, v_min, v_max, p_last;
   double mobility; /* sum_i |a_i|^2 / m_i of the wall (m^4/kg), from the last stable_step, which
                       the mechanics asks before every step: the step limit and volume_damping */
+  /* The last stage's load, for a mechanics that takes it implicitly (mode): the wall's area
+     vectors a_i = cof(F_i) N_i A0_i, p, Q, dp/dV and dp/dQ (volume damping included), and the
+     mechanics' correction of p. Only with a provider that gives the derivatives. */
+  double *area;
+  csph_bc_mode last;
+  double V_stage; /* the last stage's volume */
+  double correction;
   beat_tracker beat; /* with a circulation's phase and beat */
 } state;
 
@@ -340,6 +352,9 @@ static int init(csph_ctx *ctx, void *st) {
   CSPH_TRY(setup(ctx, s));
   CSPH_TRY(ctx->api->provider(ctx, "{instance}.pressure", CSPH_PRESSURE_IFACE,
                               CSPH_PRESSURE_IFACE_VERSION, &s->provider));
+  if (s->provider.iface &&
+      (s->area = malloc(sizeof *s->area * 3 * (size_t)(s->n_wall ? s->n_wall : 1))) == NULL)
+    return CSPH_ERR_NOMEM;
   csph_mech_stage ref = {.X = s->X, .x = s->X, .quasi_static = 1}; /* at rest: F = I, Q = 0 */
   double V, Q;
   CSPH_TRY(volume_flow(ctx, s, &ref, &V, &Q));
@@ -365,31 +380,132 @@ static double volume_damping(const state *s, double dpdV) {
   return s->c.damping * 2 * sqrt(-dpdV / s->mobility);
 }
 
+/* The flow of a velocity field u (dV/dt, linear in u), the owned particles' part. */
+static int mode_flow(const void *st, const csph_mech_stage *stage, const double *u,
+                     const double *Fdot_u, double *Q) {
+  *Q = volume_rate(st, stage->x, u, stage->F, Fdot_u);
+  return CSPH_OK;
+}
+
 static int forces(csph_ctx *ctx, void *st, const csph_mech_stage *stage, double *f) {
   state *s = st;
-  double V = NAN, Q = NAN, p = s->g_pressure ? *s->g_pressure : 0;
+  double V = NAN, Q = NAN, p = s->g_pressure ? *s->g_pressure : 0, dpdV = 0, dpdQ = 0;
   if (s->provider.iface) { /* p of the stage's own volume and flow */
     const csph_pressure_fn *fn = s->provider.iface;
-    double dpdV = 0;
     CSPH_TRY(volume_flow(ctx, s, stage, &V, &Q));
-    CSPH_TRY(
-        fn->pressure(s->provider.ctx, s->provider.state, s->name, stage->t, V, Q, &p, &dpdV, NULL));
-    if (!stage->quasi_static) p -= volume_damping(s, dpdV) * Q;
+    CSPH_TRY(fn->pressure(s->provider.ctx, s->provider.state, s->name, stage->t, V, Q, &p, &dpdV,
+                          &dpdQ));
+    if (!stage->quasi_static) {
+      double eta = volume_damping(s, dpdV);
+      p -= eta * Q;
+      dpdQ -= eta;
+    }
   }
   if (!isfinite(p))
     return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
                            "the pressure provider %s returned %g at V = %g m^3, Q = %g m^3/s",
                            s->provider.name ? s->provider.name : "(none)", p, V, Q);
   s->p_last = p;
-  if (p == 0) return CSPH_OK;
+  s->V_stage = V;
+  s->correction = 0;
+  double *area = s->area && !stage->quasi_static ? s->area : NULL;
+  s->last = (csph_bc_mode){.n = area ? s->n_wall : 0,
+                           .index = s->idx,
+                           .area = area,
+                           .p = p,
+                           .Q = Q,
+                           .dpdV = dpdV,
+                           .dpdQ = dpdQ,
+                           .flow = mode_flow,
+                           .flow_state = s,
+                           .correction = &s->correction};
+  if (p == 0 && area == NULL) return CSPH_OK;
   for (csph_index k = 0; k < s->n_wall; k++) {
     csph_index i = s->idx[k];
     double cof[9], an[3];
     csph_m3_cof(stage->F + 9 * i, cof);
     csph_m3_apply(cof, s->N + 3 * k, an);
     for (int q = 0; q < 3; q++) f[3 * i + q] -= p * s->A[k] * an[q];
+    if (area)
+      for (int q = 0; q < 3; q++) area[3 * k + q] = s->A[k] * an[q];
   }
   return CSPH_OK;
+}
+
+/* The load of the last `forces` as one mode, for a mechanics that takes it implicitly. */
+static int mode(csph_ctx *ctx, void *st, const csph_mech_stage *stage, csph_bc_mode *out) {
+  (void)ctx;
+  (void)stage;
+  const state *s = st;
+  *out = s->last;
+  return CSPH_OK;
+}
+
+/* The residual F(dp) = dp - (P(V', Q') - p) of the implicit pressure, Q' = Q + dQ + h M dp,
+   V' = V + h Q', P the provider's pressure with the volume damping, and its slope. */
+static int implicit_residual(const state *s, double t, double h, double dQ, double M, double x,
+                             double *F, double *slope, double *P) {
+  const csph_pressure_fn *fn = s->provider.iface;
+  double Qn = s->last.Q + dQ + h * M * x, Vn = s->V_stage + h * Qn, dPdV = 0, dPdQ = 0;
+  CSPH_TRY(
+      fn->pressure(s->provider.ctx, s->provider.state, s->name, t, Vn, Qn, P, &dPdV, &dPdQ));
+  double eta = volume_damping(s, dPdV);
+  *P -= eta * Qn;
+  *F = x - (*P - s->last.p);
+  *slope = 1 - (dPdV * h + dPdQ - eta) * h * M;
+  return CSPH_OK;
+}
+
+/* p + dp = P(V', Q'). P is piecewise smooth: a valve's branches, and its shut pressure bounded
+   by the valve that would open, which jumps where the flow changes sign. Newton's steps from
+   dp = 0 until F changes sign, then inside that bracket, bisecting whenever a step leaves it;
+   a bracket that shrinks to round-off without |F| falling holds a jump of P (a valve holding
+   the wall at Q' = 0): its midpoint is the answer. */
+static int mode_solve(csph_ctx *ctx, void *st, const csph_mech_stage *stage, double h, double dQ,
+                      double M, double *dp) {
+  state *s = st;
+  double t = stage->t, tol = 1e-10 * fabs(s->last.p) + 1e-8; /* Pa */
+  double a = 0, Fa, slope, P, b = NAN, x, F;
+  CSPH_TRY(implicit_residual(s, t, h, dQ, M, a, &Fa, &slope, &P));
+  x = a, F = Fa;
+  for (int it = 0; it < 60 && isfinite(Fa) && isnan(b); it++) { /* a bracket */
+    if (fabs(Fa) <= tol) {
+      *dp = a;
+      return CSPH_OK;
+    }
+    double step = (slope > 0 ? -Fa / slope : -Fa) * (it < 8 ? 1 : ldexp(1, it - 7));
+    x = a + step;
+    CSPH_TRY(implicit_residual(s, t, h, dQ, M, x, &F, &slope, &P));
+    if ((F > 0) != (Fa > 0))
+      b = x;
+    else
+      a = x, Fa = F;
+  }
+  for (int it = 0; it < 200 && isfinite(F) && isfinite(b); it++) { /* inside it */
+    if (fabs(F) <= tol) {
+      *dp = x;
+      return CSPH_OK;
+    }
+    double lo = fmin(a, b), hi = fmax(a, b);
+    if (hi - lo <= 1e-12 * (fabs(s->last.p) + fabs(hi)) + 1e-10) {
+      *dp = 0.5 * (a + b); /* a jump of P */
+      return CSPH_OK;
+    }
+    double next = slope > 0 ? x - F / slope : NAN;
+    if (!(next > lo && next < hi)) next = 0.5 * (a + b);
+    x = next;
+    CSPH_TRY(implicit_residual(s, t, h, dQ, M, x, &F, &slope, &P));
+    if ((F > 0) == (Fa > 0))
+      a = x, Fa = F;
+    else
+      b = x;
+  }
+  return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
+                         "the implicit pressure of %s at t = %.6g s did not converge: p = %g Pa, "
+                         "its provider %s gives %g Pa at the predicted state (residual %g Pa). "
+                         "Hint: cavity_scheme: explicit, or a provider whose pressure falls with "
+                         "V and Q",
+                         s->name, t, s->last.p + x, s->provider.name, P, F);
 }
 
 static int commit(csph_ctx *ctx, void *st, const csph_mech_stage *stage) {
@@ -402,7 +518,7 @@ static int commit(csph_ctx *ctx, void *st, const csph_mech_stage *stage) {
   s->v_min = fmin(s->v_min, V);
   s->v_max = fmax(s->v_max, V);
   if (s->g_phase && s->g_beat) { /* the valves' phase as the circulation last published it */
-    double p = s->p_last;
+    double p = s->p_last + s->correction;
     if (s->provider.iface) {
       const csph_pressure_fn *fn = s->provider.iface;
       CSPH_TRY(fn->pressure(s->provider.ctx, s->provider.state, s->name, stage->t, V, Q, &p, NULL,
@@ -452,7 +568,7 @@ static int finalize(csph_ctx *ctx, void *st) {
   CSPH_TRY(api->metric(ctx, "volume_reference", s->volume0));
   CSPH_TRY(api->metric(ctx, "volume_min", s->v_min));
   CSPH_TRY(api->metric(ctx, "volume_max", s->v_max));
-  CSPH_TRY(api->metric(ctx, "pressure", s->p_last));
+  CSPH_TRY(api->metric(ctx, "pressure", s->p_last + s->correction));
   if (s->mobility > 0) CSPH_TRY(api->metric(ctx, "wall_mobility", s->mobility));
   /* the last complete beat: edv, esv, ef, p_max, p_ed, dp/dt, the phases */
   if (s->g_phase && s->g_beat) {
@@ -464,11 +580,14 @@ static int finalize(csph_ctx *ctx, void *st) {
 
 static void destroy(void *st) {
   state *s = st;
-  if (s) free(s->rim);
+  if (s) {
+    free(s->rim);
+    free(s->area);
+  }
   free(s);
 }
 
-static const csph_bc_fn fn = {forces, NULL, commit, stable_step};
+static const csph_bc_fn fn = {forces, NULL, commit, stable_step, mode, mode_solve};
 
 static const csph_plugin desc = {
     .abi_version = CSPH_ABI_VERSION,
@@ -477,7 +596,7 @@ static const csph_plugin desc = {
     .kind = CSPH_KIND_BC,
     .summary = "A lid-closed cavity: volume and flow fields, and the pressure of its provider "
                "on the wall at every stage",
-    .version = "1.1",
+    .version = "1.2",
     .config_size = sizeof(cfg),
     .params = params,
     .provides = provides,

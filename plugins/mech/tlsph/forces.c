@@ -385,6 +385,7 @@ int tl_accel(tl_state *s, double t, double dt, double *x, double *v, double *a) 
   /* The static residual: the net force without its velocity-dependent part, under the
      same constraints (held components take the prescribed acceleration, 0 once loaded). */
   CSPH_TRY(tl_constrain(s, t, dt, x, v, a));
+  if (s->modes.n > 0 && !st.quasi_static) CSPH_TRY(tl_modes_apply(s, &st, x, v, a));
   double *ar = a;
   if (f_dyn) {
     ar = f_dyn;
@@ -451,6 +452,10 @@ int tl_bc_stable_step(tl_state *s, double t, double dt) {
     if (!(h > 0))
       return s->ctx->api->error(s->ctx, CSPH_ERR_INTERNAL,
                                 "%s's stable step is %g s, not > 0", s->bc[b].name, h);
+    if (tl_mode_of(s, b)) { /* implicit: only its explicit remainder limits the step */
+      s->st.dt_modes_min = fmin(s->st.dt_modes_min, s->cfg.cfl * h);
+      h = s->st.mode_rate > 0 ? 2 / s->st.mode_rate : INFINITY;
+    }
     if (h < worst) s->st.bc_term = s->bc[b].name;
     worst = fmin(worst, h);
   }

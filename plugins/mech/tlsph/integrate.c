@@ -118,6 +118,7 @@ static int verlet(tl_state *s, double t_end, double h, double dt) {
     x[q] += h * v[q];
   }
   CSPH_TRY(tl_constrain(s, t_end, dt, x, v, NULL));
+  s->modes.h = h; /* the next evaluation's accelerations act over this step and the next */
   if (s->act.fn && !s->act.implicit) { /* the sarcomere: explicit Euler */
     tl_active *ac = &s->act;
 #pragma omp parallel for schedule(static)
@@ -144,6 +145,7 @@ int tl_advance(tl_state *s, double t, double dt) {
     rc = rk4(s, t, dt, dt);
   } else {
     if (s->st.steps == 0) { /* later: a from the last step */
+      s->modes.h = dt;
       CSPH_TRY(tl_accel(s, t, dt, s->fd.x, s->fd.v, s->w.a));
     }
     accumulate(s, dt / 2);

@@ -36,6 +36,16 @@ static const csph_param params[] = {
                       "series element's, Es / mu at rest and up to 30 times that when the "
                       "contractile element shortens). On lv_beat they agree to 0.02% in the "
                       "ESV, and implicit is 1.6 times faster (docs/RESULTS.md)."),
+    CSPH_PARAM_CHOICE("cavity_scheme", tl_cfg, cavity_scheme, "explicit", "explicit|implicit",
+                      "How a cavity's pressure p(V, Q) from a circulation is coupled to its wall. "
+                      "explicit: the pressure of each stage's own volume and flow, with the step "
+                      "kept below 2 / max(sqrt(|dp/dV| M), |dp/dQ| M), M the wall's mobility; "
+                      "implicit (verlet only; not yet the default): each step's kick takes the "
+                      "pressure of the cavity's volume mode after the kick (backward Euler in "
+                      "the mode, one scalar equation per cavity with the provider's own p), so "
+                      "that the tissue sets the step. Its limit: shut valves far stiffer than "
+                      "the default compliance make the valves, which switch between steps, "
+                      "chatter (docs/ARCHITECTURE.md)."),
     CSPH_PARAM_REAL("cfl", tl_cfg, cfl, "0", NULL, 0, 4,
                     "Stable step = cfl * min_i(spacing_i / c_i), c the tangent wave speed, "
                     "spacing the nearest neighbour's distance. 0: 1.0 for rk4, 0.7 for verlet "
@@ -339,6 +349,7 @@ static int init(csph_ctx *ctx, void *state) {
   }
   for (int b = 0; b < s->n_bc; b++)
     s->has_constraints |= ((const csph_bc_fn *)s->bc[b].iface)->constrain != NULL;
+  CSPH_TRY(tl_modes_setup(s));
   tl_terms_setup(s);
   if (s->act.fn) { /* the sarcomere's state, and its stiffness at rest for the stable step */
     double tc;
@@ -347,7 +358,7 @@ static int init(csph_ctx *ctx, void *state) {
     CSPH_TRY(tl_active_stress(s, tc));
   }
   s->st.dt_limit = s->st.dt_limit0 = tl_stable_step(s);
-  s->st.dt_bc = s->st.dt_bc_min = INFINITY;
+  s->st.dt_bc = s->st.dt_bc_min = s->st.dt_modes_min = INFINITY;
   s->acc.j_min = INFINITY;
   s->acc.j_max = -INFINITY;
   s->continued = 1;
@@ -568,6 +579,8 @@ static int finalize(csph_ctx *ctx, void *state) {
   CSPH_TRY(api->metric(ctx, "stable_step", s->st.dt_limit));
   CSPH_TRY(api->metric(ctx, "stable_step_reference", s->st.dt_limit0));
   if (isfinite(s->st.dt_bc_min)) CSPH_TRY(api->metric(ctx, "stable_step_bc_min", s->st.dt_bc_min));
+  if (isfinite(s->st.dt_modes_min)) /* what the cavities' explicit coupling would have needed */
+    CSPH_TRY(api->metric(ctx, "stable_step_cavities_explicit", s->st.dt_modes_min));
   CSPH_TRY(api->metric(ctx, "substeps", (double)(s->st.substeps > 1 ? s->st.substeps : 1)));
   CSPH_TRY(api->metric(ctx, "residual", s->st.residual));
   if (!s->started) return CSPH_OK;
@@ -610,6 +623,7 @@ static void destroy(void *state) {
       s->acc.f_prev, s->acc.x_prev, s->acc.e_prev,  s->acc.sig_prev, w->e1d,    w->e1d_rate,
       w->sig,        w->dsig,       s->act.y,       s->act.dy,       s->act.y0, s->act.ky};
   for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; k++) free(arrays[k]);
+  tl_modes_free(&s->modes);
   free(s->bc);
   free(s);
 }
@@ -621,7 +635,7 @@ static const csph_plugin desc = {
     .kind = CSPH_KIND_MECH,
     .summary = "Total-Lagrangian SPH solid mechanics with corrected gradients (RK4, Verlet, "
                "quasi-static)",
-    .version = "1.0",
+    .version = "1.1",
     .config_size = sizeof(tl_cfg),
     .params = params,
     .provides = provides,

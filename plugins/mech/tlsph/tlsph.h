@@ -20,12 +20,18 @@ enum { TL_RK4 = 0, TL_VERLET = 1, TL_QUASI_STATIC = 2 };
 /* How a sarcomere with a state (csph_active) is integrated: as an ODE with the mechanics'
    rule, or by its own implicit step to each stage's time with the stage's strain. */
 enum { TL_ACTIVE_IMPLICIT = 0, TL_ACTIVE_EXPLICIT = 1 };
+/* How a cavity's pressure is coupled to the wall: explicit at every stage, or implicit in its
+   volume mode (Verlet). */
+enum { TL_CAVITY_EXPLICIT = 0, TL_CAVITY_IMPLICIT = 1 };
+/* The most cavities (load modes) taken implicitly together. */
+enum { TL_MAX_MODES = 8 };
 
 typedef struct tl_cfg {
   csph_sub *law;
   double density;
   int integrator;
   int active_scheme; /* TL_ACTIVE_* */
+  int cavity_scheme; /* TL_CAVITY_* */
   double cfl;
   double av_alpha, av_beta;
   double hourglass;
@@ -110,6 +116,9 @@ typedef struct tl_stability {
   const char *bc_term;    /* the instance that sets dt_bc */
   double dt_bc_min;       /* its smallest value so far */
   double dt_limit0;       /* at rest */
+  double mode_rate;       /* the implicit modes' explicit remainder (dp/dV, dp/dQ > 0): its
+                             rate (1/s) at the last evaluation, 0 without one */
+  double dt_modes_min;    /* the smallest step their explicit coupling would have needed */
   int64_t substeps;       /* the most sub-steps a kernel step has needed */
   int64_t steps;          /* integrator steps (sub-steps and relaxation iterates included) */
   int64_t iterations_max; /* quasi-static: the most iterates one kernel step needed */
@@ -120,6 +129,18 @@ typedef struct tl_stability {
   double res_net, res_scale;
   double res_floor; /* the scale below which there is no load */
 } tl_stability;
+
+/* The cavities whose load the mechanics takes implicitly (modes.c): the BCs with a mode
+   hook, and per mode its wall's constrained a_i / m_i. */
+typedef struct tl_modes {
+  int n;
+  int bc[TL_MAX_MODES];       /* index into tl_state.bc */
+  double *w[TL_MAX_MODES];    /* 3 per wall particle, allocated at the first evaluation */
+  csph_index n_w[TL_MAX_MODES];
+  double *scratch;            /* 3 per particle, zero outside a wall being constrained */
+  double *fdot;               /* 9 per particle: dF/dt of a field, at the walls' particles */
+  double h;                   /* the step over which the next evaluation's accelerations act */
+} tl_modes;
 
 /* A sarcomere with a state (csph_active), integrated with the mechanics (explicit), or
    stepped by itself to each stage (implicit: y, dy, y0 and ky are then not allocated). */
@@ -153,6 +174,7 @@ typedef struct tl_state {
   int n_bc;
   csph_instance_view *bc;
   int has_constraints;
+  tl_modes modes;
   /* the force terms in use, in order */
   const tl_term *terms[8];
   int n_terms;
@@ -170,6 +192,20 @@ struct tl_term {
   const char *name;
   int (*add)(tl_state *s, const csph_mech_stage *st, double *f_int, tl_power *pw);
 };
+
+/* modes.c */
+/* Picks the BCs whose load is taken implicitly (cavity_scheme); allocates their scratch. */
+int tl_modes_setup(tl_state *s);
+/* After the stage's accelerations a (constrained), the implicit correction of every mode's
+   pressure: a linearly implicit (backward Euler) step of the mode over the kick s->modes.h. */
+int tl_modes_apply(tl_state *s, const csph_mech_stage *st, double *x, double *v, double *a);
+void tl_modes_free(tl_modes *m);
+/* Whether BC b's load is taken implicitly. */
+static inline int tl_mode_of(const tl_state *s, int b) {
+  for (int c = 0; c < s->modes.n; c++)
+    if (s->modes.bc[c] == b) return 1;
+  return 0;
+}
 
 /* The static residual |net| / max(|internal| + |external|, floor). */
 static inline double tl_residual(const tl_state *s) {
