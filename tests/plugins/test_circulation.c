@@ -109,8 +109,7 @@ START_TEST(windkessel_three_element_analytic) {
   const double Rp = 1.3332e8, Zc = 6.666e6, C = 1.125e-8, pve = 1000, p0 = 10666, q = 300e-6;
   const double Kar = 1e-6, tau = Rp * C, C_iso = 1e-14;
   tu_run r = windkessel_run(", K_p: 1e-15 m^3/(Pa*s), isovolumic_compliance: 1e-14 m^3/Pa",
-                            ", q_mean: 300 mL/s, start: 0.2 s, stop: 0.5 s",
-                            "1 s");
+                            ", q_mean: 300 mL/s, start: 0.2 s, stop: 0.5 s", "1 s");
   tu_series par = tu_series_read(r.out, "wk.p_ar"), pv = tu_series_read(r.out, "lv.pressure"),
             pat = tu_series_read(r.out, "wk.p_at");
   double pc1 = pve + (p0 - pve) * exp(-0.2 / tau);
@@ -128,12 +127,14 @@ START_TEST(windkessel_three_element_analytic) {
     err = fmax(err, fabs(par.v[i] - ref) / ref);
     double pv_ref = qq > 0 ? par.v[i] + qq / Kar : pat.v[i];
     if (t > 0.8) break; /* the next atrial contraction */
-    if (t > 0.5) /* shut: p_at + (p_ar(0.5 s) - p_at) exp(-K_p (t - 0.5 s) / C_iso) */
+    if (t > 0.5)        /* shut: p_at + (p_ar(0.5 s) - p_at) exp(-K_p (t - 0.5 s) / C_iso) */
       pv_ref = pat.v[i] + (pc2 - pat.v[i]) * exp(-1e-15 * (t - 0.5) / C_iso);
     err_v = fmax(err_v, fabs(pv.v[i] - pv_ref) / pv_ref);
   }
-  fprintf(stderr, "three-element Windkessel: p_ar within %.2g, p_v within %.2g of the analytic "
-          "values; p_ar at 0.5 s %.1f Pa\n", err, err_v, tu_series_at(&par, 0.499));
+  fprintf(stderr,
+          "three-element Windkessel: p_ar within %.2g, p_v within %.2g of the analytic "
+          "values; p_ar at 0.5 s %.1f Pa\n",
+          err, err_v, tu_series_at(&par, 0.499));
   ck_assert(err < 1e-5);
   ck_assert(err_v < 1e-5);
   /* the atrial bump: atrial_high half its duration after av_delay before the ventricular onset */
@@ -151,9 +152,9 @@ END_TEST
 
 START_TEST(windkessel_four_element_impedance) {
   /* An outflow q = 200 + 100 sin(2 pi 2 t) mL/s keeps the aortic valve open; after the
-     transient (R_p C_ar = 0.5 s, 6 s run) the arterial pressure is p_ve + (R_p + Z_c) q_mean plus the
-     oscillation of the four-element input impedance Z = Z_c + i w L + R_p / (1 + i w R_p C),
-     to 1% of its amplitude (the inertance sees a backward difference of the flow). */
+     transient (R_p C_ar = 0.5 s, 6 s run) the arterial pressure is p_ve + (R_p + Z_c) q_mean plus
+     the oscillation of the four-element input impedance Z = Z_c + i w L + R_p / (1 + i w R_p C), to
+     1% of its amplitude (the inertance sees a backward difference of the flow). */
   const double Rp = 1.3332e8, Zc = 6.666e6, C = 0.5 / Rp, L = 6.666e5, pve = 1000;
   const double qm = 200e-6, qa = 100e-6, w = 2 * TU_PI * 2;
   char wk[256];
@@ -172,8 +173,8 @@ START_TEST(windkessel_four_element_impedance) {
     double ref = pve + (Rp + Zc) * qm + qa * (zr * sin(w * t) + zi * cos(w * t));
     err = fmax(err, fabs(par.v[i] - ref));
   }
-  fprintf(stderr, "four-element Windkessel: oscillation %.1f Pa, largest difference %.2f Pa\n",
-          amp, err);
+  fprintf(stderr, "four-element Windkessel: oscillation %.1f Pa, largest difference %.2f Pa\n", amp,
+          err);
   ck_assert(err < 0.01 * amp);
   tu_series_free(&par);
   tu_done(&r);
@@ -295,7 +296,8 @@ END_TEST
 static void smallest_step(const tu_run *r, char *term, size_t size) {
   char *js = tu_read(tu_join(r->out, "summary.json"));
   ck_assert_ptr_nonnull(js);
-  const char *small = strstr(js, "\"smallest_step\": {"), *t = small ? strstr(small, "\"term\": \"") : NULL;
+  const char *small = strstr(js, "\"smallest_step\": {"),
+             *t = small ? strstr(small, "\"term\": \"") : NULL;
   ck_assert_ptr_nonnull(t);
   t += strlen("\"term\": \"");
   size_t n = strcspn(t, "\"");
@@ -306,10 +308,10 @@ static void smallest_step(const tu_run *r, char *term, size_t size) {
 START_TEST(windkessel_coupled_implicitly) {
   /* cavity_scheme implicit: Verlet takes the cavity's volume mode implicitly, the tissue sets
      the step (the cavity's explicit limit is below it), the same phases pass, and the beat is
-     the explicit coupling's at its own smaller step: the end-systolic volume, the largest volume and the arteries' peak
-     pressure within 0.5% (measured: 0.04%, 0.01%, 0.02%). */
-  tu_run imp = isovolumetric_phases("verlet, implicit",
-                                    ", integrator: verlet, cavity_scheme: implicit", "");
+     the explicit coupling's at its own smaller step: the end-systolic volume, the largest volume
+     and the arteries' peak pressure within 0.5% (measured: 0.04%, 0.01%, 0.02%). */
+  tu_run imp =
+      isovolumetric_phases("verlet, implicit", ", integrator: verlet, cavity_scheme: implicit", "");
   char term[64];
   smallest_step(&imp, term, sizeof term);
   ck_assert_msg(strncmp(term, "wave", 4) == 0, "the step was set by '%s'", term);
@@ -375,6 +377,11 @@ START_TEST(windkessel_coupled_extreme_cases) {
   extreme_case("sigma0 doubled", "", "", "sarcomere.sigma0=600kPa");
   extreme_case("K_p 100x smaller", "", ", K_p: 5e-13 m^3/(Pa*s)", NULL);
   extreme_case("Guccione C 5x larger", "", "", "mech.law.C=5kPa");
+  /* the implicit cavity at shut valves 1e5 times stiffer than the default: its solve holds
+     the wall (the valves then chatter between steps: docs/ARCHITECTURE.md) */
+  extreme_case("implicit cavity, compliance 1e-17 m^3/Pa",
+               ", integrator: verlet, cavity_scheme: implicit",
+               ", isovolumic_compliance: 1e-17 m^3/Pa", NULL);
 }
 END_TEST
 #endif
@@ -414,9 +421,11 @@ START_TEST(closed_loop_with_a_3d_ventricle) {
     seen[(int)ph.v[i]] = 1;
     gap = fmax(gap, fabs(V.v[i] - Vl.v[i]));
   }
-  fprintf(stderr, "closed loop with a 3D LV: volume drift %.3g; phases seen %d%d%d%d; arterial "
-          "pressure %.1f to %.1f mmHg\n", drift, seen[0], seen[1], seen[2], seen[3],
-          par.v[0] / 133.322, par.v[par.n - 1] / 133.322);
+  fprintf(stderr,
+          "closed loop with a 3D LV: volume drift %.3g; phases seen %d%d%d%d; arterial "
+          "pressure %.1f to %.1f mmHg\n",
+          drift, seen[0], seen[1], seen[2], seen[3], par.v[0] / 133.322,
+          par.v[par.n - 1] / 133.322);
   ck_assert_double_lt(drift, 1e-12);
 #ifdef CSPH_SANITIZED
   ck_assert(seen[0] && seen[1]);
@@ -481,14 +490,18 @@ START_TEST(ep_drives_the_coupled_beat) {
     double before = 0, after = 0;
     for (int i = 0; i < v.n; i++) {
       if (t_act[k] < 0 && v.v[i] >= 0.5) t_act[k] = v.t[i];
-      if (t_act[k] < 0) before = fmax(before, fabs(sg.v[i]));
-      else if (sg.t[i] < t_act[k] + 0.05) after = fmax(after, sg.v[i]);
+      if (t_act[k] < 0)
+        before = fmax(before, fabs(sg.v[i]));
+      else if (sg.t[i] < t_act[k] + 0.05)
+        after = fmax(after, sg.v[i]);
     }
-    fprintf(stderr, "EP-driven LV, %s: activated at %.4f s; |sigma_1D| up to %.3g Pa before, "
-            "%.3g Pa within 50 ms after\n", where[k], t_act[k], before, after);
+    fprintf(stderr,
+            "EP-driven LV, %s: activated at %.4f s; |sigma_1D| up to %.3g Pa before, "
+            "%.3g Pa within 50 ms after\n",
+            where[k], t_act[k], before, after);
     /* the stimulus starts at 0.01 s; the EP's 2.2 ms step may place the crossing before it */
     ck_assert_double_gt(t_act[k], 0.01 - 2.5e-3);
-    ck_assert_double_lt(before, 1e3);    /* passive: the series spring's viscous share only */
+    ck_assert_double_lt(before, 1e3);     /* passive: the series spring's viscous share only */
     ck_assert_double_gt(after, 20 * 1e3); /* active */
     tu_series_free(&v);
     tu_series_free(&sg);

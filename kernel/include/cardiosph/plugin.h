@@ -338,9 +338,9 @@ typedef struct csph_mech_stage {
    correction -dp a_i to the same particles (from `mode_solve`) and then writes dp to
    *correction, so that the BC reports the pressure it applied. */
 typedef struct csph_bc_mode {
-  csph_index n;         /* particles the load acts on */
+  csph_index n;            /* particles the load acts on */
   const csph_index *index; /* their local indices */
-  const double *area;   /* a_i (m^2, 3 per particle, in index order) */
+  const double *area;      /* a_i (m^2, 3 per particle, in index order) */
   /* The flow Q(u) of a velocity field u (3 per particle) at the stage's x and F, with dF/dt of
      u (9 per particle; read at the `index` particles only): dV/dt, linear in u, the owned
      particles' part (the caller reduces it). The mode's response to a kick: a cloud's wall
@@ -349,10 +349,10 @@ typedef struct csph_bc_mode {
   int (*flow)(const void *flow_state, const csph_mech_stage *st, const double *u,
               const double *Fdot_u, double *Q);
   const void *flow_state;
-  double p;             /* the pressure applied by forces (Pa) */
-  double Q;             /* the stage's dV/dt (m^3/s) */
-  double dpdV, dpdQ;    /* dp/dV (Pa/m^3), dp/dQ (Pa s/m^3), damping the BC adds included */
-  double *correction;   /* where the mechanics writes its dp (Pa); 0 until it does */
+  double p;           /* the pressure applied by forces (Pa) */
+  double Q;           /* the stage's dV/dt (m^3/s) */
+  double dpdV, dpdQ;  /* dp/dV (Pa/m^3), dp/dQ (Pa s/m^3), damping the BC adds included */
+  double *correction; /* where the mechanics writes its dp (Pa); 0 until it does */
 } csph_bc_mode;
 
 typedef struct csph_bc_fn {
@@ -385,7 +385,6 @@ typedef struct csph_bc_fn {
   int (*mode_solve)(csph_ctx *ctx, void *state, const csph_mech_stage *st, double h, double dQ,
                     double M, double *dp);
 } csph_bc_fn;
-
 
 /* Typed interface of a cavity-pressure provider (a circulation model, a prescribed curve),
    iface "csph_pressure". The provider of `<cavity>.pressure` implements it; the cavity asks

@@ -447,8 +447,7 @@ static int implicit_residual(const state *s, double t, double h, double dQ, doub
                              double *F, double *slope, double *P) {
   const csph_pressure_fn *fn = s->provider.iface;
   double Qn = s->last.Q + dQ + h * M * x, Vn = s->V_stage + h * Qn, dPdV = 0, dPdQ = 0;
-  CSPH_TRY(
-      fn->pressure(s->provider.ctx, s->provider.state, s->name, t, Vn, Qn, P, &dPdV, &dPdQ));
+  CSPH_TRY(fn->pressure(s->provider.ctx, s->provider.state, s->name, t, Vn, Qn, P, &dPdV, &dPdQ));
   double eta = volume_damping(s, dPdV);
   *P -= eta * Qn;
   *F = x - (*P - s->last.p);
@@ -553,8 +552,8 @@ static int stable_step(csph_ctx *ctx, void *st, const csph_mech_stage *stage, co
   CSPH_TRY(volume_flow(ctx, s, stage, &V, &Q));
   const csph_pressure_fn *fn = s->provider.iface;
   double p, dpdV = 0, dpdQ = 0;
-  CSPH_TRY(fn->pressure(s->provider.ctx, s->provider.state, s->name, stage->t, V, Q, &p, &dpdV,
-                        &dpdQ));
+  CSPH_TRY(
+      fn->pressure(s->provider.ctx, s->provider.state, s->name, stage->t, V, Q, &p, &dpdV, &dpdQ));
   s->mobility = M;
   double rate = fmax(sqrt(fabs(dpdV) * M), (fabs(dpdQ) + volume_damping(s, dpdV)) * M);
   if (rate > 0) *dt = 2 / rate;

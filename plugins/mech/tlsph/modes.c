@@ -80,8 +80,8 @@ static void rate_at(tl_state *s, const csph_bc_mode *md, const double *u, double
 }
 
 /* The flow of mode b for the field u. */
-static int flow_of(tl_state *s, const csph_mech_stage *st, const csph_bc_mode *md,
-                   const double *u, double *Q) {
+static int flow_of(tl_state *s, const csph_mech_stage *st, const csph_bc_mode *md, const double *u,
+                   double *Q) {
   rate_at(s, md, u, s->modes.fdot);
   return md->flow(md->flow_state, st, u, s->modes.fdot, Q);
 }

@@ -134,12 +134,12 @@ typedef struct tl_stability {
    hook, and per mode its wall's constrained a_i / m_i. */
 typedef struct tl_modes {
   int n;
-  int bc[TL_MAX_MODES];       /* index into tl_state.bc */
-  double *w[TL_MAX_MODES];    /* 3 per wall particle, allocated at the first evaluation */
+  int bc[TL_MAX_MODES];    /* index into tl_state.bc */
+  double *w[TL_MAX_MODES]; /* 3 per wall particle, allocated at the first evaluation */
   csph_index n_w[TL_MAX_MODES];
-  double *scratch;            /* 3 per particle, zero outside a wall being constrained */
-  double *fdot;               /* 9 per particle: dF/dt of a field, at the walls' particles */
-  double h;                   /* the step over which the next evaluation's accelerations act */
+  double *scratch; /* 3 per particle, zero outside a wall being constrained */
+  double *fdot;    /* 9 per particle: dF/dt of a field, at the walls' particles */
+  double h;        /* the step over which the next evaluation's accelerations act */
 } tl_modes;
 
 /* A sarcomere with a state (csph_active), integrated with the mechanics (explicit), or
