@@ -212,9 +212,10 @@ static const char *const coupled_lv =
 /* One coupled beat's checks, for the scheme that mech_extra picks: through both isovolumetric
    phases the pressure moves one way only (no reversal above 1 mmHg at 0.5 ms sampling), the
    volume stays positive and nearly constant, the valves switch once each (no chatter), and
-   the cavity's flow is the rate of its volume. Returns the run, for the caller's checks. */
-static tu_run isovolumetric_phases(const char *label, const char *mech_extra,
-                                   const char *wk_extra) {
+   the cavity's flow is the rate of its volume, to q_tol of the stroke. Returns the run, for the
+   caller's checks. */
+static tu_run isovolumetric_phases(const char *label, const char *mech_extra, const char *wk_extra,
+                                   double q_tol) {
   char yaml[4096];
   snprintf(yaml, sizeof yaml, coupled_lv, mech_extra, wk_extra);
 #ifdef CSPH_SANITIZED /* the same paths up to the ejection: 4x shorter */
@@ -272,7 +273,7 @@ static tu_run isovolumetric_phases(const char *label, const char *mech_extra,
   ck_assert_double_lt(fabs(v_shut[1][1] - v_shut[1][0]), 0.5e-6);
   ck_assert_double_lt(fabs(v_shut[3][1] - v_shut[3][0]), 0.5e-6);
   /* the flow is the rate of the volume: its integral follows it, to the trapezoid's error */
-  ck_assert_double_lt(qerr / (vmax - vmin), 2e-3);
+  ck_assert_double_lt(qerr / (vmax - vmin), q_tol);
 #ifndef CSPH_SANITIZED
   /* it ejected: the cavity emptied by more than a fifth, and relaxed */
   ck_assert(seen[3]);
@@ -287,7 +288,7 @@ static tu_run isovolumetric_phases(const char *label, const char *mech_extra,
 
 START_TEST(windkessel_coupled_isovolumetric_phases) {
   /* RK4 couples the cavity explicitly, at the step its stable_step allows. */
-  tu_run r = isovolumetric_phases("rk4, explicit", "", "");
+  tu_run r = isovolumetric_phases("rk4, explicit", "", "", 2e-3);
   tu_done(&r);
 }
 END_TEST
@@ -311,13 +312,16 @@ START_TEST(windkessel_coupled_implicitly) {
      the explicit coupling's at its own smaller step: the end-systolic volume, the largest volume
      and the arteries' peak pressure within 0.5% (measured: 0.04%, 0.01%, 0.02%). */
   tu_run imp =
-      isovolumetric_phases("verlet, implicit", ", integrator: verlet, cavity_scheme: implicit", "");
+      isovolumetric_phases("verlet, implicit", ", integrator: verlet, cavity_scheme: implicit", "",
+                           3e-3 /* as the valves shut, backward Euler snaps the wall's rebound back
+                                   within one step: a one-step spike of Q that the 0.5 ms samples'
+                                   trapezoid may catch (2.1e-3 in the sanitized run to 0.09 s) */);
   char term[64];
   smallest_step(&imp, term, sizeof term);
   ck_assert_msg(strncmp(term, "wave", 4) == 0, "the step was set by '%s'", term);
   double explicit_need = tu_metric(imp.s, "mech.stable_step_cavities_explicit");
   ck_assert_double_lt(explicit_need, imp.s->dt);
-  tu_run exp = isovolumetric_phases("verlet, explicit", ", integrator: verlet", "");
+  tu_run exp = isovolumetric_phases("verlet, explicit", ", integrator: verlet", "", 2e-3);
   smallest_step(&exp, term, sizeof term);
   ck_assert_msg(strcmp(term, "bc lv") == 0, "the explicit step was set by '%s'", term);
 #ifndef CSPH_SANITIZED
