@@ -109,12 +109,9 @@ START_TEST(stiff_springs_set_the_step) {
              "law: {plugin: neo_hookean, mu: 10 kPa}}\n%s",
              block, bcs[k]);
     tu_run r = run_ok(yaml);
-    char *js = tu_read(tu_join(r.out, "summary.json"));
-    ck_assert_ptr_nonnull(js);
-    const char *small = strstr(js, "\"smallest_step\"");
-    ck_assert_msg(small && strstr(small, "\"term\": \"bc spring\""), "%s: %s", bcs[k],
-                  small ? small : js);
-    free(js);
+    tu_step step = tu_smallest_step(&r);
+    ck_assert_msg(strcmp(step.term, "bc spring") == 0, "%s: the step was set by '%s'", bcs[k],
+                  step.term);
     const double *x = tu_field(r.s, "x");
     for (csph_index i = 0; i < 3 * r.s->reg.n_owned; i++) ck_assert(isfinite(x[i]));
     tu_done(&r);

@@ -293,19 +293,6 @@ START_TEST(windkessel_coupled_isovolumetric_phases) {
 }
 END_TEST
 
-/* The scene's step and the term that set it, from summary.json's smallest_step. */
-static void smallest_step(const tu_run *r, char *term, size_t size) {
-  char *js = tu_read(tu_join(r->out, "summary.json"));
-  ck_assert_ptr_nonnull(js);
-  const char *small = strstr(js, "\"smallest_step\": {"),
-             *t = small ? strstr(small, "\"term\": \"") : NULL;
-  ck_assert_ptr_nonnull(t);
-  t += strlen("\"term\": \"");
-  size_t n = strcspn(t, "\"");
-  snprintf(term, size, "%.*s", (int)(n < size ? n : size - 1), t);
-  free(js);
-}
-
 START_TEST(windkessel_coupled_implicitly) {
   /* cavity_scheme implicit: Verlet takes the cavity's volume mode implicitly, the tissue sets
      the step (the cavity's explicit limit is below it), the same phases pass, and the beat is
@@ -316,14 +303,13 @@ START_TEST(windkessel_coupled_implicitly) {
                            3e-3 /* as the valves shut, backward Euler snaps the wall's rebound back
                                    within one step: a one-step spike of Q that the 0.5 ms samples'
                                    trapezoid may catch (2.1e-3 in the sanitized run to 0.09 s) */);
-  char term[64];
-  smallest_step(&imp, term, sizeof term);
-  ck_assert_msg(strncmp(term, "wave", 4) == 0, "the step was set by '%s'", term);
+  tu_step step = tu_smallest_step(&imp);
+  ck_assert_msg(strncmp(step.term, "wave", 4) == 0, "the step was set by '%s'", step.term);
   double explicit_need = tu_metric(imp.s, "mech.stable_step_cavities_explicit");
   ck_assert_double_lt(explicit_need, imp.s->dt);
   tu_run exp = isovolumetric_phases("verlet, explicit", ", integrator: verlet", "", 2e-3);
-  smallest_step(&exp, term, sizeof term);
-  ck_assert_msg(strcmp(term, "bc lv") == 0, "the explicit step was set by '%s'", term);
+  step = tu_smallest_step(&exp);
+  ck_assert_msg(strcmp(step.term, "bc lv") == 0, "the explicit step was set by '%s'", step.term);
 #ifndef CSPH_SANITIZED
   const char *const idx[] = {"lv.volume_min", "lv.volume_max", "wk.p_ar_max"};
   for (int k = 0; k < 3; k++) {

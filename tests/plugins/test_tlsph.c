@@ -819,8 +819,7 @@ END_TEST
 /* summary.json names the term that set the run's smallest step: the wave speed of the
    tissue, or its viscosity once eta is large enough (issue 23). */
 START_TEST(step_limit_named) {
-  const char *eta[2] = {"0 Pa*s", "2000 Pa*s"}, *term[2] = {"\"term\": \"wave\"",
-                                                           "\"term\": \"viscosity\""};
+  const char *eta[2] = {"0 Pa*s", "2000 Pa*s"}, *term[2] = {"wave", "viscosity"};
   for (int k = 0; k < 2; k++) {
     char yaml[2048];
     snprintf(yaml, sizeof yaml,
@@ -829,15 +828,10 @@ START_TEST(step_limit_named) {
              "clamp: {plugin: bc/fixed, set: x0}\n",
              beam, eta[k]);
     tu_run r = run_ok(yaml);
-    char *js = tu_read(tu_join(r.out, "summary.json"));
-    ck_assert_ptr_nonnull(js);
-    const char *small = strstr(js, "\"smallest_step\": {");
-    ck_assert_msg(small && strstr(small, "\"instance\": \"mech\"") &&
-                      strstr(small, term[k]) < strstr(small, "}"),
-                  "eta %s: expected %s in %s", eta[k], term[k], small ? small : js);
-    ck_assert_double_eq_tol(strtod(strstr(small, "\"dt\": ") + 6, NULL), r.s->dt,
-                            1e-12 * r.s->dt); /* mech sets the scene's step */
-    free(js);
+    tu_step step = tu_smallest_step(&r);
+    ck_assert_msg(strcmp(step.instance, "mech") == 0 && strcmp(step.term, term[k]) == 0,
+                  "eta %s: expected %s, got %s: %s", eta[k], term[k], step.instance, step.term);
+    ck_assert_double_eq_tol(step.dt, r.s->dt, 1e-12 * r.s->dt); /* mech sets the scene's step */
     tu_done(&r);
   }
 }

@@ -97,6 +97,33 @@ void tu_done(tu_run *r) {
   r->out = NULL;
 }
 
+/* The string value of "key": "..." within [from, end), into out. */
+static void json_string(const char *from, const char *end, const char *key, char *out,
+                        size_t size) {
+  char pattern[80];
+  snprintf(pattern, sizeof pattern, "\"%s\": \"", key);
+  const char *v = strstr(from, pattern);
+  ck_assert_msg(v && v < end, "no %s in %.*s", key, (int)(end - from), from);
+  v += strlen(pattern);
+  size_t n = strcspn(v, "\"");
+  snprintf(out, size, "%.*s", (int)(n < size ? n : size - 1), v);
+}
+
+tu_step tu_smallest_step(const tu_run *r) {
+  char *js = tu_read(tu_join(r->out, "summary.json"));
+  ck_assert_ptr_nonnull(js);
+  const char *small = strstr(js, "\"smallest_step\": {"), *end = small ? strchr(small, '}') : NULL;
+  ck_assert_msg(small && end, "no smallest_step in %s", js);
+  tu_step st = {0};
+  const char *dt = strstr(small, "\"dt\": ");
+  ck_assert_msg(dt && dt < end, "no dt in the smallest_step of %s", js);
+  st.dt = strtod(dt + strlen("\"dt\": "), NULL);
+  json_string(small, end, "instance", st.instance, sizeof st.instance);
+  json_string(small, end, "term", st.term, sizeof st.term);
+  free(js);
+  return st;
+}
+
 double tu_metric(csph_session *s, const char *name) {
   for (int i = 0; i < s->n_metrics; i++)
     if (strcmp(s->metrics[i].name, name) == 0) return s->metrics[i].value;

@@ -36,6 +36,14 @@ void tu_done(tu_run *r);
   ck_assert_msg(strstr(csph_session_error(session), (needle)) != NULL,                             \
                 "expected '%s' in the error: %s", (needle), csph_session_error(session))
 
+/* summary.json's smallest_step of a finished run: the step (s), the instance and the term
+   that set it (aborts the test when absent). */
+typedef struct tu_step {
+  double dt;
+  char instance[64], term[64];
+} tu_step;
+tu_step tu_smallest_step(const tu_run *r);
+
 /* A metric reported by a finished run (aborts the test when absent). */
 double tu_metric(csph_session *s, const char *name);
 /* The data of an allocated field (aborts the test when absent). */
