@@ -4,7 +4,7 @@ foreach(law guccione neo_hookean holzapfel_ogden svk linear)
   cardiosph_add_plugin(mech/law_${law} SOURCES law_${law}/law_${law}.c)
 endforeach()
 cardiosph_add_plugin(mech/tlsph SOURCES tlsph/tlsph.c tlsph/forces.c tlsph/integrate.c
-                     tlsph/modes.c)
+                     tlsph/modes.c tlsph/viscous.c)
 cardiosph_add_plugin(mech/cavity SOURCES cavity/cavity.c ../common/beat.c)
 cardiosph_add_plugin(mech/sphere0d SOURCES sphere0d/sphere0d.c ../common/beat.c)
 cardiosph_add_plugin(mech/material_regions SOURCES material_regions/material_regions.c)

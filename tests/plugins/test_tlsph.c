@@ -203,9 +203,9 @@ START_TEST(cavity_volumes_of_the_biventricle) {
      the septum (not star-shaped about its centroid). Their volumes at rest against the
      spheroids' (a grid count here), converging with the spacing. */
   double rv_exact = crescent_volume(40e-3, 55e-3, 25e-3, 35e-3, 70e-3, 17.5e-3, 0.2e-3);
-  double lv_exact = TU_PI * 24.5e-3 * 24.5e-3 * (17.5e-3 + 59.5e-3) -
-                    TU_PI * 24.5e-3 * 24.5e-3 / (3 * 59.5e-3 * 59.5e-3) *
-                        (pow(17.5e-3, 3) + pow(59.5e-3, 3));
+  double lv_exact =
+      TU_PI * 24.5e-3 * 24.5e-3 * (17.5e-3 + 59.5e-3) -
+      TU_PI * 24.5e-3 * 24.5e-3 / (3 * 59.5e-3 * 59.5e-3) * (pow(17.5e-3, 3) + pow(59.5e-3, 3));
   const char *res[2] = {"5 mm", "2.5 mm"};
   double err[2][2];
   for (int k = 0; k < 2; k++) {
@@ -221,8 +221,10 @@ START_TEST(cavity_volumes_of_the_biventricle) {
     tu_run r = run_ok(yaml);
     err[k][0] = tu_metric(r.s, "lv.volume_reference") / lv_exact - 1;
     err[k][1] = tu_metric(r.s, "rv.volume_reference") / rv_exact - 1;
-    fprintf(stderr, "biventricle at %s: LV cavity %+.3f%%, RV cavity %+.3f%% (RV exact %.4g mL; "
-            "the plug-in's own %.4g)\n", res[k], 100 * err[k][0], 100 * err[k][1], 1e6 * rv_exact,
+    fprintf(stderr,
+            "biventricle at %s: LV cavity %+.3f%%, RV cavity %+.3f%% (RV exact %.4g mL; "
+            "the plug-in's own %.4g)\n",
+            res[k], 100 * err[k][0], 100 * err[k][1], 1e6 * rv_exact,
             1e6 * tu_metric(r.s, "geometry.rv_cavity_volume_exact"));
     ck_assert_double_eq_tol(tu_metric(r.s, "geometry.rv_cavity_volume_exact"), rv_exact,
                             2e-3 * rv_exact);
@@ -448,14 +450,14 @@ START_TEST(stable_step_field_is_the_wave_limit) {
   /* The on-demand stable_step field: on a lattice with a linear law, every particle's limit
      is cfl * spacing / c with c = sqrt((kappa + 4 mu / 3) / rho), and the smallest is the
      mechanics' step (no sarcomere, no tissue viscosity here). */
-  tu_run r = tu_scene(
-      "geometry: {plugin: geometry/box, size: [4 mm, 2 mm, 2 mm], spacing: 0.5 mm}\n"
-      "sph: {support_radius: 1.01 mm}\n"
-      "time: {end: 0.1 ms}\n"
-      "output: {fields: [stable_step]}\n"
-      "mech: {plugin: mech/tlsph, integrator: verlet, cfl: 0.6, law: {plugin: linear, "
-      "youngs_modulus: 30 kPa, poisson_ratio: 0.4}}\n",
-      NULL, 1);
+  tu_run r =
+      tu_scene("geometry: {plugin: geometry/box, size: [4 mm, 2 mm, 2 mm], spacing: 0.5 mm}\n"
+               "sph: {support_radius: 1.01 mm}\n"
+               "time: {end: 0.1 ms}\n"
+               "output: {fields: [stable_step]}\n"
+               "mech: {plugin: mech/tlsph, integrator: verlet, cfl: 0.6, law: {plugin: linear, "
+               "youngs_modulus: 30 kPa, poisson_ratio: 0.4}}\n",
+               NULL, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   double E = 30e3, nu = 0.4, mu = E / (2 * (1 + nu)), kappa = E / (3 * (1 - 2 * nu));
   double want = 0.6 * 0.5e-3 / sqrt((kappa + 4 * mu / 3) / 1000);
@@ -791,47 +793,144 @@ END_TEST
 
 START_TEST(energy_balance_of_a_dynamic_run) {
   /* A beam under a suddenly applied follower pressure, with tissue and artificial
-     viscosity, integrated by RK4 and Verlet: external work = stored + kinetic + dissipated
-     to the integrator's error, and the run says so in its metrics. */
-  const char *integrators[2] = {"rk4", "verlet"};
-  for (int k = 0; k < 2; k++) {
+     viscosity, integrated by RK4 and Verlet (and Verlet with the viscosity split): external
+     work = stored + kinetic + dissipated to the integrator's error, and the run says so in
+     its metrics. */
+  const char *integrators[3] = {"rk4", "verlet", "verlet"}, *scheme[3] = {"auto", "auto", "split"};
+  for (int k = 0; k < 3; k++) {
     char yaml[2048];
     snprintf(yaml, sizeof yaml,
              "%stime: {end: 5 ms}\n"
              "mech: {plugin: mech/tlsph, integrator: %s, pressure: 4 Pa, pressure_set: z0, "
-             "tissue_viscosity: 0.5 Pa*s, viscosity_alpha: 0.05, law: guccione}\n"
+             "tissue_viscosity: 0.5 Pa*s, viscosity_scheme: %s, viscosity_alpha: 0.05, "
+             "law: guccione}\n"
              "clamp: {plugin: bc/fixed, set: x0}\n",
-             beam, integrators[k]);
+             beam, integrators[k], scheme[k]);
     tu_run r = run_ok(yaml);
     double ext = tu_metric(r.s, "mech.energy.external"), st = tu_metric(r.s, "mech.energy.stored"),
            ke = tu_metric(r.s, "mech.energy.kinetic"), d = tu_metric(r.s, "mech.energy.dissipated"),
            mis = tu_metric(r.s, "mech.energy.mismatch");
     fprintf(stderr,
-            "%s: W_ext %.4g = stored %.4g + kinetic %.4g + dissipated %.4g (mismatch %.2g)\n",
-            integrators[k], ext, st, ke, d, mis);
+            "%s, %s: W_ext %.4g = stored %.4g + kinetic %.4g + dissipated %.4g (mismatch %.2g)\n",
+            integrators[k], scheme[k], ext, st, ke, d, mis);
     ck_assert(ext > 0 && st > 0 && ke > 0 && d > 0);
-    ck_assert_msg(mis < (k == 0 ? 1e-3 : 1e-2), "%s: energy mismatch %g", integrators[k], mis);
+    ck_assert_msg(mis < (k == 0 ? 1e-3 : 1e-2), "%s, %s: energy mismatch %g", integrators[k],
+                  scheme[k], mis);
     tu_done(&r);
   }
 }
 END_TEST
 
 /* summary.json names the term that set the run's smallest step: the wave speed of the
-   tissue, or its viscosity once eta is large enough (issue 23). */
+   tissue, or its viscosity once eta is large enough and integrated explicitly; split (auto
+   picks it there) it no longer limits the step (issue 23). */
 START_TEST(step_limit_named) {
-  const char *eta[2] = {"0 Pa*s", "2000 Pa*s"}, *term[2] = {"wave", "viscosity"};
-  for (int k = 0; k < 2; k++) {
+  const char *eta[3] = {"0 Pa*s", "2000 Pa*s", "2000 Pa*s"},
+             *scheme[3] = {"auto", "explicit", "auto"};
+  const char *term[3] = {"wave", "viscosity", "wave"};
+  for (int k = 0; k < 3; k++) {
     char yaml[2048];
     snprintf(yaml, sizeof yaml,
              "%stime: {end: 0.2 ms}\n"
-             "mech: {plugin: mech/tlsph, integrator: rk4, law: guccione, tissue_viscosity: %s}\n"
+             "mech: {plugin: mech/tlsph, integrator: rk4, law: guccione, tissue_viscosity: %s, "
+             "viscosity_scheme: %s}\n"
              "clamp: {plugin: bc/fixed, set: x0}\n",
-             beam, eta[k]);
+             beam, eta[k], scheme[k]);
     tu_run r = run_ok(yaml);
     tu_step step = tu_smallest_step(&r);
     ck_assert_msg(strcmp(step.instance, "mech") == 0 && strcmp(step.term, term[k]) == 0,
-                  "eta %s: expected %s, got %s: %s", eta[k], term[k], step.instance, step.term);
+                  "eta %s, %s: expected %s, got %s: %s", eta[k], scheme[k], term[k], step.instance,
+                  step.term);
     ck_assert_double_eq_tol(step.dt, r.s->dt, 1e-12 * r.s->dt); /* mech sets the scene's step */
+    tu_done(&r);
+  }
+}
+END_TEST
+
+#ifndef CSPH_SANITIZED /* the split against the explicit: nine runs, one of 5000 RK4 steps */
+/* The beam under a slowly ramped pressure with the tissue viscosity eta; its tip's rise (the
+   last particle's z displacement) at 2 ms. `extra` adds to the mech line. */
+static double viscous_rise(const char *eta, const char *dt, const char *extra, tu_run *keep) {
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 2 ms, dt: %s}\n"
+           "mech: {plugin: mech/tlsph, law: guccione, pressure: 4 Pa, pressure_set: z0, "
+           "ramp: 2 ms, tissue_viscosity: %s, %s}\n"
+           "clamp: {plugin: bc/fixed, set: x0}\n",
+           beam, dt, eta, extra);
+  tu_run r = run_ok(yaml);
+  ck_assert_double_eq_tol(r.s->t, 2e-3, 1e-12);
+  csph_index last = r.s->reg.n_owned - 1;
+  double rise = tu_field(r.s, "x")[3 * last + 2] - tu_field(r.s, "X")[3 * last + 2];
+  if (keep)
+    *keep = r;
+  else
+    tu_done(&r);
+  return rise;
+}
+
+START_TEST(split_viscosity_matches_explicit) {
+  /* Issue 23: the split viscosity against the explicit one. The reference is RK4 with the
+     viscosity explicit, at 400 ns (within its limit; the split's steps are 50 and 25 times
+     larger). eta = 500 Pa s makes the beam creep, viscosity-dominated: M^-1 K's largest rate is
+     5e6 1/s, a hundred times the tissue's wave rate. Verlet's split kicks, viscous flows driven
+     by the kick's acceleration, stay within 1e-4 of it at the wave step (20 us, about 10
+     stages a kick: measured 6e-6) and at half of it (4e-5). RK4's Strang split is second order
+     where the viscosity is mild (eta = 5 Pa s: 1.9e-4, then 4e-5 at half the step), but loses
+     accuracy where it dominates (2% at 500 Pa s; docs/ARCHITECTURE.md). */
+  double ref =
+      viscous_rise("500 Pa*s", "400 ns", "integrator: rk4, viscosity_scheme: explicit", NULL);
+  tu_run r;
+  double v20 = viscous_rise("500 Pa*s", "20 us", "integrator: verlet, viscosity_scheme: split", &r);
+  double stages = tu_metric(r.s, "mech.viscous.stages_max"),
+         retries = tu_metric(r.s, "mech.viscous.retries");
+  tu_done(&r);
+  double v10 = viscous_rise("500 Pa*s", "10 us",
+                            "integrator: verlet, viscosity_scheme: split, cfl: 0.35", NULL);
+  fprintf(stderr,
+          "eta 500 Pa s: rise %.9g um (rk4 explicit), verlet split %.9g (20 us, %g stages), %.9g "
+          "(10 us)\n",
+          ref * 1e6, v20 * 1e6, stages, v10 * 1e6);
+  ck_assert_msg(stages >= 8 && retries == 0, "stages %g, retries %g", stages, retries);
+  ck_assert_msg(fabs(v20 - ref) < 1e-4 * ref && fabs(v10 - ref) < 1e-4 * ref,
+                "verlet split: %g and %g against %g", v20, v10, ref);
+  double mild = viscous_rise("5 Pa*s", "1 us",
+                             "integrator: rk4, viscosity_scheme: explicit, cfl: 0.03", NULL);
+  double r20 = viscous_rise("5 Pa*s", "20 us", "integrator: rk4, viscosity_scheme: split", NULL);
+  double r10 =
+      viscous_rise("5 Pa*s", "10 us", "integrator: rk4, viscosity_scheme: split, cfl: 0.5", NULL);
+  double e20 = fabs(r20 - mild), e10 = fabs(r10 - mild);
+  fprintf(stderr, "eta 5 Pa s: rk4 split errors %.3g (20 us), %.3g (10 us)\n", e20 / mild,
+          e10 / mild);
+  ck_assert_msg(e20 < 5e-4 * mild && e10 < e20 / 3, "rk4 split: errors %g, %g", e20, e10);
+}
+END_TEST
+#endif
+
+START_TEST(split_viscosity_stiff_extremes) {
+  /* eta = 1e5 Pa s (1000 times the benchmark's; M^-1 K's largest rate 1e9 1/s): the split
+     runs at the tissue's wave step with over a hundred stages a half-step, no retry, and the
+     beam barely moves; with eta = 1e7 Pa s too (over a thousand stages). */
+  const char *eta[2] = {"1e5 Pa*s", "1e7 Pa*s"};
+  for (int k = 0; k < 2; k++) {
+    char yaml[2048];
+    snprintf(yaml, sizeof yaml,
+             "%stime: {end: %s}\n"
+             "mech: {plugin: mech/tlsph, integrator: verlet, law: guccione, pressure: 4 Pa, "
+             "pressure_set: z0, ramp: 2 ms, tissue_viscosity: %s}\n"
+             "clamp: {plugin: bc/fixed, set: x0}\n",
+             beam, k ? "0.2 ms" : "2 ms", eta[k]);
+    tu_run r = run_ok(yaml);
+    tu_step step = tu_smallest_step(&r);
+    double stages = tu_metric(r.s, "mech.viscous.stages_max");
+    fprintf(stderr, "eta %s: step %g s (%s), %g stages, J in [%.9f, %.9f]\n", eta[k], step.dt,
+            step.term, stages, tu_metric(r.s, "mech.j_min"), tu_metric(r.s, "mech.j_max"));
+    ck_assert_str_eq(step.term, "wave");
+    ck_assert_msg(stages > (k ? 1000 : 100), "%g stages", stages);
+    ck_assert_double_eq(tu_metric(r.s, "mech.viscous.retries"), 0);
+    ck_assert_double_eq(tu_metric(r.s, "mech.viscous.energy_gains"), 0);
+    ck_assert(fabs(tu_metric(r.s, "mech.j_min") - 1) < 1e-4 &&
+              fabs(tu_metric(r.s, "mech.j_max") - 1) < 1e-4);
     tu_done(&r);
   }
 }
@@ -938,22 +1037,25 @@ static Suite *one(const char *name, const TTest *const *tests, int n) {
 }
 
 int main(void) {
-  const TTest *tl[] = {momentum_conserved,
-                       rigid_rotation_no_force,
-                       affine_patch_exact,
-                       cavity_volume_of_the_land_ellipsoid,
-                       cavity_volumes_of_the_biventricle,
-                       quasi_static_reaches_equilibrium,
-                       energy_balance_of_a_dynamic_run,
-                       step_limit_named,
-                       momentum_drift_reported,
-                       inversion_stops_the_run,
-                       step_above_stability_refused,
-                       stable_step_field_is_the_wave_limit,
+  const TTest *tl[] = {
+      momentum_conserved,
+      rigid_rotation_no_force,
+      affine_patch_exact,
+      cavity_volume_of_the_land_ellipsoid,
+      cavity_volumes_of_the_biventricle,
+      quasi_static_reaches_equilibrium,
+      energy_balance_of_a_dynamic_run,
+      step_limit_named,
+      split_viscosity_stiff_extremes,
+      momentum_drift_reported,
+      inversion_stops_the_run,
+      step_above_stability_refused,
+      stable_step_field_is_the_wave_limit,
 #ifndef CSPH_SANITIZED /* properties of the solver on paths the tests above run: release only */
-                       bending_converges_with_the_layers,
-                       quasi_static_steps_follow_the_load,
-                       quasi_static_ignores_damping_forces,
+      bending_converges_with_the_layers,
+      quasi_static_steps_follow_the_load,
+      quasi_static_ignores_damping_forces,
+      split_viscosity_matches_explicit,
 #endif
   };
   const int n_tl = (int)(sizeof tl / sizeof tl[0]);

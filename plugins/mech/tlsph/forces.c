@@ -75,6 +75,26 @@ void tl_deformation(tl_state *s, const double *x, const double *v) {
   }
 }
 
+void tl_rate(const tl_state *s, const double *u, const csph_index *subset, csph_index m,
+             double *out) {
+  const csph_neighbours *nb = s->nbr.nb;
+  const double *vg = s->nbr.vg, *L = s->nbr.L;
+#pragma omp parallel for schedule(static)
+  for (csph_index k = 0; k < m; k++) {
+    csph_index i = subset ? subset[k] : k;
+    double H[9] = {0};
+    const double *ui = u + 3 * i;
+    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
+      const double *uj = u + 3 * nb->j[p], *g = vg + 3 * p;
+      double e0 = uj[0] - ui[0], e1 = uj[1] - ui[1], e2 = uj[2] - ui[2];
+      H[0] += e0 * g[0], H[1] += e0 * g[1], H[2] += e0 * g[2];
+      H[3] += e1 * g[0], H[4] += e1 * g[1], H[5] += e1 * g[2];
+      H[6] += e2 * g[0], H[7] += e2 * g[1], H[8] += e2 * g[2];
+    }
+    csph_m3_mult(H, L + 9 * i, out + 9 * i);
+  }
+}
+
 /* ---- internal forces ------------------------------------------------------------------ */
 
 void tl_fibre_strain(tl_state *s) {
@@ -133,7 +153,7 @@ static int stresses(tl_state *s, const csph_mech_stage *st, tl_power *pw) {
                                 "or a finer cloud",
                                 "the particle inverted or collapsed: J = det F = %.4g", J);
   }
-  double eta = s->cfg.eta, p_visc = 0, p_act = 0, lambda = s->continued;
+  double eta = s->visc.on ? 0 : s->cfg.eta, p_visc = 0, p_act = 0, lambda = s->continued;
   const double *sig_prev = lambda < 1 ? s->acc.sig_prev : NULL;
   const double *sigma = fd->sigma1d;
   if (s->act.fn) {
@@ -181,25 +201,28 @@ static int stresses(tl_state *s, const csph_mech_stage *st, tl_power *pw) {
   return CSPH_OK;
 }
 
-/* sum_j (A_i + A_j) V_j gradW_ij V_i = V_i (A_i sum_j V_j gradW_ij + sum_j A_j V_j gradW_ij) */
-static int term_stress(tl_state *s, const csph_mech_stage *st, double *f_int, tl_power *pw) {
-  CSPH_TRY(stresses(s, st, pw));
+void tl_divergence(const tl_state *s, const double *A, double *f) {
   const csph_neighbours *nb = s->nbr.nb;
-  const double *A = s->w.A, *vg = s->nbr.vg;
+  const double *vg = s->nbr.vg;
 #pragma omp parallel for schedule(static)
   for (csph_index i = 0; i < s->n; i++) {
     const double *Ai = A + 9 * i, *gs = s->nbr.vg_sum + 3 * i;
-    double f[3];
-    csph_m3_apply(Ai, gs, f);
+    double fi[3];
+    csph_m3_apply(Ai, gs, fi);
     for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
       const double *Aj = A + 9 * nb->j[p], *g = vg + 3 * p;
-      f[0] += Aj[0] * g[0] + Aj[1] * g[1] + Aj[2] * g[2];
-      f[1] += Aj[3] * g[0] + Aj[4] * g[1] + Aj[5] * g[2];
-      f[2] += Aj[6] * g[0] + Aj[7] * g[1] + Aj[8] * g[2];
+      fi[0] += Aj[0] * g[0] + Aj[1] * g[1] + Aj[2] * g[2];
+      fi[1] += Aj[3] * g[0] + Aj[4] * g[1] + Aj[5] * g[2];
+      fi[2] += Aj[6] * g[0] + Aj[7] * g[1] + Aj[8] * g[2];
     }
     double Vi = s->fd.V[i];
-    for (int q = 0; q < 3; q++) f_int[3 * i + q] += Vi * f[q];
+    for (int q = 0; q < 3; q++) f[3 * i + q] += Vi * fi[q];
   }
+}
+
+static int term_stress(tl_state *s, const csph_mech_stage *st, double *f_int, tl_power *pw) {
+  CSPH_TRY(stresses(s, st, pw));
+  tl_divergence(s, s->w.A, f_int);
   return CSPH_OK;
 }
 
@@ -427,11 +450,19 @@ double tl_stable_step(tl_state *s) {
   }
   s->ctx->api->reduce(s->ctx, CSPH_MIN, &worst, 1);
   s->st.limit_term = s->w.sig || s->fd.sigma1d ? "wave (with the active stiffness)" : "wave";
-  /* Tissue viscosity: the explicit diffusion limit of dv/dt ~ (eta / rho) lap v. */
+  s->st.dt_wave = c->cfl * worst;
+  s->st.dt_viscous = INFINITY;
+  /* Tissue viscosity, explicit: the largest rate lambda of M^-1 K (Lanczos) within
+     the integrator's real stability interval, RK4's 2.785 / lambda, Verlet's 2 / lambda. */
   if (c->eta > 0) {
-    double hmin = s->nbr.spacing_min, visc = 0.5 * c->density * hmin * hmin / (3 * c->eta);
-    if (visc < worst) s->st.limit_term = "viscosity";
-    worst = fmin(worst, visc);
+    (void)tl_viscous_estimate(s);
+    double rate = tl_viscous_rate(s);
+    if (rate > 0) s->st.dt_viscous = c->cfl * (c->integrator == TL_RK4 ? 2.785 : 2.0) / rate;
+    if (!s->visc.on && rate > 0) {
+      double visc = s->st.dt_viscous / c->cfl;
+      if (visc < worst) s->st.limit_term = "viscosity";
+      worst = fmin(worst, visc);
+    }
   }
   /* A sarcomere's fastest relaxation, integrated explicitly with the rest. */
   if (s->act.fn && s->act.rate_max > 0 && 1 / s->act.rate_max < c->cfl * worst) {
@@ -450,8 +481,8 @@ int tl_bc_stable_step(tl_state *s, double t, double dt) {
     double h = INFINITY;
     CSPH_TRY(fn->stable_step(s->bc[b].ctx, s->bc[b].state, &st, s->w.mass, &h));
     if (!(h > 0))
-      return s->ctx->api->error(s->ctx, CSPH_ERR_INTERNAL,
-                                "%s's stable step is %g s, not > 0", s->bc[b].name, h);
+      return s->ctx->api->error(s->ctx, CSPH_ERR_INTERNAL, "%s's stable step is %g s, not > 0",
+                                s->bc[b].name, h);
     if (tl_mode_of(s, b)) { /* implicit: only its explicit remainder limits the step */
       s->st.dt_modes_min = fmin(s->st.dt_modes_min, s->cfg.cfl * h);
       h = s->st.mode_rate > 0 ? 2 / s->st.mode_rate : INFINITY;

@@ -5,7 +5,9 @@
  * (so that the energy balance measures the integrator's error); and the quasi-static solve:
  * dynamic relaxation (Verlet in pseudo-time with kinetic damping: all velocities are zeroed
  * each time the kinetic energy passes a peak) at the fixed scene time of the step's end.
- * Boundary conditions are imposed on every stage's state.
+ * Boundary conditions are imposed on every stage's state. With viscosity_scheme split the
+ * tissue viscosity is integrated apart (viscous.c): RK4's step is wrapped in its half-steps
+ * (Strang), and Verlet's kicks become viscous flows driven by the kick's acceleration.
  *
  * A sarcomere with a state (csph_active) is one more ODE per particle: RK4 integrates its
  * state with the same stages as x and v, Verlet with explicit Euler from the last
@@ -108,13 +110,18 @@ static int rk4(tl_state *s, double t, double h, double dt) {
   return tl_constrain(s, t + h, dt, x, v, NULL);
 }
 
-/* One kick-drift-kick step; `a` holds the accelerations at (x, v) on entry. */
+/* One kick-drift-kick step; `a` holds the accelerations at (x, v) on entry. With the split
+   viscosity a kick is the viscous flow with the kick's acceleration as its forcing, at the
+   kick's configuration: a creeping, viscosity-dominated motion then reaches its balance
+   K v = M a within the kick (Strang around plain kicks reduces to first order there). */
 static int verlet(tl_state *s, double t_end, double h, double dt) {
   size_t n3 = 3 * (size_t)s->n;
   double *x = s->fd.x, *v = s->fd.v, *a = s->w.a;
+  int viscous = s->visc.on && s->cfg.integrator == TL_VERLET; /* not in the relaxation */
+  if (viscous) CSPH_TRY(tl_viscous_flow(s, t_end - h, dt, 0.5 * h, a));
 #pragma omp parallel for schedule(static)
   for (size_t q = 0; q < n3; q++) {
-    v[q] += 0.5 * h * a[q];
+    if (!viscous) v[q] += 0.5 * h * a[q];
     x[q] += h * v[q];
   }
   CSPH_TRY(tl_constrain(s, t_end, dt, x, v, NULL));
@@ -125,8 +132,12 @@ static int verlet(tl_state *s, double t_end, double h, double dt) {
     for (size_t q = 0; q < ac->m; q++) ac->y[q] += h * ac->dy[q];
   }
   CSPH_TRY(tl_accel(s, t_end, dt, x, v, a));
+  if (viscous) {
+    CSPH_TRY(tl_viscous_flow(s, t_end, dt, 0.5 * h, a));
+  } else {
 #pragma omp parallel for schedule(static)
-  for (size_t q = 0; q < n3; q++) v[q] += 0.5 * h * a[q];
+    for (size_t q = 0; q < n3; q++) v[q] += 0.5 * h * a[q];
+  }
   return tl_constrain(s, t_end, dt, x, v, a);
 }
 
@@ -141,6 +152,11 @@ static int commit_active(tl_state *s, double t_end) {
 
 int tl_advance(tl_state *s, double t, double dt) {
   int rc;
+  int wrap = s->visc.on && s->cfg.integrator == TL_RK4; /* split viscosity: V(h/2) E(h) V(h/2) */
+  if (wrap) {
+    tl_deformation(s, s->fd.x, s->fd.v); /* F of this x */
+    CSPH_TRY(tl_viscous_flow(s, t, dt, 0.5 * dt, NULL));
+  }
   if (s->cfg.integrator == TL_RK4) {
     rc = rk4(s, t, dt, dt);
   } else {
@@ -153,6 +169,10 @@ int tl_advance(tl_state *s, double t, double dt) {
     if (rc == CSPH_OK) accumulate(s, dt / 2);
   }
   if (rc != CSPH_OK) return rc;
+  if (wrap) {
+    tl_deformation(s, s->fd.x, s->fd.v);
+    CSPH_TRY(tl_viscous_flow(s, t + dt, dt, 0.5 * dt, NULL));
+  }
   if (s->act.fn) CSPH_TRY(commit_active(s, t + dt));
   s->st.steps++;
   s->st.ke_prev = tl_kinetic_energy(s);

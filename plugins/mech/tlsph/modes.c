@@ -61,28 +61,10 @@ void tl_modes_free(tl_modes *m) {
   free(m->fdot);
 }
 
-/* dF/dt of the field u at the mode's particles (into m->fdot), as tl_deformation has it. */
-static void rate_at(tl_state *s, const csph_bc_mode *md, const double *u, double *fdot) {
-  const csph_neighbours *nb = s->nbr.nb;
-  const double *vg = s->nbr.vg, *L = s->nbr.L;
-#pragma omp parallel for schedule(static)
-  for (csph_index k = 0; k < md->n; k++) {
-    csph_index i = md->index[k];
-    double H[9] = {0};
-    const double *ui = u + 3 * i;
-    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
-      const double *uj = u + 3 * nb->j[p], *g = vg + 3 * p;
-      for (int r = 0; r < 3; r++)
-        for (int c = 0; c < 3; c++) H[3 * r + c] += (uj[r] - ui[r]) * g[c];
-    }
-    csph_m3_mult(H, L + 9 * i, fdot + 9 * i);
-  }
-}
-
 /* The flow of mode b for the field u. */
 static int flow_of(tl_state *s, const csph_mech_stage *st, const csph_bc_mode *md, const double *u,
                    double *Q) {
-  rate_at(s, md, u, s->modes.fdot);
+  tl_rate(s, u, md->index, md->n, s->modes.fdot);
   return md->flow(md->flow_state, st, u, s->modes.fdot, Q);
 }
 

@@ -54,6 +54,17 @@ static const csph_param params[] = {
     CSPH_PARAM_REAL("tissue_viscosity", tl_cfg, eta, "0 Pa*s", "Pa*s", 0, INFINITY,
                     "Viscosity eta of the tissue, with any law: the viscous second Piola-"
                     "Kirchhoff stress S_v = eta dE/dt (Arostica et al. 2025: 100 Pa s); 0: off."),
+    CSPH_PARAM_CHOICE(
+        "viscosity_scheme", tl_cfg, viscous_scheme, "auto", "auto|explicit|split",
+        "rk4 and verlet with tissue_viscosity. explicit: the viscous stress with the other "
+        "forces, the step kept within the integrator's stability on the viscous operator's "
+        "largest rate lambda (estimated by Lanczos iterations; 2.785 / lambda for rk4, 2 / lambda "
+        "for verlet, times cfl). split: the viscosity integrated apart by a Runge-Kutta-Legendre "
+        "method whose stages grow as the square root of the step over that limit, so that it "
+        "never limits the step (verlet: each kick a viscous flow driven by the kick's "
+        "acceleration, second order even where viscosity dominates; rk4: half a viscous step "
+        "before and after, which loses accuracy there: docs/ARCHITECTURE.md). auto: split when "
+        "the explicit limit at rest is below the wave limit, else explicit."),
     CSPH_PARAM_REAL("viscosity_alpha", tl_cfg, av_alpha, "0", NULL, 0, 10,
                     "Artificial viscosity, linear term (the thesis: 0.04); 0 with beta 0: off."),
     CSPH_PARAM_REAL("viscosity_beta", tl_cfg, av_beta, "0", NULL, 0, 10,
@@ -357,7 +368,17 @@ static int init(csph_ctx *ctx, void *state) {
     if (s->act.y) memcpy(s->act.y, y, sizeof(double) * s->act.m);
     CSPH_TRY(tl_active_stress(s, tc));
   }
+  CSPH_TRY(tl_viscous_setup(s, parts.gid));
   s->st.dt_limit = s->st.dt_limit0 = tl_stable_step(s);
+  CSPH_TRY(tl_viscous_choose(s));
+  if (s->visc.on) { /* the split: the viscosity leaves the stresses and the step limit */
+    s->want_rate = s->fd.sigma1d != NULL || s->fd.efib_rate != NULL;
+    if (!s->want_rate) {
+      free(s->w.Fdot);
+      s->w.Fdot = NULL;
+    }
+    s->st.dt_limit = s->st.dt_limit0 = tl_stable_step(s);
+  }
   s->st.dt_bc = s->st.dt_bc_min = s->st.dt_modes_min = INFINITY;
   s->acc.j_min = INFINITY;
   s->acc.j_max = -INFINITY;
@@ -583,6 +604,17 @@ static int finalize(csph_ctx *ctx, void *state) {
     CSPH_TRY(api->metric(ctx, "stable_step_cavities_explicit", s->st.dt_modes_min));
   CSPH_TRY(api->metric(ctx, "substeps", (double)(s->st.substeps > 1 ? s->st.substeps : 1)));
   CSPH_TRY(api->metric(ctx, "residual", s->st.residual));
+  const tl_viscous *vs = &s->visc;
+  if (vs->lambda > 0) /* the largest rate of the viscous operator M^-1 K, estimated */
+    CSPH_TRY(api->metric(ctx, "viscous.rate", vs->lambda));
+  if (vs->on && vs->lambda > 0) { /* the split's cost */
+    CSPH_TRY(api->metric(ctx, "viscous.stages_max", vs->stages_max));
+    CSPH_TRY(api->metric(ctx, "viscous.stages_mean",
+                         vs->halves ? (double)vs->stages_total / (double)vs->halves : 0));
+    CSPH_TRY(api->metric(ctx, "viscous.operator_applications", (double)vs->applications));
+    CSPH_TRY(api->metric(ctx, "viscous.retries", (double)vs->retries));
+    CSPH_TRY(api->metric(ctx, "viscous.energy_gains", (double)vs->gains));
+  }
   if (!s->started) return CSPH_OK;
   CSPH_TRY(api->metric(ctx, "j_min", s->acc.j_min));
   CSPH_TRY(api->metric(ctx, "j_max", s->acc.j_max));
@@ -624,6 +656,7 @@ static void destroy(void *state) {
       w->sig,        w->dsig,       s->act.y,       s->act.dy,       s->act.y0, s->act.ky};
   for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; k++) free(arrays[k]);
   tl_modes_free(&s->modes);
+  tl_viscous_free(&s->visc);
   free(s->bc);
   free(s);
 }
@@ -635,7 +668,7 @@ static const csph_plugin desc = {
     .kind = CSPH_KIND_MECH,
     .summary = "Total-Lagrangian SPH solid mechanics with corrected gradients (RK4, Verlet, "
                "quasi-static)",
-    .version = "1.1",
+    .version = "1.2",
     .config_size = sizeof(tl_cfg),
     .params = params,
     .provides = provides,

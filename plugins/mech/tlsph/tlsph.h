@@ -23,6 +23,10 @@ enum { TL_ACTIVE_IMPLICIT = 0, TL_ACTIVE_EXPLICIT = 1 };
 /* How a cavity's pressure is coupled to the wall: explicit at every stage, or implicit in its
    volume mode (Verlet). */
 enum { TL_CAVITY_EXPLICIT = 0, TL_CAVITY_IMPLICIT = 1 };
+/* How the tissue viscosity is integrated: with every other force, or split off and
+   integrated by its own stabilised explicit method (viscous.c); auto: split where its
+   explicit limit at rest is below the wave limit. */
+enum { TL_VISCOUS_AUTO = 0, TL_VISCOUS_EXPLICIT = 1, TL_VISCOUS_SPLIT = 2 };
 /* The most cavities (load modes) taken implicitly together. */
 enum { TL_MAX_MODES = 8 };
 
@@ -30,8 +34,9 @@ typedef struct tl_cfg {
   csph_sub *law;
   double density;
   int integrator;
-  int active_scheme; /* TL_ACTIVE_* */
-  int cavity_scheme; /* TL_CAVITY_* */
+  int active_scheme;  /* TL_ACTIVE_* */
+  int cavity_scheme;  /* TL_CAVITY_* */
+  int viscous_scheme; /* TL_VISCOUS_* */
   double cfl;
   double av_alpha, av_beta;
   double hourglass;
@@ -111,6 +116,8 @@ typedef struct tl_stability {
   double E0;              /* Young's modulus at rest, for damping and hourglass control */
   double c0;              /* wave speed at rest */
   double dt_limit;        /* the tissue's stable step from the last estimate */
+  double dt_wave;         /* its wave limit alone (times cfl) */
+  double dt_viscous;      /* the explicit viscosity's limit (times cfl; INFINITY: none) */
   double dt_bc;           /* the boundary conditions' and cavities' limit, before each step */
   const char *limit_term; /* the tissue's limiting term: "wave", "viscosity", "sarcomere" */
   const char *bc_term;    /* the instance that sets dt_bc */
@@ -154,6 +161,22 @@ typedef struct tl_active {
   double rate_max;          /* the fastest relaxation at the last evaluated stage (1/s) */
 } tl_active;
 
+/* The tissue viscosity's operator K (viscous.c): the Lanczos iteration that estimates the
+   largest eigenvalue of M^-1 K (with any tissue viscosity), and the split's RKL2 stages
+   (viscosity_scheme split: on). */
+typedef struct tl_viscous {
+  int on;
+  double *y0, *r0, *y1, *y2, *r; /* 3 per particle: the stages Y_0, Y_{j-1}, Y_{j-2} and rates */
+  double *G, *A;                 /* 9 per particle: a stage's dF/dt, its viscous stress times L */
+  double *probe;                 /* 3 per particle: the top Ritz vector of the last estimate */
+  double *basis;                 /* 3 per particle per Lanczos step: the Krylov basis */
+  double lambda;                 /* the largest Ritz value so far (1/s) */
+  int64_t calls;                 /* estimates asked for (a Lanczos run every few) */
+  double safety;                 /* the factor on lambda (grows after a retry) */
+  int stages_max;
+  int64_t stages_total, halves, applications, retries, gains;
+} tl_viscous;
+
 typedef struct tl_term tl_term;
 
 typedef struct tl_state {
@@ -175,6 +198,7 @@ typedef struct tl_state {
   csph_instance_view *bc;
   int has_constraints;
   tl_modes modes;
+  tl_viscous visc;
   /* the force terms in use, in order */
   const tl_term *terms[8];
   int n_terms;
@@ -223,6 +247,14 @@ int tl_accel(tl_state *s, double t, double dt, double *x, double *v, double *a);
 int tl_constrain(tl_state *s, double t, double dt, double *x, double *v, double *a);
 /* F (and dF/dt, J, e_fibre, its rate when asked for) of the state (x, v). */
 void tl_deformation(tl_state *s, const double *x, const double *v);
+/* The rate dF/dt of a velocity field u, [sum_j (u_j - u_i) (x) V_j gradW_ij] L_i^T, into
+   out (9 per particle) at the particles subset[0..m) (NULL: all, m = n); tl_deformation fuses
+   it with F's sum. */
+void tl_rate(const tl_state *s, const double *u, const csph_index *subset, csph_index m,
+             double *out);
+/* f_i += V_i sum_j (A_i + A_j) V_j gradW_ij for the stresses A_i = P_i L_i (9 per particle):
+   the force of a stress field (the internal force's pair sum). */
+void tl_divergence(const tl_state *s, const double *A, double *f);
 /* e1D = f0 . E f0 and its rate of the current F (and dF/dt) into w.e1d, w.e1d_rate. */
 void tl_fibre_strain(tl_state *s);
 /* sigma_1D, its stiffness and the state's rates from a csph_active provider at time t for the
@@ -243,6 +275,23 @@ double tl_step_limit(const tl_state *s);
 int tl_stored_energy(tl_state *s, double *psi);
 csph_mech_stage tl_stage(const tl_state *s, double t, double dt, const double *x, const double *v,
                          int with_F);
+
+/* viscous.c */
+/* Allocates the Lanczos iteration's work with any tissue viscosity (gid: the particles'
+   global ids, for its start vector). */
+int tl_viscous_setup(tl_state *s, const csph_gid *gid);
+/* After the first stable-step estimate: picks the scheme (viscosity_scheme) and allocates the
+   split's stages when it is chosen. */
+int tl_viscous_choose(tl_state *s);
+void tl_viscous_free(tl_viscous *vs);
+/* The estimate of M^-1 K's largest eigenvalue at the current F (a Lanczos run at the first
+   call and at every few later ones). */
+int tl_viscous_estimate(tl_state *s);
+/* That estimate times its safety factor (1/s); 0 before the first estimate. */
+double tl_viscous_rate(const tl_state *s);
+/* The viscous flow M dv/dt = -K v + M a over tau at the current x (a: a constant acceleration,
+   or NULL), on s->fd.v, at time t; its work joins the dissipated energy. */
+int tl_viscous_flow(tl_state *s, double t, double dt, double tau, const double *a);
 
 /* integrate.c */
 int tl_advance(tl_state *s, double t, double dt);
