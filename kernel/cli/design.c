@@ -141,8 +141,8 @@ static int read_generator(reader *r, design *d, const yaml_node_t *n, int base) 
   if (s == NULL) return fail_at(r, n, "a generator is text, e.g. 'E = ABC'");
   const char *p = s;
   while (isspace((unsigned char)*p)) p++;
-  int f = toupper((unsigned char)*p) - 'A';
-  p++;
+  int f = *p ? toupper((unsigned char)*p) - 'A' : -1; /* "" or blanks: no letter to read */
+  if (*p) p++;
   while (isspace((unsigned char)*p)) p++;
   if (f < 0 || f >= d->n_factors || *p != '=')
     return fail_at(r, n,

@@ -165,6 +165,16 @@ START_TEST(bad_designs) {
              "  - {key: a.c, levels: [1, 2]}\n  - {key: a.d, levels: [1, 2]}\n"
              "generators: [C = A]\n",
              "at least two base factors");
+  /* found by tests/fuzz/fuzz_design: an empty generator (`[ &ge]`, an anchor of nothing) was
+     read past its end */
+  const char *three = "design: fractional\nfactors:\n  - {key: a.b, levels: [1, 2]}\n"
+                      "  - {key: a.c, levels: [1, 2]}\n  - {key: a.d, levels: [1, 2]}\n";
+  const char *empty[] = {"generators: [ &ge]\n", "generators: ['']\n", "generators: ['  ']\n"};
+  for (int k = 0; k < 3; k++) {
+    char text[512];
+    snprintf(text, sizeof text, "%s%s", three, empty[k]);
+    load_fails(text, "write 'LETTER = LETTERS'");
+  }
   load_fails("design: lhs\nruns: 10\nfactors: [{key: a.b, range: [2, 1]}]\n", "high must exceed");
   load_fails("design: lhs\nfactors: [{key: a.b, range: [1, 2]}]\n", "runs");
   /* found by tests/fuzz/fuzz_design: a seed past 2^64 overflowed its conversion */
