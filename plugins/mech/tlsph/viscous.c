@@ -37,6 +37,8 @@
 /* Lanczos steps: per round of the first estimate, and of the later ones; the later ones come
    at every ESTIMATE_EVERY-th recheck of the stable step. */
 enum { LANCZOS_MAX = 12, LANCZOS_MORE = 6, ESTIMATE_EVERY = 5, RETRIES = 4 };
+_Static_assert((int)LANCZOS_MAX <= (int)CSPH_DENSE_MAX,
+               "the Ritz vector's solve is csph_dense_solve's");
 static const double SAFETY = 1.25, RISE = 1.05;
 
 int tl_viscous_setup(tl_state *s, const csph_gid *gid) {
@@ -120,8 +122,8 @@ static int m_dot(tl_state *s, const double *u, const double *w, double *out) {
 }
 
 /* The largest eigenvalue of the symmetric tridiagonal matrix T (diagonal d[0..k), off-diagonal
-   e[0..k-1)), by bisection on its Sturm counts, and its eigenvector y by inverse iteration
-   (T - sigma I, sigma just above it, is negative definite: elimination without pivoting). */
+   e[0..k-1)), by bisection on its Sturm counts, and its eigenvector y by inverse iteration with
+   the shift sigma just above it. */
 static double tridiagonal_top(int k, const double *d, const double *e, double *y) {
   double lo = INFINITY, hi = -INFINITY;
   for (int j = 0; j < k; j++) { /* Gershgorin */
@@ -143,15 +145,19 @@ static double tridiagonal_top(int k, const double *d, const double *e, double *y
     else
       lo = x;
   }
-  double sigma = hi + 1e-10 * scale + 1e-300, c[LANCZOS_MAX], w[LANCZOS_MAX];
+  /* (T - sigma I) y' = y twice (csph_dense_solve: k is at most LANCZOS_MAX), normalised */
+  double sigma = hi + 1e-10 * scale + 1e-300, M[LANCZOS_MAX * LANCZOS_MAX];
   for (int j = 0; j < k; j++) y[j] = 1;
-  for (int pass = 0; pass < 2; pass++) { /* (T - sigma I) y' = y, then normalised */
+  for (int pass = 0; pass < 2; pass++) {
+    memset(M, 0, sizeof M);
     for (int j = 0; j < k; j++) {
-      double diag = d[j] - sigma - (j > 0 ? e[j - 1] * c[j - 1] : 0);
-      c[j] = j + 1 < k ? e[j] / diag : 0;
-      w[j] = (y[j] - (j > 0 ? e[j - 1] * w[j - 1] : 0)) / diag;
+      M[j * k + j] = d[j] - sigma;
+      if (j + 1 < k) M[j * k + j + 1] = M[(j + 1) * k + j] = e[j];
     }
-    for (int j = k - 1; j >= 0; j--) y[j] = w[j] - (j + 1 < k ? c[j] * y[j + 1] : 0);
+    if (!csph_dense_solve(k, M, y, 0)) { /* sigma on an eigenvalue to round-off: start over */
+      for (int j = 0; j < k; j++) y[j] = 1 / sqrt((double)k);
+      break;
+    }
     double norm = 0;
     for (int j = 0; j < k; j++) norm += y[j] * y[j];
     norm = sqrt(norm);
