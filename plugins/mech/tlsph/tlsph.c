@@ -63,8 +63,8 @@ static const csph_param params[] = {
         "method whose stages grow as the square root of the step over that limit, so that it "
         "never limits the step (verlet: each kick a viscous flow driven by the kick's "
         "acceleration, second order even where viscosity dominates; rk4: half a viscous step "
-        "before and after, which loses accuracy there: docs/ARCHITECTURE.md). auto: split when "
-        "the explicit limit at rest is below the wave limit, else explicit."),
+        "before and after, which loses accuracy there: docs/ARCHITECTURE.md). auto: split where, "
+        "at rest, the explicit steps it saves cost more than its stages, else explicit."),
     CSPH_PARAM_REAL("viscosity_alpha", tl_cfg, av_alpha, "0", NULL, 0, 10,
                     "Artificial viscosity, linear term (the thesis: 0.04); 0 with beta 0: off."),
     CSPH_PARAM_REAL("viscosity_beta", tl_cfg, av_beta, "0", NULL, 0, 10,

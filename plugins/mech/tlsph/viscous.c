@@ -64,6 +64,12 @@ int tl_viscous_setup(tl_state *s, const csph_gid *gid) {
   return CSPH_OK;
 }
 
+/* RKL2's stages for tau lambda = z: stable for z <= (s^2 + s - 2) / 2, and at least 2. */
+static int rkl2_stages(double z) {
+  int stages = (int)ceil(0.5 * (sqrt(9 + 8 * z) - 1));
+  return stages < 2 ? 2 : stages;
+}
+
 int tl_viscous_choose(tl_state *s) {
   tl_viscous *vs = &s->visc;
   int scheme = s->cfg.viscous_scheme;
@@ -72,8 +78,17 @@ int tl_viscous_choose(tl_state *s) {
     return s->ctx->api->error(s->ctx, CSPH_ERR_INPUT,
                               "viscosity_scheme split cannot be combined with cavity_scheme "
                               "implicit (its kicks assume no viscous flow): use one of them");
+  /* auto: split where the explicit steps it saves cost more than its stages. In passes over
+     the neighbour pairs, a step without the viscosity is about 12 (RK4's four evaluations)
+     or 3 (Verlet's one), a stage 2, and RK4's wrap recomputes F twice; at 2.5 mm on the
+     benchmark's step 1 the explicit limit is 0.89 of the wave's, and the split was 2.7 times
+     slower. */
+  int rk4 = s->cfg.integrator == TL_RK4;
+  double saved = s->st.dt_wave / s->st.dt_viscous; /* explicit steps per wave step */
+  double passes = rk4 ? 12 : 3,
+         split = 2 * 2 * rkl2_stages(0.5 * s->st.dt_wave * tl_viscous_rate(s)) + (rk4 ? 2 : 0);
   vs->on = scheme == TL_VISCOUS_SPLIT ||
-           (scheme == TL_VISCOUS_AUTO && s->modes.n == 0 && s->st.dt_viscous < s->st.dt_wave);
+           (scheme == TL_VISCOUS_AUTO && s->modes.n == 0 && saved * passes > passes + split);
   if (!vs->on) return CSPH_OK;
   size_t n = (size_t)(s->n ? s->n : 1);
   double **stage[] = {&vs->y0, &vs->r0, &vs->y1, &vs->y2};
@@ -282,9 +297,7 @@ int tl_viscous_flow(tl_state *s, double t, double dt, double tau, const double *
   if (!vs->on || !(tau > 0)) return CSPH_OK;
   if (!(vs->lambda > 0)) CSPH_TRY(tl_viscous_estimate(s));
   for (int attempt = 0;; attempt++) {
-    double z = tau * tl_viscous_rate(s); /* stable for z <= (s^2 + s - 2) / 2 */
-    int stages = (int)ceil(0.5 * (sqrt(9 + 8 * z) - 1));
-    if (stages < 2) stages = 2;
+    int stages = rkl2_stages(tau * tl_viscous_rate(s));
     double ke0, ke1, work = 0;
     CSPH_TRY(rkl2(s, t, dt, tau, a, stages, &ke0, &ke1));
     if (stages > vs->stages_max) vs->stages_max = stages;
