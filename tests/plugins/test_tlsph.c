@@ -875,8 +875,8 @@ START_TEST(split_viscosity_matches_explicit) {
      larger). eta = 500 Pa s makes the beam creep, viscosity-dominated: M^-1 K's largest rate is
      5e6 1/s, a hundred times the tissue's wave rate. Verlet's split kicks, viscous flows driven
      by the kick's acceleration, stay within 1e-4 of it at the wave step (20 us, about 10
-     stages a kick: measured 6e-6) and at half of it (4e-5). RK4's Strang split is second order
-     where the viscosity is mild (eta = 5 Pa s: 1.9e-4, then 4e-5 at half the step), but loses
+     stages a kick: measured 8e-6) and at half of it (4e-5). RK4's Strang split is second order
+     where the viscosity is mild (eta = 5 Pa s: 2.7e-4, then 6e-5 at half the step), but loses
      accuracy where it dominates (2% at 500 Pa s; docs/ARCHITECTURE.md). */
   double ref =
       viscous_rise("500 Pa*s", "400 ns", "integrator: rk4, viscosity_scheme: explicit", NULL);
