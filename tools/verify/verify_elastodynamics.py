@@ -585,9 +585,11 @@ def study(R, quick, figdir, plt, table):
               "2%% of the finest run %s.%s\n" %
               ("holds" if met else "does not hold",
                "" if met else " The finest run here has only 4 particle layers across the "
-               "wall, and a finer one costs hours: the explicit step is set by the tissue "
-               "viscosity's diffusion limit, which falls as the square of the spacing. The "
-               "implicit viscosity of the next issue (mechanics at the tissue's own step) is "
-               "what makes both a finer reference and a finer default affordable; the study "
-               "is to be rerun then, with at least 5 layers in its finest run.")]
+               "wall, and a finer one costs hours. The tissue viscosity no longer sets the "
+               "step (mech/tlsph 1.2 takes its limit from the viscous operator's largest "
+               "rate, and splits it off where that pays: docs/BENCHMARKS.md, \"Tissue "
+               "viscosity\"); what does, in systole, is the wave limit of the particles at "
+               "the epicardial apex, which the pressure squeezes to J = 0.7 (64 sub-steps of "
+               "the kernel step at 5 mm). A finer default waits on that; the finest run "
+               "should have at least 5 layers (2.5 mm).")]
     return "\n".join(L) + "\n"
