@@ -286,6 +286,36 @@ static tu_run isovolumetric_phases(const char *label, const char *mech_extra, co
   return r;
 }
 
+START_TEST(implicit_cavity_refusals) {
+  /* The implicit cavity is Verlet's alone (RK4 couples its cavities at every stage), and its
+     kick model assumes plain kicks, so the split tissue viscosity is refused with it; auto then
+     keeps the viscosity explicit. Each refusal says why, before the run starts. */
+  struct {
+    const char *mech, *expect;
+  } c[] = {{", integrator: rk4, cavity_scheme: implicit", "needs integrator verlet"},
+           {", integrator: verlet, cavity_scheme: implicit, tissue_viscosity: 1e5 Pa*s, "
+            "viscosity_scheme: split",
+            "cannot be combined with cavity_scheme implicit"}};
+  for (int k = 0; k < 2; k++) {
+    char yaml[4096];
+    snprintf(yaml, sizeof yaml, coupled_lv, c[k].mech, "");
+    tu_run r = tu_scene(yaml, NULL, 0);
+    ck_assert_msg(r.status == CSPH_ERR_INPUT, "%s: status %d", c[k].mech, r.status);
+    tu_assert_error_has(r.s, c[k].expect);
+    tu_done(&r);
+  }
+  char yaml[4096];
+  snprintf(yaml, sizeof yaml, coupled_lv,
+           ", integrator: verlet, cavity_scheme: implicit, tissue_viscosity: 1e5 Pa*s", "");
+  const char *const brief[] = {"time.end=0.1ms", NULL};
+  tu_run r = tu_scene(yaml, brief, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  tu_step step = tu_smallest_step(&r);
+  ck_assert_str_eq(step.term, "viscosity"); /* auto: explicit, although the split would pay */
+  tu_done(&r);
+}
+END_TEST
+
 START_TEST(windkessel_coupled_isovolumetric_phases) {
   /* RK4 couples the cavity explicitly, at the step its stable_step allows. */
   tu_run r = isovolumetric_phases("rk4, explicit", "", "", 2e-3);
@@ -521,6 +551,9 @@ int main(void) {
   tcase_add_test(wk, windkessel_four_element_impedance);
   tcase_add_test(wk, windkessel_refuses_bad_input);
   suite_add_tcase(s, wk);
+  TCase *refused = tcase_create("refused");
+  tcase_add_test(refused, implicit_cavity_refusals);
+  suite_add_tcase(s, refused);
   TCase *coupled = tcase_create("coupled");
   tcase_set_timeout(coupled, 600);
   tcase_add_test(coupled, windkessel_coupled_isovolumetric_phases);
