@@ -847,7 +847,7 @@ START_TEST(step_limit_named) {
 }
 END_TEST
 
-#ifndef CSPH_SANITIZED /* the split against the explicit: nine runs, one of 5000 RK4 steps */
+#ifndef CSPH_SANITIZED /* the split against the explicit: seven runs, one of 5000 RK4 steps */
 /* The beam under a slowly ramped pressure with the tissue viscosity eta; its tip's rise (the
    last particle's z displacement) at 2 ms. `extra` adds to the mech line. */
 static double viscous_rise(const char *eta, const char *dt, const char *extra, tu_run *keep) {
@@ -894,6 +894,12 @@ START_TEST(split_viscosity_matches_explicit) {
   ck_assert_msg(stages >= 8 && retries == 0, "stages %g, retries %g", stages, retries);
   ck_assert_msg(fabs(v20 - ref) < 1e-4 * ref && fabs(v10 - ref) < 1e-4 * ref,
                 "verlet split: %g and %g against %g", v20, v10, ref);
+  /* RK4's Strang split where the viscosity dominates: a few percent off (documented, not a
+     goal; Verlet's driven kicks are the scheme for this regime) */
+  double r500 = viscous_rise("500 Pa*s", "20 us", "integrator: rk4, viscosity_scheme: split", NULL);
+  fprintf(stderr, "eta 500 Pa s: rk4 split %.9g um (20 us), %.2g off\n", r500 * 1e6,
+          fabs(r500 - ref) / ref);
+  ck_assert_msg(fabs(r500 - ref) < 5e-2 * ref, "rk4 split at 500 Pa s: %g against %g", r500, ref);
   double mild = viscous_rise("5 Pa*s", "1 us",
                              "integrator: rk4, viscosity_scheme: explicit, cfl: 0.03", NULL);
   double r20 = viscous_rise("5 Pa*s", "20 us", "integrator: rk4, viscosity_scheme: split", NULL);
