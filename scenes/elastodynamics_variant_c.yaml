@@ -18,6 +18,10 @@ sph: {kernel: wendland_c2, neighbours: 30}
 mech:
   plugin: mech/tlsph
   integrator: rk4
+  # In systole the pressure squeezes the epicardial apex (J to 0.7 at 5 mm) and its wave limit
+  # falls to about 1.5 us, 65 sub-steps of the 100 us step at rest (docs/BENCHMARKS.md, "Tissue
+  # viscosity"): room for that, not the default 64.
+  max_substeps: 256
   density: 1000 kg/m^3
   tissue_viscosity: 100 Pa*s
   law:
