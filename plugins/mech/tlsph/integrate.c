@@ -117,7 +117,7 @@ static int rk4(tl_state *s, double t, double h, double dt) {
 static int verlet(tl_state *s, double t_end, double h, double dt) {
   size_t n3 = 3 * (size_t)s->n;
   double *x = s->fd.x, *v = s->fd.v, *a = s->w.a;
-  int viscous = s->visc.on && s->cfg.integrator == TL_VERLET; /* not in the relaxation */
+  int viscous = s->visc.on; /* never on in the relaxation (quasi_static) */
   if (viscous) CSPH_TRY(tl_viscous_flow(s, t_end - h, dt, 0.5 * h, a));
 #pragma omp parallel for schedule(static)
   for (size_t q = 0; q < n3; q++) {
@@ -152,11 +152,10 @@ static int commit_active(tl_state *s, double t_end) {
 
 int tl_advance(tl_state *s, double t, double dt) {
   int rc;
-  int wrap = s->visc.on && s->cfg.integrator == TL_RK4; /* split viscosity: V(h/2) E(h) V(h/2) */
-  if (wrap) {
-    tl_deformation(s, s->fd.x, s->fd.v); /* F of this x */
-    CSPH_TRY(tl_viscous_flow(s, t, dt, 0.5 * dt, NULL));
-  }
+  /* split viscosity: V(h/2) E(h) V(h/2), each at its own x. F is that of this x already: from
+     start(), or from the last step's closing half (the flow moves only v). */
+  int wrap = s->visc.on && s->cfg.integrator == TL_RK4;
+  if (wrap) CSPH_TRY(tl_viscous_flow(s, t, dt, 0.5 * dt, NULL));
   if (s->cfg.integrator == TL_RK4) {
     rc = rk4(s, t, dt, dt);
   } else {
@@ -170,7 +169,7 @@ int tl_advance(tl_state *s, double t, double dt) {
   }
   if (rc != CSPH_OK) return rc;
   if (wrap) {
-    tl_deformation(s, s->fd.x, s->fd.v);
+    tl_deformation(s, s->fd.x, s->fd.v); /* RK4's last evaluation was at stage 4's x */
     CSPH_TRY(tl_viscous_flow(s, t + dt, dt, 0.5 * dt, NULL));
   }
   if (s->act.fn) CSPH_TRY(commit_active(s, t + dt));

@@ -248,6 +248,11 @@ int tl_viscous_estimate(tl_state *s) {
 
 double tl_viscous_rate(const tl_state *s) { return s->visc.safety * s->visc.lambda; }
 
+/* RKL2's b_j = (j^2 + j - 2) / (2 j (j + 1)), with b_0 = b_1 = 1/3. */
+static double rkl2_b(int j) {
+  return j < 2 ? 1.0 / 3 : (double)(j * j + j - 2) / (2.0 * j * (j + 1));
+}
+
 /* The viscous flow dv/dt = -M^-1 K v + a over tau from v (a: a constant acceleration, or NULL),
    at time t (the constraints' prescribed velocities held), by RKL2 with s stages; the kinetic
    energy before and after. */
@@ -260,8 +265,6 @@ static int rkl2(tl_state *s, double t, double dt, double tau, const double *a, i
   memcpy(y0, v, sizeof *v * n3);
   *ke0 = tl_kinetic_energy(s);
   double w1 = 4.0 / (stages * stages + stages - 2);
-  /* b_j = (j^2 + j - 2) / (2 j (j + 1)), b_0 = b_1 = 1/3 */
-#define RKL_B(j) ((j) < 2 ? 1.0 / 3 : ((double)(j) * (j) + (j)-2) / (2.0 * (j) * ((j) + 1)))
   viscous_accel(s, y0, a, r0);
   CSPH_TRY(tl_constrain(s, t, dt, x, y0, r0));
   double mu1 = w1 / 3; /* Y_1 = Y_0 + mu~_1 tau M(Y_0) */
@@ -270,7 +273,7 @@ static int rkl2(tl_state *s, double t, double dt, double tau, const double *a, i
   for (size_t q = 0; q < n3; q++) prev[q] = y0[q] + mu1 * tau * r0[q];
   CSPH_TRY(tl_constrain(s, t, dt, x, prev, NULL));
   for (int j = 2; j <= stages; j++) {
-    double bj = RKL_B(j), bj1 = RKL_B(j - 1), bj2 = RKL_B(j - 2);
+    double bj = rkl2_b(j), bj1 = rkl2_b(j - 1), bj2 = rkl2_b(j - 2);
     double mu = (2.0 * j - 1) / j * bj / bj1, nu = -(j - 1.0) / j * bj / bj2;
     double mut = mu * w1, gam = -(1 - bj1) * mut;
     viscous_accel(s, prev, a, r);
@@ -287,7 +290,6 @@ static int rkl2(tl_state *s, double t, double dt, double tau, const double *a, i
       prev2 = swap;
     }
   }
-#undef RKL_B
   *ke1 = tl_kinetic_energy(s);
   return CSPH_OK;
 }
