@@ -41,6 +41,7 @@ test-sanitize: deps
 	  -DCSPH_SANITIZE=ON >/dev/null
 	@cmake --build $(SANBUILD) -j $(JOBS)
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	  LSAN_OPTIONS=suppressions=$(CURDIR)/tests/support/lsan.supp \
 	  ctest --test-dir $(SANBUILD) --output-on-failure -j $(JOBS) -L unit
 
 # The fuzz targets of tests/fuzz (libFuzzer, clang, ASan and UBSan): `make fuzz SECONDS=N` runs

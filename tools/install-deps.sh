@@ -4,7 +4,8 @@
 set -eu
 
 # clang and its OpenMP runtime: `make test` builds the sanitized pass with clang.
-packages="gcc clang libomp-dev make cmake pkg-config libyaml-dev libhdf5-dev check libsubunit-dev libnifti2-dev zlib1g-dev libnlopt-dev"
+# PETSc (with OpenMPI under it): the Newton-Krylov static solver, mech/static_newton.
+packages="gcc clang libomp-dev make cmake pkg-config libyaml-dev libhdf5-dev check libsubunit-dev libnifti2-dev zlib1g-dev libnlopt-dev petsc-dev libopenmpi-dev"
 # --verify: what the verification study and the Python tests need, the finite-element
 # references of tools/fem included (legacy FEniCS, gmsh, meshio).
 [ "${1:-}" = "--verify" ] && packages="$packages python3 python3-numpy python3-matplotlib python3-h5py python3-scipy python3-dolfin python3-gmsh python3-meshio"

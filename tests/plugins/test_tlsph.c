@@ -317,16 +317,21 @@ START_TEST(active_stress_shortens_the_fibre) {
 }
 END_TEST
 
-START_TEST(quasi_static_reaches_equilibrium) {
-  /* One quasi-static step relaxes to the static state of the full load, within the step:
-     the scene time is the step's, however many iterates it took. */
-  char yaml[2048];
-  snprintf(yaml, sizeof yaml,
+/* The beam under 4 Pa, clamped, in one quasi-static step. */
+static void quasi_static_beam(char *yaml, size_t size) {
+  snprintf(yaml, size,
            "%stime: {end: 1 s, dt: 1 s}\n"
            "mech: {plugin: mech/tlsph, integrator: quasi_static, law: guccione, pressure: 4 Pa, "
            "pressure_set: z0, ramp: 1 s, tolerance: 1e-6}\n"
            "clamp: {plugin: bc/fixed, set: x0}\n",
            beam);
+}
+
+START_TEST(quasi_static_reaches_equilibrium) {
+  /* One quasi-static step relaxes to the static state of the full load, within the step:
+     the scene time is the step's, however many iterates it took. */
+  char yaml[2048];
+  quasi_static_beam(yaml, sizeof yaml);
   tu_run r = run_ok(yaml);
   ck_assert_ptr_null(r.s->stop_reason);
   ck_assert_int_eq(r.s->step, 1);
@@ -348,6 +353,62 @@ START_TEST(quasi_static_reaches_equilibrium) {
   for (csph_index i = 0; i < r.s->reg.n_owned; i++) tip2 = fmax(tip2, x[3 * i + 2]);
   ck_assert_msg(fabs(tip2 - tip) < 1e-4 * tip2, "tip %g then %g", tip, tip2);
   ck_assert(tip2 > 3e-3); /* a large deflection of the 1 mm thick beam */
+  tu_done(&r);
+}
+END_TEST
+
+/* The top of the beam: the largest z of the final state. */
+static double beam_top(tu_run *r) {
+  const double *x = tu_field(r->s, "x");
+  double top = 0;
+  for (csph_index i = 0; i < r->s->reg.n_owned; i++) top = fmax(top, x[3 * i + 2]);
+  return top;
+}
+
+START_TEST(newton_matches_relaxation) {
+  /* mech/static_newton reaches the relaxation's static state (each to the tolerance 1e-6)
+     in far fewer force evaluations; the metrics say what it took. */
+  char yaml[2048];
+  quasi_static_beam(yaml, sizeof yaml);
+  tu_run r = run_ok(yaml);
+  double top_relax = beam_top(&r), relax_iterations = tu_metric(r.s, "mech.iterations_max");
+  tu_done(&r);
+  const char *const newton[] = {"mech.static_solver.plugin=newton", NULL};
+  r = tu_scene(yaml, newton, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  double top = beam_top(&r);
+  ck_assert_msg(fabs(top - top_relax) < 1e-4 * top_relax, "tip %g against %g", top, top_relax);
+  ck_assert(top > 3e-3); /* the large deflection, not the reference */
+  ck_assert(tu_metric(r.s, "mech.residual") < 1e-6);
+  double evaluations = tu_metric(r.s, "mech.newton.residuals");
+  ck_assert_msg(evaluations > 0 && evaluations < relax_iterations / 5,
+                "%g residuals against %g relaxation iterates", evaluations, relax_iterations);
+  ck_assert(tu_metric(r.s, "mech.newton.increments") >= 1);
+  tu_done(&r);
+}
+END_TEST
+
+START_TEST(newton_failure_reported) {
+  /* A solve that cannot converge stops the run with its residual history, never with a
+     state that looks converged; static_solver outside quasi_static is refused. */
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 1 s, dt: 1 s}\n"
+           "mech: {plugin: mech/tlsph, integrator: quasi_static, law: guccione, pressure: 4 Pa, "
+           "pressure_set: z0, ramp: 1 s, tolerance: 1e-6, min_increment: 0.5,\n"
+           "       static_solver: {plugin: newton, max_iterations: 1}}\n"
+           "clamp: {plugin: bc/fixed, set: x0}\n",
+           beam);
+  tu_run r = tu_scene(yaml, NULL, 1);
+  ck_assert_int_eq(r.status, CSPH_ERR_NUMERIC);
+  tu_assert_error_has(r.s, "the Newton solve at t = ");
+  tu_assert_error_has(r.s, "did not converge: max_iterations reached");
+  tu_assert_error_has(r.s, "its residual went ");
+  tu_done(&r);
+  const char *const verlet[] = {"mech.integrator=verlet", NULL};
+  r = tu_scene(yaml, verlet, 0);
+  ck_assert_int_ne(r.status, CSPH_OK);
+  tu_assert_error_has(r.s, "static_solver is for integrator quasi_static");
   tu_done(&r);
 }
 END_TEST
@@ -1050,6 +1111,8 @@ int main(void) {
       cavity_volume_of_the_land_ellipsoid,
       cavity_volumes_of_the_biventricle,
       quasi_static_reaches_equilibrium,
+      newton_matches_relaxation,
+      newton_failure_reported,
       energy_balance_of_a_dynamic_run,
       step_limit_named,
       split_viscosity_stiff_extremes,

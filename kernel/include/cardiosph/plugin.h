@@ -25,7 +25,7 @@
 extern "C" {
 #endif
 
-#define CSPH_ABI_VERSION 2u
+#define CSPH_ABI_VERSION 3u
 
 /* Local particle index: owned particles come first, then ghost copies (later, MPI). */
 typedef int32_t csph_index;
@@ -439,6 +439,62 @@ typedef struct csph_active_fn {
                 const double *e1d_rate, const double *y);
 } csph_active_fn;
 
+/* Typed interface of a static (nonlinear) solver (kind CSPH_KIND_SOLVER), iface
+   "csph_static". A mechanics plug-in opens one by name (`static_solver: newton` loads
+   mech/static_newton) and hands it a problem: find y (n unknowns) with g(y) = 0, where g is
+   the gradient of an energy-like function (a net force with its sign flipped) and
+   H = B^T C B + diag(d) approximates its Jacobian, for the preconditioner. */
+#define CSPH_STATIC_IFACE "csph_static"
+#define CSPH_STATIC_IFACE_VERSION 1u
+
+/* H at a state: B (m x n) in compressed rows, C block diagonal (m / cb blocks of cb x cb,
+   row-major), d (n values) added on the diagonal. A row k with fixed[k] != 0 (a held
+   unknown) becomes d[k] on the diagonal, its column zero. Everything is owned by the
+   problem and valid until its next call. */
+typedef struct csph_static_hessian {
+  size_t m;
+  int cb;
+  const int64_t *row; /* m + 1 offsets into col and val */
+  const int64_t *col;
+  const double *val;
+  const double *C;
+  const double *d;
+  const unsigned char *fixed; /* n, or NULL: none held */
+  const double *coords;       /* 3 per point when n = 3 points (a near null space), or NULL */
+} csph_static_hessian;
+
+typedef struct csph_static_problem {
+  size_t n;
+  void *user; /* handed back to the callbacks */
+  /* g(y) into g, and its convergence measure (converged below `tolerance`). A non-zero
+     return marks y outside the problem's domain (an inverted particle): the solver shortens
+     its step. The callback writes no error message for that. */
+  int (*residual)(void *user, const double *y, double *g, double *measure);
+  /* H's parts at y, for the preconditioner; NULL: the solver's own (none or diagonal). */
+  int (*hessian)(void *user, const double *y, csph_static_hessian *out);
+  double tolerance;
+} csph_static_problem;
+
+/* What a solve did. The history is owned by the solver, valid until its next solve. */
+typedef struct csph_static_report {
+  int converged;
+  int iterations;            /* Newton iterations */
+  int64_t linear_iterations; /* Krylov iterations, all together */
+  int64_t residuals;         /* evaluations of g, the Jacobian's products included */
+  double measure;            /* at the returned y */
+  int n_history;
+  const double *history; /* the measure at the start and after each iteration */
+  char reason[160];      /* why it stopped, when it did not converge */
+} csph_static_report;
+
+typedef struct csph_static_fn {
+  /* Solves from the initial guess y, in place: y is the last iterate, converged or not
+     (rep->converged says). Returns CSPH_OK then; an error only for a failure of its own
+     (memory, the library), with its message reported through ctx. */
+  int (*solve)(csph_ctx *ctx, void *state, const csph_static_problem *p, double *y,
+               csph_static_report *rep);
+} csph_static_fn;
+
 /* ------------------------------------------------------------------------------------ */
 /* The descriptor.                                                                       */
 
@@ -452,7 +508,8 @@ typedef enum csph_kind {
   CSPH_KIND_SARCOMERE,   /* active contraction   (plugins/sarcomere)  */
   CSPH_KIND_CIRCULATION, /* lumped circulation   (plugins/circulation)*/
   CSPH_KIND_BC,          /* boundary condition   (plugins/bc)         */
-  CSPH_KIND_OTHER        /* anything else, e.g. test plug-ins         */
+  CSPH_KIND_OTHER,       /* anything else, e.g. test plug-ins         */
+  CSPH_KIND_SOLVER       /* static solver        (plugins/mech)       */
 } csph_kind;
 
 enum {

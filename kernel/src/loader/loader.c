@@ -48,6 +48,8 @@ const char *csk_kind_name(csph_kind k) {
     return "bc";
   case CSPH_KIND_OTHER:
     return "other";
+  case CSPH_KIND_SOLVER:
+    return "solver";
   default:
     return NULL;
   }

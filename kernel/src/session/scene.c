@@ -176,7 +176,8 @@ static int load_instance(csph_session *s, loading *ld, const csk_ynode *key, con
   csk_err_clear(&tmp);
   if (csk_loader_open(&s->loader, pn->scalar, s->scene_dir, &lib, &tmp) != CSPH_OK)
     return mark_error(s, pn, "%s: %s", name, tmp.msg);
-  if (lib->desc->kind == CSPH_KIND_KERNEL || lib->desc->kind == CSPH_KIND_LAW)
+  if (lib->desc->kind == CSPH_KIND_KERNEL || lib->desc->kind == CSPH_KIND_LAW ||
+      lib->desc->kind == CSPH_KIND_SOLVER)
     return mark_error(s, pn,
                       "%s: %s is a %s plug-in, used through a parameter of another "
                       "(e.g. sph.kernel or a mechanics law), not as a section",

@@ -146,6 +146,7 @@ static int stresses(tl_state *s, const csph_mech_stage *st, tl_power *pw) {
       }
     }
   }
+  if (rc != CSPH_OK && s->quiet) return rc;
   if (rc != CSPH_OK) {
     double J = bad < n ? csph_m3_det(fd->F + 9 * (size_t)bad) : NAN;
     return s->ctx->api->fail_at(s->ctx, rc, bad < n ? bad : -1,

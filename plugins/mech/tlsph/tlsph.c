@@ -94,6 +94,17 @@ static const csph_param params[] = {
                       "damping, which vanish with v, are left out; forces below those of a "
                       "strain of 1e-8 count as no load).",
                       CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_PLUGIN(
+        "static_solver", tl_cfg, static_solver, NULL, "mech/static_",
+        "quasi_static: the solver of each step's static state, e.g. newton (mech/static_newton: "
+        "Newton-Krylov on PETSc, preconditioned by the internal force's exact tangent, with "
+        "the loads stepped in adaptive increments); absent: dynamic relaxation (continuation, "
+        "max_iterations, recheck_every). Both stop at `tolerance`."),
+    CSPH_PARAM_REAL_F("min_increment", tl_cfg, min_increment, "1e-3", NULL, 0, 1,
+                      "static_solver: the smallest load increment (a fraction of the kernel "
+                      "step) the solver may cut to before the run stops with its residual "
+                      "history.",
+                      CSPH_PF_MIN_OPEN),
     CSPH_PARAM_REAL("continuation", tl_cfg, continuation, "20 ms", "s", 0, INFINITY,
                     "quasi_static: the loads move from their values at the step's start to "
                     "those at its end over this much pseudo-time, then hold while the state "
@@ -167,6 +178,7 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
   CSPH_TRY(ctx->api->sub_open(ctx, s->cfg.law, CSPH_LAW_IFACE, CSPH_LAW_IFACE_VERSION, &law));
   s->law = law.iface;
   s->law_cfg = law.config;
+  if (s->cfg.static_solver) CSPH_TRY(tl_newton_open(s));
   csph_instance_view self;
   CSPH_TRY(ctx->api->self(ctx, &self));
   s->name = self.name;
@@ -379,6 +391,7 @@ static int init(csph_ctx *ctx, void *state) {
     }
     s->st.dt_limit = s->st.dt_limit0 = tl_stable_step(s);
   }
+  if (s->newton.fn) CSPH_TRY(tl_newton_setup(s));
   s->st.dt_bc = s->st.dt_bc_min = s->st.dt_modes_min = INFINITY;
   s->acc.j_min = INFINITY;
   s->acc.j_max = -INFINITY;
@@ -543,7 +556,7 @@ static int step(csph_ctx *ctx, void *state, double t, double dt) {
   tl_state *s = state;
   if (!s->started) CSPH_TRY(start(s, t));
   if (s->cfg.integrator == TL_QUASI_STATIC) {
-    CSPH_TRY(tl_relax(s, t, dt));
+    CSPH_TRY(s->newton.fn ? tl_newton_solve(s, t, dt) : tl_relax(s, t, dt));
     return commit(ctx, s, t, dt);
   }
   /* The material may stiffen (exponential laws): sub-step when the stable step, re-estimated
@@ -621,6 +634,7 @@ static int finalize(csph_ctx *ctx, void *state) {
   if (s->cfg.integrator == TL_QUASI_STATIC) {
     CSPH_TRY(api->metric(ctx, "kinetic_resets", (double)s->st.ke_resets));
     CSPH_TRY(api->metric(ctx, "iterations_max", (double)s->st.iterations_max));
+    if (s->newton.fn) CSPH_TRY(tl_newton_metrics(s));
   }
   /* The energy balance: external + active work = stored + kinetic + dissipated. */
   double psi;
@@ -657,6 +671,7 @@ static void destroy(void *state) {
   for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; k++) free(arrays[k]);
   tl_modes_free(&s->modes);
   tl_viscous_free(&s->visc);
+  tl_newton_free(&s->newton);
   free(s->bc);
   free(s);
 }
@@ -668,7 +683,7 @@ static const csph_plugin desc = {
     .kind = CSPH_KIND_MECH,
     .summary = "Total-Lagrangian SPH solid mechanics with corrected gradients (RK4, Verlet, "
                "quasi-static)",
-    .version = "1.2",
+    .version = "1.3",
     .config_size = sizeof(tl_cfg),
     .params = params,
     .provides = provides,

@@ -51,7 +51,9 @@ typedef struct tl_cfg {
   double tolerance, continuation;
   int64_t max_iterations;
   int64_t max_substeps;
-  double j_band[2]; /* j_min, j_max */
+  double j_band[2];        /* j_min, j_max */
+  csph_sub *static_solver; /* quasi_static: a csph_static solver, or NULL: the relaxation */
+  double min_increment;    /* its smallest load increment, a fraction of the step */
 } tl_cfg;
 
 /* The registry's fields (pointers stable from init). */
@@ -177,6 +179,22 @@ typedef struct tl_viscous {
   int64_t stages_total, halves, applications, retries, gains;
 } tl_viscous;
 
+/* The quasi-static solve by a csph_static solver (newton.c). */
+typedef struct tl_newton {
+  const csph_static_fn *fn;
+  void *solver;
+  int64_t *row, *col; /* B (9 n x 3 n): F = B x, in compressed rows */
+  double *val;
+  double *C;              /* 81 per particle: V_i dP/dF_i */
+  double *d;              /* 3 per particle: k_held on the held components */
+  unsigned char *fixed;   /* 3 per particle: held by the constraints */
+  double *y, *g, *x_base; /* the iterate, a residual, the last converged state */
+  double k_held;          /* the held components' stiffness (N/m) */
+  double t, dt;           /* the time the loads are taken at, the kernel step */
+  double dtheta;          /* the load increment that worked last (a fraction of the step) */
+  int64_t solves, increments, cuts, iterations, linear, residuals;
+} tl_newton;
+
 typedef struct tl_term tl_term;
 
 typedef struct tl_state {
@@ -199,6 +217,8 @@ typedef struct tl_state {
   int has_constraints;
   tl_modes modes;
   tl_viscous visc;
+  tl_newton newton; /* static_solver: on when fn is set */
+  int quiet;        /* a failing law returns its code without a message (a solver's trial) */
   /* the force terms in use, in order */
   const tl_term *terms[8];
   int n_terms;
@@ -292,6 +312,15 @@ double tl_viscous_rate(const tl_state *s);
 /* The viscous flow M dv/dt = -K v + M a over tau at the current x (a: a constant acceleration,
    or NULL), on s->fd.v, at time t; its work joins the dissipated energy. */
 int tl_viscous_flow(tl_state *s, double t, double dt, double tau, const double *a);
+
+/* newton.c */
+/* Opens static_solver (create), then allocates its work and builds B (init). */
+int tl_newton_open(tl_state *s);
+int tl_newton_setup(tl_state *s);
+/* The static state at t + dt by the solver, the loads stepped from their values at t. */
+int tl_newton_solve(tl_state *s, double t, double dt);
+int tl_newton_metrics(tl_state *s);
+void tl_newton_free(tl_newton *nw);
 
 /* integrate.c */
 int tl_advance(tl_state *s, double t, double dt);
