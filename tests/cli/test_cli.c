@@ -38,7 +38,9 @@ static int cli(const char *args, char **out) {
 START_TEST(version_and_usage) {
   char *out;
   ck_assert_int_eq(cli("version", &out), 0);
-  ck_assert_ptr_nonnull(strstr(out, "(plug-in ABI 2)"));
+  char want[32];
+  snprintf(want, sizeof want, "(plug-in ABI %u)", CSPH_ABI_VERSION);
+  ck_assert_ptr_nonnull(strstr(out, want));
   free(out);
   ck_assert_int_eq(cli("", &out), 1);
   ck_assert_ptr_nonnull(strstr(out, "usage: cardiosph"));
@@ -54,8 +56,8 @@ END_TEST
 /* Every command takes --help and -h: its usage on standard output (standard error stays
    empty), exit 0, and nothing run. */
 START_TEST(every_command_has_help) {
-  static const char *const commands[] = {"run", "check", "sweep", "fit", "plugins", "version",
-                                         "help"};
+  static const char *const commands[] = {"run",     "check",   "sweep", "fit",
+                                         "plugins", "version", "help"};
   static const char *const flags[] = {"--help", "-h"};
   for (size_t c = 0; c < sizeof commands / sizeof *commands; c++)
     for (int f = 0; f < 2; f++) {

@@ -1,6 +1,7 @@
 /* Plug-in loading: search path, explicit paths, ABI and fingerprint refusal, descriptor
    checks, suggestions for unknown names. */
 #define _POSIX_C_SOURCE 200809L
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -74,9 +75,11 @@ START_TEST(abi_version_refused) {
   csk_lib *l;
   const char *path = CSPH_TEST_BAD_PLUGIN_DIR "/test/abi_mismatch.so";
   ck_assert_int_eq(csk_loader_open(&f.L, path, NULL, &l, &f.e), CSPH_ERR_ABI);
-  ck_assert_msg(strstr(f.e.msg, "abi_mismatch.so' was built for cardiosph plug-in ABI 100, but "
-                                "this kernel speaks ABI 2"),
-                "%s", f.e.msg);
+  char want[160];
+  snprintf(want, sizeof want,
+           "abi_mismatch.so' was built for cardiosph plug-in ABI %u, but this kernel speaks ABI %u",
+           CSPH_ABI_VERSION + 98, CSPH_ABI_VERSION);
+  ck_assert_msg(strstr(f.e.msg, want), "%s", f.e.msg);
   ck_assert_ptr_null(f.L.libs); /* nothing stays loaded */
   teardown(&f);
 }
@@ -176,7 +179,9 @@ START_TEST(abi_refused_from_scene) {
       tu_scene("bad:\n  plugin: " CSPH_TEST_BAD_PLUGIN_DIR "/test/abi_mismatch.so\n", NULL, 0);
   ck_assert_int_eq(r.status, CSPH_ERR_INPUT);
   tu_assert_error_has(r.s, ".yaml:2:11: bad: plug-in file");
-  tu_assert_error_has(r.s, "this kernel speaks ABI 2");
+  char want[64];
+  snprintf(want, sizeof want, "this kernel speaks ABI %u", CSPH_ABI_VERSION);
+  tu_assert_error_has(r.s, want);
   tu_done(&r);
 }
 END_TEST

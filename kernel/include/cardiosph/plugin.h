@@ -448,8 +448,10 @@ typedef struct csph_active_fn {
 #define CSPH_STATIC_IFACE_VERSION 1u
 
 /* H at a state: B (m x n) in compressed rows, C block diagonal (m / cb blocks of cb x cb,
-   row-major), d (n values) added on the diagonal. A row k with fixed[k] != 0 (a held
-   unknown) becomes d[k] on the diagonal, its column zero. Everything is owned by the
+   row-major), d (n values) added on the diagonal; optionally plus E^T diag(w) E, E (m2 x n)
+   in compressed rows (a stabilisation of modes B^T C B does not see). A row k with
+   fixed[k] != 0 (a held unknown) becomes d[k] on the diagonal, its column zero. B's and E's
+   patterns and values do not change between calls of one solve. Everything is owned by the
    problem and valid until its next call. */
 typedef struct csph_static_hessian {
   size_t m;
@@ -458,6 +460,9 @@ typedef struct csph_static_hessian {
   const int64_t *col;
   const double *val;
   const double *C;
+  size_t m2;                  /* 0: no E term */
+  const int64_t *row2, *col2; /* E, as B */
+  const double *val2, *w;     /* its values, and m2 weights */
   const double *d;
   const unsigned char *fixed; /* n, or NULL: none held */
   const double *coords;       /* 3 per point when n = 3 points (a near null space), or NULL */

@@ -36,6 +36,7 @@ typedef struct cfg {
   int64_t max_iterations;
   int64_t max_linear;
   int64_t restart;
+  int64_t rebuild_every;
   double linear_tolerance;
   double shift;
   int eisenstat_walker;
@@ -50,7 +51,10 @@ static const csph_param params[] = {
     CSPH_PARAM_INT("max_linear", cfg, max_linear, "400", 1, 1e7,
                    "The most Krylov (GMRES) iterations of one Newton iteration."),
     CSPH_PARAM_INT("restart", cfg, restart, "100", 1, 10000, "GMRES's restart length."),
-    CSPH_PARAM_REAL("linear_tolerance", cfg, linear_tolerance, "1e-4", NULL, 0, 1,
+    CSPH_PARAM_INT("rebuild_every", cfg, rebuild_every, "1", 1, 10000,
+                   "Newton iterations between rebuilds of the preconditioner (its matrix and "
+                   "factorisation); 1: every iteration."),
+    CSPH_PARAM_REAL("linear_tolerance", cfg, linear_tolerance, "1e-2", NULL, 0, 1,
                     "The Krylov solve's relative tolerance (the first one's, with "
                     "eisenstat_walker)."),
     CSPH_PARAM_REAL("shift", cfg, shift, "1e-3", NULL, 0, 1,
@@ -61,8 +65,9 @@ static const csph_param params[] = {
                     "Loosen the Krylov tolerance far from the solution and tighten it near it "
                     "(Eisenstat and Walker 1996), so that early iterations cost few residuals."),
     CSPH_PARAM_CHOICE(
-        "preconditioner", cfg, preconditioner, "lu", "cholesky|lu|gamg|ilu|jacobi|none",
-        "How H = B^T C B + diag(d) preconditions GMRES: lu (a sparse direct factorisation, "
+        "preconditioner", cfg, preconditioner, "gamg", "cholesky|lu|gamg|ilu|jacobi|none",
+        "How H = B^T C B + E^T diag(w) E + diag(d) preconditions GMRES: lu (a sparse direct "
+        "factorisation, "
         "MUMPS), cholesky (CHOLMOD; refused by it where H is not positive definite, as under "
         "compressive stress), gamg (PETSc's algebraic multigrid with the rigid modes), ilu "
         "(incomplete LU, no fill), jacobi (its diagonal), none. docs/BENCHMARKS.md compares "
@@ -88,6 +93,8 @@ typedef struct run {
   const csph_static_problem *p;
   solver *sv;
   Mat B, C, H;
+  Mat K2;    /* E^T diag(w) E, or NULL */
+  int built; /* B, C and K2 are built (once per solve) */
   Vec diag;
   double measure; /* of the last residual SNES asked for (not the MFFD's) */
   int h_current;  /* H is that of the iterate SNES asks for next (the initial guess's) */
@@ -180,9 +187,37 @@ static PetscErrorCode mf_residual(void *user, Vec y, Vec g) {
   return rc == 0 ? PETSC_SUCCESS : PETSC_ERR_USER;
 }
 
+/* E^T diag(w) E, once per solve: E's rows scaled by sqrt(w), then its product with itself. */
+static PetscErrorCode build_k2(run *r, const csph_static_hessian *h) {
+  size_t n = r->p->n, m2 = h->m2, nnz = (size_t)h->row2[m2];
+  PetscInt *rows, *cols;
+  PetscScalar *vals;
+  PetscCall(PetscMalloc3(m2 + 1, &rows, nnz + 1, &cols, nnz + 1, &vals));
+  for (size_t k = 0; k <= m2; k++) rows[k] = (PetscInt)h->row2[k];
+  for (size_t k = 0; k < m2; k++) {
+    double sw = sqrt(h->w[k]);
+    for (int64_t e = h->row2[k]; e < h->row2[k + 1]; e++) {
+      cols[e] = (PetscInt)h->col2[e];
+      vals[e] = sw * h->val2[e];
+    }
+  }
+  Mat E;
+  PetscCall(MatCreate(PETSC_COMM_SELF, &E));
+  PetscCall(MatSetSizes(E, (PetscInt)m2, (PetscInt)n, (PetscInt)m2, (PetscInt)n));
+  PetscCall(MatSetType(E, MATSEQAIJ));
+  PetscCall(MatSeqAIJSetPreallocationCSR(E, rows, cols, vals));
+  PetscCall(PetscFree3(rows, cols, vals));
+  PetscCall(MatTransposeMatMult(E, E, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &r->K2));
+  PetscCall(MatDestroy(&E));
+  return PETSC_SUCCESS;
+}
+
 /* B's pattern and values into an AIJ matrix (its pattern never changes in a solve). */
 static PetscErrorCode build_b(run *r, const csph_static_hessian *h) {
   solver *sv = r->sv;
+  r->built = 1;
+  if (h->m2 > 0) PetscCall(build_k2(r, h));
+  if (h->m == 0) return PETSC_SUCCESS; /* H = E^T diag(w) E alone */
   size_t n = r->p->n, nnz = (size_t)h->row[h->m];
   if (sv->cap_rows < h->m + 1) {
     free(sv->rows);
@@ -208,21 +243,29 @@ static PetscErrorCode build_b(run *r, const csph_static_hessian *h) {
   return PETSC_SUCCESS;
 }
 
-/* H = B^T C B + diag(d), the held rows replaced by d. */
+/* H = B^T C B + E^T diag(w) E + diag(d), the held rows replaced by d. */
 static PetscErrorCode assemble_h(run *r, const csph_static_hessian *h) {
   PetscInt cb = h->cb, nb = (PetscInt)(h->m / (size_t)cb), n = (PetscInt)r->p->n;
   PetscInt idx[81];
   PetscCheck(cb <= 9, PETSC_COMM_SELF, PETSC_ERR_SUP, "blocks of C above 9 x 9");
-  for (PetscInt b = 0; b < nb; b++) {
+  PetscCheck(h->m > 0 || r->K2, PETSC_COMM_SELF, PETSC_ERR_ARG_WRONG, "an empty H");
+  if (h->m == 0 && r->H == NULL)
+    PetscCall(MatDuplicate(r->K2, MAT_COPY_VALUES, &r->H));
+  else if (h->m == 0)
+    PetscCall(MatCopy(r->K2, r->H, SAME_NONZERO_PATTERN));
+  for (PetscInt b = 0; h->m > 0 && b < nb; b++) {
     for (PetscInt k = 0; k < cb; k++) idx[k] = b * cb + k;
     PetscCall(MatSetValues(r->C, cb, idx, cb, idx, h->C + (size_t)b * cb * cb, INSERT_VALUES));
   }
-  PetscCall(MatAssemblyBegin(r->C, MAT_FINAL_ASSEMBLY));
-  PetscCall(MatAssemblyEnd(r->C, MAT_FINAL_ASSEMBLY));
-  if (r->H == NULL)
-    PetscCall(MatPtAP(r->C, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &r->H));
-  else
-    PetscCall(MatPtAP(r->C, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &r->H));
+  if (h->m > 0) {
+    PetscCall(MatAssemblyBegin(r->C, MAT_FINAL_ASSEMBLY));
+    PetscCall(MatAssemblyEnd(r->C, MAT_FINAL_ASSEMBLY));
+    if (r->H == NULL)
+      PetscCall(MatPtAP(r->C, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &r->H));
+    else
+      PetscCall(MatPtAP(r->C, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &r->H));
+    if (r->K2) PetscCall(MatAXPY(r->H, 1.0, r->K2, SUBSET_NONZERO_PATTERN));
+  }
   if (r->diag == NULL) PetscCall(VecCreateSeq(PETSC_COMM_SELF, n, &r->diag));
   PetscCall(MatGetDiagonal(r->H, r->diag));
   PetscScalar *dd;
@@ -262,13 +305,16 @@ static PetscErrorCode jacobian(SNES snes, Vec y, Mat J, Mat P, void *user) {
     r->h_current = 0;
     return PETSC_SUCCESS;
   }
+  PetscInt it;
+  PetscCall(SNESGetIterationNumber(snes, &it));
+  if (it % (PetscInt)r->sv->c.rebuild_every != 0) return PETSC_SUCCESS; /* H kept (lagged) */
   const PetscScalar *yy;
   csph_static_hessian h = {0};
   PetscCall(VecGetArrayRead(y, &yy));
   int rc = r->p->hessian(r->p->user, yy, &h);
   PetscCall(VecRestoreArrayRead(y, &yy));
   PetscCheck(rc == 0, PETSC_COMM_SELF, PETSC_ERR_USER, "the problem's hessian failed");
-  if (r->B == NULL) PetscCall(build_b(r, &h));
+  if (!r->built) PetscCall(build_b(r, &h));
   PetscCall(assemble_h(r, &h));
   (void)P; /* P is r->H: set up before the solve */
   return PETSC_SUCCESS;
@@ -321,6 +367,7 @@ static PetscErrorCode configure(SNES snes, run *r) {
                                                                    : SNESLINESEARCHL2));
   PetscCall(SNESSetTolerances(snes, 0, 0, 0, (PetscInt)c->max_iterations, PETSC_MAX_INT));
   PetscCall(SNESSetConvergenceTest(snes, converged, r, NULL));
+  if (c->rebuild_every > 1) PetscCall(SNESSetLagPreconditioner(snes, (PetscInt)c->rebuild_every));
   PetscCall(SNESSetMaxLinearSolveFailures(snes, PETSC_MAX_INT));
   PetscCall(SNESGetKSP(snes, &ksp));
   PetscCall(KSPSetType(ksp, KSPGMRES));
@@ -341,6 +388,8 @@ static PetscErrorCode configure(SNES snes, run *r) {
     break;
   case PC_GAMG:
     PetscCall(PCSetType(pc, PCGAMG));
+    /* the levels' smoothers on H, not on the directional differences (a residual each) */
+    PetscCall(PCSetUseAmat(pc, PETSC_FALSE));
     break;
   case PC_ILU:
     PetscCall(PCSetType(pc, PCILU));
@@ -427,6 +476,7 @@ static int solve(csph_ctx *ctx, void *state, const csph_static_problem *p, doubl
   MatDestroy(&r.B);
   MatDestroy(&r.C);
   MatDestroy(&r.H);
+  MatDestroy(&r.K2);
   VecDestroy(&r.diag);
   rep->residuals = r.residuals;
   rep->history = sv->history;

@@ -22,8 +22,16 @@
 #include "../common/law_util.h"
 #include "tlsph.h"
 
+/* The preconditioner's stabilisation weight: the pair error's stiffness in units of hourglass
+   control's (Ganzenmueller 2015, xi = 1). */
+#define STABILISATION 1.0
+
 /* B's rows: F_i[a][b] = sum_j (x_j - x_i)_a (L_i vg_ij)_b, one row per (i, a, b), its
-   columns the components a of i and its neighbours, in ascending order. */
+   columns the components a of i and its neighbours, in ascending order. E's rows: the error
+   of the pair (i, j) against i's linear field, e_ij = u_j - u_i - (B u)_i (X_j - X_i), one
+   row per (pair, component), with the weight STABILISATION E0 V_i V_j W_ij / r_ij^2: the
+   energy of hourglass control, which is zero for any linear field and gives the zero-energy
+   modes of B a stiffness of the tissue's size (in the preconditioner only). */
 static int build_b(tl_state *s) {
   tl_newton *nw = &s->newton;
   const csph_neighbours *nb = s->nbr.nb;
@@ -40,6 +48,22 @@ static int build_b(tl_state *s) {
   nw->col = malloc(sizeof *nw->col * (nnz ? nnz : 1));
   nw->val = malloc(sizeof *nw->val * (nnz ? nnz : 1));
   if (nw->col == NULL || nw->val == NULL) return CSPH_ERR_NOMEM;
+  /* E: 3 rows per pair, k entries each (k: the particle's neighbours and itself) */
+  size_t m2 = 3 * (size_t)nb->pairs;
+  nw->m2 = m2;
+  nw->row2 = malloc(sizeof *nw->row2 * (m2 + 1));
+  nw->w2 = malloc(sizeof *nw->w2 * (m2 ? m2 : 1));
+  if (nw->row2 == NULL || nw->w2 == NULL) return CSPH_ERR_NOMEM;
+  nw->row2[0] = 0;
+  for (csph_index i = 0; i < n; i++) {
+    int64_t k = nb->offset[i + 1] - nb->offset[i] + 1;
+    for (int64_t r = 3 * nb->offset[i]; r < 3 * nb->offset[i + 1]; r++)
+      nw->row2[r + 1] = nw->row2[r] + k;
+  }
+  size_t nnz2 = (size_t)nw->row2[m2];
+  nw->col2 = malloc(sizeof *nw->col2 * (nnz2 ? nnz2 : 1));
+  nw->val2 = malloc(sizeof *nw->val2 * (nnz2 ? nnz2 : 1));
+  if (nw->col2 == NULL || nw->val2 == NULL) return CSPH_ERR_NOMEM;
   int rc = CSPH_OK;
 #pragma omp parallel
   {
@@ -91,6 +115,23 @@ static int build_b(tl_state *s) {
             nw->val[r0 + q] = coef[3 * q + b];
           }
         }
+      /* E's rows of the pairs (i, j): -c_il . (X_j - X_i), +1 at j, -1 at i */
+      const double *Xi = s->fd.X + 3 * i;
+      for (int64_t p = p0; p < nb->offset[i + 1]; p++) {
+        csph_index j = nb->j[p];
+        const double *Xj = s->fd.X + 3 * j;
+        double dX[3] = {Xj[0] - Xi[0], Xj[1] - Xi[1], Xj[2] - Xi[2]}, r0 = nb->r[p];
+        double Wp = nb->w ? nb->w[p] : 1 / (r0 * r0 * r0); /* a kernel without W: its scale */
+        double w = STABILISATION * s->st.E0 * s->fd.V[i] * s->fd.V[j] * Wp / (r0 * r0);
+        for (int a = 0; a < 3; a++) {
+          int64_t r = 3 * p + a, e0 = nw->row2[r];
+          nw->w2[r] = w;
+          for (int64_t q = 0; q < k; q++) {
+            nw->col2[e0 + q] = 3 * (int64_t)order[q] + a;
+            nw->val2[e0 + q] = -csph_v3_dot(coef + 3 * q, dX) + (order[q] == j) - (order[q] == i);
+          }
+        }
+      }
     }
     free(order);
     free(coef);
@@ -130,7 +171,8 @@ int tl_newton_setup(tl_state *s) {
 }
 
 void tl_newton_free(tl_newton *nw) {
-  void *arrays[] = {nw->row, nw->col, nw->val, nw->C, nw->d, nw->fixed, nw->y, nw->g, nw->x_base};
+  void *arrays[] = {nw->row, nw->col, nw->val,   nw->row2, nw->col2, nw->val2,  nw->w2,
+                    nw->C,   nw->d,   nw->fixed, nw->y,    nw->g,    nw->x_base};
   for (size_t k = 0; k < sizeof arrays / sizeof arrays[0]; k++) free(arrays[k]);
 }
 
@@ -240,6 +282,11 @@ static int hessian(void *user, const double *y, csph_static_hessian *h) {
                              .col = nw->col,
                              .val = nw->val,
                              .C = nw->C,
+                             .m2 = nw->m2,
+                             .row2 = nw->row2,
+                             .col2 = nw->col2,
+                             .val2 = nw->val2,
+                             .w = nw->w2,
                              .d = nw->d,
                              .fixed = nw->fixed,
                              .coords = x};

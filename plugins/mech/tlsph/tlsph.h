@@ -185,6 +185,9 @@ typedef struct tl_newton {
   void *solver;
   int64_t *row, *col; /* B (9 n x 3 n): F = B x, in compressed rows */
   double *val;
+  size_t m2; /* E (3 per pair x 3 n): the pair errors, in compressed rows */
+  int64_t *row2, *col2;
+  double *val2, *w2;      /* E's values and its rows' weights */
   double *C;              /* 81 per particle: V_i dP/dF_i */
   double *d;              /* 3 per particle: k_held on the held components */
   unsigned char *fixed;   /* 3 per particle: held by the constraints */
