@@ -414,6 +414,66 @@ START_TEST(newton_failure_reported) {
 }
 END_TEST
 
+/* mech/static_newton alone, through test/static_probe: y^3 + y = b, roots known. */
+static tu_run static_probe(const char *settings) {
+  char yaml[1024];
+  snprintf(yaml, sizeof yaml,
+           "geometry: {plugin: geometry/box, size: [1 mm, 1 mm, 1 mm], spacing: 0.5 mm}\n"
+           "probe: {plugin: test/static_probe, solver: {plugin: newton%s}}\n",
+           settings);
+  tu_run r = tu_scene(yaml, NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  return r;
+}
+
+START_TEST(static_newton_solves_a_known_problem) {
+  const char *pcs[] = {"", ", preconditioner: lu", ", preconditioner: jacobi",
+                       ", preconditioner: none"};
+  for (int k = 0; k < 4; k++) {
+    tu_run r = static_probe(pcs[k]);
+    ck_assert_msg(tu_metric(r.s, "probe.converged") == 1, "%s", pcs[k]);
+    ck_assert_msg(tu_metric(r.s, "probe.error") < 1e-10, "%s: error %g", pcs[k],
+                  tu_metric(r.s, "probe.error"));
+    double its = tu_metric(r.s, "probe.iterations");
+    ck_assert_msg(its >= 3 && its <= 15, "%s: %g iterations", pcs[k], its);
+    ck_assert(tu_metric(r.s, "probe.history") == its + 1); /* the start and each iteration */
+    ck_assert(tu_metric(r.s, "probe.measure") < 1e-12);
+    tu_done(&r);
+  }
+}
+END_TEST
+
+START_TEST(static_newton_reports_what_stopped_it) {
+  tu_run r = static_probe(", max_iterations: 2");
+  ck_assert(tu_metric(r.s, "probe.converged") == 0);
+  ck_assert(tu_metric(r.s, "probe.iterations") == 2);
+  ck_assert(tu_metric(r.s, "probe.reason_max_iterations") == 1);
+  ck_assert(tu_metric(r.s, "probe.measure") > 1e-12);
+  tu_done(&r);
+  /* the first full step (y = b, up to 10) leaves the domain y <= 5: the full step stops
+     there and says so; the backtracking search shortens it and converges */
+  char yaml[1024];
+  snprintf(yaml, sizeof yaml,
+           "geometry: {plugin: geometry/box, size: [1 mm, 1 mm, 1 mm], spacing: 0.5 mm}\n"
+           "probe: {plugin: test/static_probe, domain_limit: 5, solver: {plugin: newton%s}}\n",
+           "");
+  r = tu_scene(yaml, NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  ck_assert(tu_metric(r.s, "probe.converged") == 0);
+  ck_assert(tu_metric(r.s, "probe.reason_domain") == 1);
+  tu_done(&r);
+  snprintf(yaml, sizeof yaml,
+           "geometry: {plugin: geometry/box, size: [1 mm, 1 mm, 1 mm], spacing: 0.5 mm}\n"
+           "probe: {plugin: test/static_probe, domain_limit: 5, solver: {plugin: newton%s}}\n",
+           ", line_search: bt");
+  r = tu_scene(yaml, NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  ck_assert(tu_metric(r.s, "probe.converged") == 1);
+  ck_assert(tu_metric(r.s, "probe.error") < 1e-10);
+  tu_done(&r);
+}
+END_TEST
+
 #ifndef CSPH_SANITIZED
 START_TEST(quasi_static_steps_follow_the_load) {
   /* Four steps of a load ramped over the run: each ends in equilibrium with its own load,
@@ -1142,8 +1202,10 @@ int main(void) {
                           material_scale_scales_the_law};
   const TTest *lines[] = {strain_lines_straight_affine, strain_lines_meridian_affine,
                           strain_lines_bad_line_refused};
+  const TTest *statics[] = {static_newton_solves_a_known_problem,
+                            static_newton_reports_what_stopped_it};
   return tu_main(one("mech/tlsph", tl, n_tl), one("bc/fixed+bc/displacement", bcs, 2),
                  one("sarcomere/prescribed", act, 2), one("mech/cavity", cav, 1),
                  one("mech/tlsph stiff and extreme", stiff, 8), one("mech/strain_lines", lines, 3),
-                 NULL);
+                 one("mech/static_newton", statics, 2), NULL);
 }

@@ -463,7 +463,7 @@ typedef struct csph_static_hessian {
   size_t m2;                  /* 0: no E term */
   const int64_t *row2, *col2; /* E, as B */
   const double *val2, *w;     /* its values, and m2 weights */
-  const double *d;
+  const double *d;            /* n, or NULL: none (a held row then keeps its diagonal) */
   const unsigned char *fixed; /* n, or NULL: none held */
   const double *coords;       /* 3 per point when n = 3 points (a near null space), or NULL */
 } csph_static_hessian;

@@ -272,11 +272,12 @@ static PetscErrorCode assemble_h(run *r, const csph_static_hessian *h) {
   PetscInt n_fixed = 0;
   PetscCall(VecGetArray(r->diag, &dd));
   for (PetscInt k = 0; k < n; k++) {
+    double dk = h->d ? h->d[k] : 0;
     if (h->fixed && h->fixed[k]) {
-      dd[k] = h->d[k];
+      dd[k] = dk != 0 ? dk : dd[k]; /* without d: the row's own diagonal */
       n_fixed++;
     } else {
-      dd[k] = dd[k] * (1 + r->sv->c.shift) + h->d[k];
+      dd[k] = dd[k] * (1 + r->sv->c.shift) + dk;
     }
   }
   PetscCall(VecRestoreArray(r->diag, &dd));
@@ -458,6 +459,8 @@ static PetscErrorCode solve_petsc(run *r, double *y, csph_static_report *rep) {
       what = "every trial step left the domain (inverted particles)";
     else if (why == SNES_DIVERGED_LINEAR_SOLVE)
       what = "the Krylov solve failed";
+    if (r->domain_failures > 0 && why == SNES_DIVERGED_LINE_SEARCH) /* the full step's way */
+      what = "the Newton step left the domain (inverted particles)";
     snprintf(rep->reason, sizeof rep->reason, "%s", what);
   }
   PetscCall(MatDestroy(&J));
