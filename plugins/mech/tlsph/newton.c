@@ -11,8 +11,10 @@
  * internal force's exact tangent where the constraints hold nothing: f_int = -B^T (V P(F)),
  * F = B x (tlsph.h), so that -df_int/dx = B^T diag(V_i dP/dF_i) B, with dP/dF of the law
  * (directional differences of its stress, particle by particle), the material scale and the
- * active stress. The external loads' stiffness (follower pressure, springs) and hourglass
- * control are left to the Krylov iterations, which see the whole residual.
+ * active stress, plus hourglass control's energy E^T diag(w) E (build_b), which gives B's
+ * zero-energy modes a stiffness in the preconditioner only. The external loads' stiffness
+ * (follower pressure, springs) and the scene's own hourglass control are left to the Krylov
+ * iterations, which see the whole residual.
  */
 #include <math.h>
 #include <stdio.h>
