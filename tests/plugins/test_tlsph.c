@@ -415,12 +415,12 @@ START_TEST(newton_failure_reported) {
 END_TEST
 
 /* mech/static_newton alone, through test/static_probe: y^3 + y = b, roots known. */
-static tu_run static_probe(const char *settings) {
+static tu_run static_probe(const char *probe, const char *solver) {
   char yaml[1024];
   snprintf(yaml, sizeof yaml,
            "geometry: {plugin: geometry/box, size: [1 mm, 1 mm, 1 mm], spacing: 0.5 mm}\n"
-           "probe: {plugin: test/static_probe, solver: {plugin: newton%s}}\n",
-           settings);
+           "probe: {plugin: test/static_probe%s, solver: {plugin: newton%s}}\n",
+           probe, solver);
   tu_run r = tu_scene(yaml, NULL, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   return r;
@@ -430,7 +430,7 @@ START_TEST(static_newton_solves_a_known_problem) {
   const char *pcs[] = {"", ", preconditioner: lu", ", preconditioner: jacobi",
                        ", preconditioner: none"};
   for (int k = 0; k < 4; k++) {
-    tu_run r = static_probe(pcs[k]);
+    tu_run r = static_probe("", pcs[k]);
     ck_assert_msg(tu_metric(r.s, "probe.converged") == 1, "%s", pcs[k]);
     ck_assert_msg(tu_metric(r.s, "probe.error") < 1e-10, "%s: error %g", pcs[k],
                   tu_metric(r.s, "probe.error"));
@@ -444,7 +444,7 @@ START_TEST(static_newton_solves_a_known_problem) {
 END_TEST
 
 START_TEST(static_newton_reports_what_stopped_it) {
-  tu_run r = static_probe(", max_iterations: 2");
+  tu_run r = static_probe("", ", max_iterations: 2");
   ck_assert(tu_metric(r.s, "probe.converged") == 0);
   ck_assert(tu_metric(r.s, "probe.iterations") == 2);
   ck_assert(tu_metric(r.s, "probe.reason_max_iterations") == 1);
@@ -452,22 +452,11 @@ START_TEST(static_newton_reports_what_stopped_it) {
   tu_done(&r);
   /* the first full step (y = b, up to 10) leaves the domain y <= 5: the full step stops
      there and says so; the backtracking search shortens it and converges */
-  char yaml[1024];
-  snprintf(yaml, sizeof yaml,
-           "geometry: {plugin: geometry/box, size: [1 mm, 1 mm, 1 mm], spacing: 0.5 mm}\n"
-           "probe: {plugin: test/static_probe, domain_limit: 5, solver: {plugin: newton%s}}\n",
-           "");
-  r = tu_scene(yaml, NULL, 1);
-  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  r = static_probe(", domain_limit: 5", "");
   ck_assert(tu_metric(r.s, "probe.converged") == 0);
   ck_assert(tu_metric(r.s, "probe.reason_domain") == 1);
   tu_done(&r);
-  snprintf(yaml, sizeof yaml,
-           "geometry: {plugin: geometry/box, size: [1 mm, 1 mm, 1 mm], spacing: 0.5 mm}\n"
-           "probe: {plugin: test/static_probe, domain_limit: 5, solver: {plugin: newton%s}}\n",
-           ", line_search: bt");
-  r = tu_scene(yaml, NULL, 1);
-  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  r = static_probe(", domain_limit: 5", ", line_search: bt");
   ck_assert(tu_metric(r.s, "probe.converged") == 1);
   ck_assert(tu_metric(r.s, "probe.error") < 1e-10);
   tu_done(&r);

@@ -151,18 +151,25 @@ static int push_history(run *r, double m) {
   return 0;
 }
 
-/* g for SNES: records the measure, and marks a state outside the domain. */
-static PetscErrorCode snes_residual(SNES snes, Vec y, Vec g, void *user) {
-  run *r = user;
+/* g(y) into g by the problem: its return code into *rc, its measure into *m. */
+static PetscErrorCode evaluate(run *r, Vec y, Vec g, double *m, int *rc) {
   const PetscScalar *yy;
   PetscScalar *gg;
   PetscCall(VecGetArrayRead(y, &yy));
   PetscCall(VecGetArray(g, &gg));
-  double m = NAN;
-  int rc = r->p->residual(r->p->user, yy, gg, &m);
+  *rc = r->p->residual(r->p->user, yy, gg, m);
   r->residuals++;
   PetscCall(VecRestoreArrayRead(y, &yy));
   PetscCall(VecRestoreArray(g, &gg));
+  return PETSC_SUCCESS;
+}
+
+/* g for SNES: records the measure, and marks a state outside the domain. */
+static PetscErrorCode snes_residual(SNES snes, Vec y, Vec g, void *user) {
+  run *r = user;
+  double m = NAN;
+  int rc = 0;
+  PetscCall(evaluate(r, y, g, &m, &rc));
   if (rc != 0) {
     r->domain_failures++;
     PetscCall(SNESSetFunctionDomainError(snes));
@@ -174,16 +181,9 @@ static PetscErrorCode snes_residual(SNES snes, Vec y, Vec g, void *user) {
 
 /* g for the Jacobian's directional differences: the measure is not the iterate's. */
 static PetscErrorCode mf_residual(void *user, Vec y, Vec g) {
-  run *r = user;
-  const PetscScalar *yy;
-  PetscScalar *gg;
-  PetscCall(VecGetArrayRead(y, &yy));
-  PetscCall(VecGetArray(g, &gg));
   double m;
-  int rc = r->p->residual(r->p->user, yy, gg, &m);
-  r->residuals++;
-  PetscCall(VecRestoreArrayRead(y, &yy));
-  PetscCall(VecRestoreArray(g, &gg));
+  int rc = 0;
+  PetscCall(evaluate(user, y, g, &m, &rc));
   return rc == 0 ? PETSC_SUCCESS : PETSC_ERR_USER;
 }
 
