@@ -470,174 +470,378 @@ static double entropic9(const double *G, const double *t, const double *w0, int 
   return res;
 }
 
-/* Replaces each row that has a positive stencil (and no region interface) by it. */
+/* What a positive row needs to know of its particle: the targets of the 9 conditions (in units
+   of the support R and the mean diffusivity d), the tensor, the kernel's outward normal and the
+   wall, from the particle's own neighbourhood. */
+typedef struct pos_row {
+  csph_index i;
+  double R, d, t[NN_ROWS];
+  const double *Di;
+  double nrm[3];    /* -sum_j V_j grad W_ij */
+  double delta;     /* distance to the wall (0: at the particle) */
+  double wall_n[3]; /* and its normal, where delta applies */
+  int has_wall;
+} pos_row;
+
+/* The row's targets and surface data (pos_row). */
+static void positive_setup(pos_row *r, const csph_neighbours *nb, const double *X, const double *V,
+                           const double *D, double si, const diff_wall *wall, csph_index i) {
+  const double *Di = D + 6 * i;
+  double R = nb->support[i], d = si * (Di[0] + Di[1] + Di[2]) / 3, dv[3];
+  div_tensor(nb, X, V, D, i, dv);
+  double t[NN_ROWS] = {si * dv[0] * R / d, si * dv[1] * R / d, si * dv[2] * R / d,
+                       2 * si * Di[0] / d, 2 * si * Di[1] / d, 2 * si * Di[2] / d,
+                       2 * si * Di[3] / d, 2 * si * Di[4] / d, 2 * si * Di[5] / d};
+  r->i = i;
+  r->R = R;
+  r->d = d;
+  r->Di = Di;
+  memcpy(r->t, t, sizeof t);
+  r->nrm[0] = r->nrm[1] = r->nrm[2] = 0;
+  for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++)
+    for (int q = 0; q < 3; q++) r->nrm[q] -= V[nb->j[p]] * nb->grad_w[3 * p + q];
+  /* The wall: where the geometry knows it (wall_distance, wall_normal), the no-flux condition
+     holds at the nearest surface point x_i + delta n, not at the particle; otherwise at the
+     particle, with the kernel's normal. */
+  r->delta = 0;
+  r->has_wall = 0;
+  if (wall && wall->distance[i] < R) {
+    const double *wn = wall->normal + 3 * i;
+    double wl = csph_v3_norm(wn);
+    if (wl > 0) {
+      r->delta = fmax(wall->distance[i], 0);
+      r->has_wall = 1;
+      for (int q = 0; q < 3; q++) r->wall_n[q] = wn[q] / wl;
+    }
+  }
+}
+
+/* The 9 moment columns of the candidates cols[0..cnt) of row r. */
+static void moment_columns(const pos_row *r, const double *X, const csph_index *cols, int cnt,
+                           double *G) {
+  csph_index i = r->i;
+  for (int c = 0; c < cnt; c++) {
+    csph_index j = cols[c];
+    double u[3] = {(X[3 * j] - X[3 * i]) / r->R, (X[3 * j + 1] - X[3 * i + 1]) / r->R,
+                   (X[3 * j + 2] - X[3 * i + 2]) / r->R};
+    double *g = G + NN_ROWS * c;
+    g[0] = u[0], g[1] = u[1], g[2] = u[2];
+    g[3] = u[0] * u[0], g[4] = u[1] * u[1], g[5] = u[2] * u[2];
+    g[6] = u[0] * u[1], g[7] = u[1] * u[2], g[8] = u[0] * u[2];
+  }
+}
+
+/* The positive row of r over the candidates cols[0..cnt): weights x (units d / R^2). With a
+   prior w0 (entropic), its entropic projection where one exists. Returns 1 for an interior
+   row, 2 for a surface row (the no-flux conditions, or the second moments alone), 0 when
+   none exists (or, with interior_only, when no interior row does). G: 9 x cnt, xs: cnt, the
+   caller's. */
+static int positive_row(const pos_row *r, const double *X, const csph_index *cols, int cnt,
+                        const double *w0, int interior_only, double *G, double *x, double *xs) {
+  double t[NN_ROWS];
+  memcpy(t, r->t, sizeof t);
+  moment_columns(r, X, cols, cnt, G);
+  double tn = 0;
+  for (int q = 0; q < NN_ROWS; q++) tn += t[q] * t[q];
+  double res = nnls9(G, t, cnt, x);
+  /* The minimal stencil first: it is cheap, says whether any positive row exists (surface
+     rows, whose neighbours lie in a half-space, have none, and would cost the Newton
+     iteration its whole budget), and is the row where the feasible set is too thin for the
+     entropic iteration. */
+  if (res >= 0 && res < 1e-11 * sqrt(tn)) {
+    if (w0) {
+      memcpy(xs, x, sizeof *x * (size_t)cnt);
+      double re = entropic9(G, t, w0, cnt, x);
+      if (!(re >= 0 && re < 1e-11 * sqrt(tn))) memcpy(x, xs, sizeof *x * (size_t)cnt);
+    }
+    return 1;
+  }
+  if (interior_only) return 0;
+  /* A surface row: ask only what the no-flux condition allows. Exactness for the quadratics
+     whose flux D grad v . n vanishes here needs the first moment only orthogonally to D n (its
+     component along D n meets grad v . D n = 0), with n the outward normal. Solved by least
+     squares (a stencil). */
+  double nl = csph_v3_norm(r->nrm), nn[3], mv[3], b1[3], b2[3];
+  if (!(nl * r->R >= 0.05)) return 0; /* not a surface: no such row */
+  for (int q = 0; q < 3; q++) nn[q] = r->has_wall ? r->wall_n[q] : r->nrm[q] / nl;
+  sym_apply(r->Di, nn, mv);
+  double mn = csph_v3_norm(mv);
+  if (!(mn > 0)) return 0;
+  for (int q = 0; q < 3; q++) mv[q] /= mn;
+  if (r->delta > 0) {
+    /* With g = grad v(x_i) and m = D n / |D n|, no flux at the wall is g . m = -delta n.H.m
+       for a quadratic v: the component of g along m is no longer free but set by H, so each
+       second-moment condition gains the first moment along m times -2 delta/R sym(n m) (and
+       its target the same times div D . m). */
+    double dl = r->delta / r->R, tdm = t[0] * mv[0] + t[1] * mv[1] + t[2] * mv[2];
+    double N[6] = {nn[0] * mv[0],
+                   nn[1] * mv[1],
+                   nn[2] * mv[2],
+                   0.5 * (nn[0] * mv[1] + nn[1] * mv[0]),
+                   0.5 * (nn[1] * mv[2] + nn[2] * mv[1]),
+                   0.5 * (nn[0] * mv[2] + nn[2] * mv[0])};
+    for (int c = 0; c < cnt; c++) {
+      double *g = G + NN_ROWS * c, mu = g[0] * mv[0] + g[1] * mv[1] + g[2] * mv[2];
+      for (int q = 0; q < 6; q++) g[3 + q] -= 2 * dl * mu * N[q];
+    }
+    for (int q = 0; q < 6; q++) t[3 + q] -= 2 * dl * tdm * N[q];
+  }
+  double e0[3] = {fabs(mv[0]) < 0.9 ? 1 : 0, fabs(mv[0]) < 0.9 ? 0 : 1, 0};
+  csph_v3_cross(mv, e0, b1);
+  double b1n = csph_v3_norm(b1);
+  for (int q = 0; q < 3; q++) b1[q] /= b1n;
+  csph_v3_cross(mv, b1, b2);
+  double dvs[3] = {t[0], t[1], t[2]};
+  t[0] = csph_v3_dot(dvs, b1), t[1] = csph_v3_dot(dvs, b2), t[2] = 0;
+  for (int c = 0; c < cnt; c++) {
+    double *g = G + NN_ROWS * c, u[3] = {g[0], g[1], g[2]};
+    g[0] = csph_v3_dot(u, b1), g[1] = csph_v3_dot(u, b2), g[2] = 0;
+  }
+  tn = 0;
+  for (int q = 0; q < NN_ROWS; q++) tn += t[q] * t[q];
+  res = nnls9(G, t, cnt, x);
+  if (res >= 0 && res < 1e-11 * sqrt(tn)) return 2;
+  /* An edge or a corner, where one normal does not say which first moments the flux condition
+     frees: the second moments alone (positive, first order at the surface, as the natural
+     rows). */
+  for (int c = 0; c < cnt; c++) G[NN_ROWS * c] = G[NN_ROWS * c + 1] = 0;
+  t[0] = t[1] = 0;
+  tn = 0;
+  for (int q = 0; q < NN_ROWS; q++) tn += t[q] * t[q];
+  res = nnls9(G, t, cnt, x);
+  return res >= 0 && res < 1e-11 * sqrt(tn) ? 2 : 0;
+}
+
+/* The candidates of a widened row: the particles other than i within rw of it and of its
+   scale, nearest first, at most NN_MAX. Returns their number. */
+static int widened_candidates(const csph_grid *g, const double *X, const double *scale,
+                              csph_index i, double rw, csph_index *cols, double *dist) {
+  int n = 0, reach = (int)ceil(rw / g->cell);
+  int c0[3];
+  csph_grid_cell(g, X + 3 * i, c0);
+  double si = scale ? scale[i] : 1;
+  for (int k = c0[2] - reach; k <= c0[2] + reach; k++)
+    for (int jj = c0[1] - reach; jj <= c0[1] + reach; jj++)
+      for (int ii = c0[0] - reach; ii <= c0[0] + reach; ii++) {
+        if (k < 0 || jj < 0 || ii < 0 || k >= g->dims[2] || jj >= g->dims[1] || ii >= g->dims[0])
+          continue;
+        if (csph_grid_gap2(g, X + 3 * i, ii, jj, k) > rw * rw) continue;
+        int64_t c = csph_grid_id(g, ii, jj, k);
+        for (int64_t q = g->start[c]; q < g->start[c + 1]; q++) {
+          csph_index j = g->items[q];
+          if (j == i || (scale && scale[j] != si)) continue;
+          double d2 = 0;
+          for (int a = 0; a < 3; a++)
+            d2 += (X[3 * j + a] - X[3 * i + a]) * (X[3 * j + a] - X[3 * i + a]);
+          if (d2 >= rw * rw) continue;
+          /* insertion into the nearest NN_MAX */
+          int at = n < NN_MAX ? n++ : NN_MAX;
+          if (at == NN_MAX && d2 >= dist[NN_MAX - 1]) continue;
+          if (at == NN_MAX) at = NN_MAX - 1;
+          while (at > 0 && dist[at - 1] > d2) {
+            dist[at] = dist[at - 1];
+            cols[at] = cols[at - 1];
+            at--;
+          }
+          dist[at] = d2;
+          cols[at] = j;
+        }
+      }
+  return n;
+}
+
+/* A widened row, found in the second pass. */
+typedef struct wide_row {
+  csph_index i;
+  int cnt;
+  csph_index *cols;
+  double *a;
+} wide_row;
+
+/* The operator's structure with the widened rows in place of the neighbour list's: m then
+   owns row, col and new weights. */
+static int splice_rows(diff_matrix *m, const csph_neighbours *nb, const wide_row *wide,
+                       csph_index n_wide) {
+  csph_index n = nb->n;
+  int64_t *row = malloc(sizeof *row * ((size_t)n + 1));
+  if (row == NULL) return CSPH_ERR_NOMEM;
+  row[0] = 0;
+  for (csph_index i = 0, q = 0; i < n; i++) {
+    int64_t cnt = nb->offset[i + 1] - nb->offset[i];
+    if (q < n_wide && wide[q].i == i) {
+      if (wide[q].cnt > 0) cnt = wide[q].cnt;
+      q++;
+    }
+    row[i + 1] = row[i] + cnt;
+  }
+  csph_index *col = malloc(sizeof *col * (size_t)(row[n] ? row[n] : 1));
+  double *a = malloc(sizeof *a * (size_t)(row[n] ? row[n] : 1));
+  if (col == NULL || a == NULL) {
+    free(row), free(col), free(a);
+    return CSPH_ERR_NOMEM;
+  }
+  for (csph_index i = 0, q = 0; i < n; i++) {
+    const wide_row *w = q < n_wide && wide[q].i == i ? &wide[q++] : NULL;
+    int64_t at = row[i];
+    if (w && w->cnt > 0) {
+      memcpy(col + at, w->cols, sizeof *col * (size_t)w->cnt);
+      memcpy(a + at, w->a, sizeof *a * (size_t)w->cnt);
+    } else {
+      int64_t p0 = nb->offset[i], cnt = nb->offset[i + 1] - p0;
+      memcpy(col + at, nb->j + p0, sizeof *col * (size_t)cnt);
+      memcpy(a + at, m->a + p0, sizeof *a * (size_t)cnt);
+    }
+  }
+  free(m->a);
+  m->a = a;
+  m->row = m->own_row = row;
+  m->col = m->own_col = col;
+  return CSPH_OK;
+}
+
+/* Replaces each row that has a positive stencil (and no region interface) by it: an interior
+   stencil among its neighbours; failing that, with widen above 1 and away from the wall (its
+   distance to the wall, where the geometry knows it, at least the support), an interior one
+   among the particles within 1.25, 1.5, ... up to widen times its support (the nearest
+   NN_MAX; the first found); failing that, a surface row among its neighbours; failing that,
+   its non-negative weights (counted). A wider reach along a wall would cost more accuracy
+   than the first-order row it replaces (the helical tube of test_ep). */
 static int correct_positive(diff_matrix *m, int entropic, const csph_neighbours *nb,
                             const double *X, const double *V, const double *D, const double *scale,
-                            const diff_wall *wall) {
-  csph_index positive = 0, infeasible = 0, boundary = 0;
+                            const diff_wall *wall, double widen) {
+  csph_index positive = 0, boundary = 0, widened = 0, n = nb->n;
+  unsigned char *pending = calloc((size_t)(n ? n : 1), 1);
+  if (pending == NULL) return CSPH_ERR_NOMEM;
   int oom = 0;
-#pragma omp parallel reduction(+ : positive, infeasible, boundary) reduction(| : oom)
+#pragma omp parallel reduction(+ : positive) reduction(| : oom)
   {
     double *G = malloc(sizeof *G * NN_ROWS * NN_MAX), *x = malloc(sizeof *x * NN_MAX);
     double *w0 = entropic ? malloc(sizeof *w0 * NN_MAX) : NULL;
-    double *xs = entropic ? malloc(sizeof *xs * NN_MAX) : NULL;
-    if (G == NULL || x == NULL || (entropic && (w0 == NULL || xs == NULL))) oom = 1;
+    double *xs = malloc(sizeof *xs * NN_MAX);
+    if (G == NULL || x == NULL || xs == NULL || (entropic && w0 == NULL)) oom = 1;
 #pragma omp for schedule(dynamic, 64)
-    for (csph_index i = 0; i < nb->n; i++) {
+    for (csph_index i = 0; i < n; i++) {
       if (oom) continue;
       int64_t p0 = nb->offset[i], cnt = nb->offset[i + 1] - p0;
       double si = scale ? scale[i] : 1;
       int iface = !(si > 0);
       for (int64_t p = p0; scale && p < p0 + cnt; p++) iface |= scale[nb->j[p]] != si;
-      if (iface || cnt > NN_MAX || cnt < NN_ROWS) {
-        if (!iface) {
-          for (int64_t c = 0; c < cnt; c++) m->a[p0 + c] = fmax(m->a[p0 + c], 0);
-          infeasible++;
-        }
-        continue;
-      }
-      /* in units of the support R and the mean diffusivity d: O(1) entries */
-      const double *Di = D + 6 * i;
-      double R = nb->support[i], d = si * (Di[0] + Di[1] + Di[2]) / 3, dv[3];
-      div_tensor(nb, X, V, D, i, dv);
-      double t[NN_ROWS] = {si * dv[0] * R / d, si * dv[1] * R / d, si * dv[2] * R / d,
-                           2 * si * Di[0] / d, 2 * si * Di[1] / d, 2 * si * Di[2] / d,
-                           2 * si * Di[3] / d, 2 * si * Di[4] / d, 2 * si * Di[5] / d};
-      for (int64_t c = 0; c < cnt; c++) {
-        csph_index j = nb->j[p0 + c];
-        double u[3] = {(X[3 * j] - X[3 * i]) / R, (X[3 * j + 1] - X[3 * i + 1]) / R,
-                       (X[3 * j + 2] - X[3 * i + 2]) / R};
-        double *g = G + NN_ROWS * c;
-        g[0] = u[0], g[1] = u[1], g[2] = u[2];
-        g[3] = u[0] * u[0], g[4] = u[1] * u[1], g[5] = u[2] * u[2];
-        g[6] = u[0] * u[1], g[7] = u[1] * u[2], g[8] = u[0] * u[2];
-      }
-      double tn = 0;
-      for (int q = 0; q < NN_ROWS; q++) tn += t[q] * t[q];
-      double r;
-      if (w0) { /* the prior: the isotropic kernel weight V_j |W'| / r, in the same units */
+      if (iface) continue; /* keeps its weights from above: not counted */
+      pending[i] = 1;
+      if (cnt > NN_MAX || cnt < NN_ROWS) continue;
+      pos_row r;
+      positive_setup(&r, nb, X, V, D, si, wall, i);
+      if (w0) /* the prior: the isotropic kernel weight V_j |W'| / r, in the same units */
         for (int64_t c = 0; c < cnt; c++) {
           int64_t p = p0 + c;
-          w0[c] = V[nb->j[p]] * fabs(nb->dwdr[p]) / nb->r[p] * R * R;
+          w0[c] = V[nb->j[p]] * fabs(nb->dwdr[p]) / nb->r[p] * r.R * r.R;
         }
-        /* The minimal stencil first: it is cheap, says whether any positive row exists
-           (surface rows, whose neighbours lie in a half-space, have none, and would cost the
-           Newton iteration its whole budget), and is the row where the feasible set is too
-           thin for the entropic iteration. */
-        r = nnls9(G, t, (int)cnt, x);
-        if (r >= 0 && r < 1e-11 * sqrt(tn)) {
-          memcpy(xs, x, sizeof *x * (size_t)cnt);
-          double re = entropic9(G, t, w0, (int)cnt, x);
-          if (!(re >= 0 && re < 1e-11 * sqrt(tn))) memcpy(x, xs, sizeof *x * (size_t)cnt);
-        }
-      } else {
-        r = nnls9(G, t, (int)cnt, x);
-      }
-      if (!(r >= 0 && r < 1e-11 * sqrt(tn))) {
-        /* A surface row: ask only what the no-flux condition allows. Exactness for the
-           quadratics whose flux D grad v . n vanishes here needs the first moment only
-           orthogonally to D n (its component along D n meets grad v . D n = 0), with n the
-           outward normal -sum_j V_j grad W_ij. Solved by least squares (a stencil). */
-        double nrm[3] = {0, 0, 0}, mv[3], b1[3], b2[3];
-        for (int64_t c = 0; c < cnt; c++)
-          for (int q = 0; q < 3; q++) nrm[q] -= V[nb->j[p0 + c]] * nb->grad_w[3 * (p0 + c) + q];
-        /* The wall: where the geometry knows it (wall_distance, wall_normal), the no-flux
-           condition holds at the nearest surface point x_i + delta n, not at the particle;
-           otherwise at the particle, with the kernel's normal. */
-        double nl = csph_v3_norm(nrm), delta = 0, nn[3], mn = 0;
-        int surface = nl * R >= 0.05;
-        if (surface) {
-          for (int q = 0; q < 3; q++) nn[q] = nrm[q] / nl;
-          if (wall && wall->distance[i] < R) {
-            const double *wn = wall->normal + 3 * i;
-            double wl = csph_v3_norm(wn);
-            if (wl > 0) {
-              delta = fmax(wall->distance[i], 0);
-              for (int q = 0; q < 3; q++) nn[q] = wn[q] / wl;
-            }
-          }
-          sym_apply(Di, nn, mv);
-          mn = csph_v3_norm(mv);
-          surface = mn > 0;
-        }
-        if (!surface) { /* not a surface: no such row */
-          for (int64_t c = 0; c < cnt; c++) m->a[p0 + c] = fmax(m->a[p0 + c], 0);
-          infeasible++;
-          continue;
-        }
-        for (int q = 0; q < 3; q++) mv[q] /= mn;
-        if (delta > 0) {
-          /* With g = grad v(x_i) and m = D n / |D n|, no flux at the wall is g . m =
-             -delta n.H.m for a quadratic v: the component of g along m is no longer free but
-             set by H, so each second-moment condition gains the first moment along m times
-             -2 delta/R sym(n m) (and its target the same times div D . m). */
-          double dl = delta / R, tdm = t[0] * mv[0] + t[1] * mv[1] + t[2] * mv[2];
-          double N[6] = {nn[0] * mv[0],
-                         nn[1] * mv[1],
-                         nn[2] * mv[2],
-                         0.5 * (nn[0] * mv[1] + nn[1] * mv[0]),
-                         0.5 * (nn[1] * mv[2] + nn[2] * mv[1]),
-                         0.5 * (nn[0] * mv[2] + nn[2] * mv[0])};
-          for (int64_t c = 0; c < cnt; c++) {
-            double *g = G + NN_ROWS * c, mu = g[0] * mv[0] + g[1] * mv[1] + g[2] * mv[2];
-            for (int q = 0; q < 6; q++) g[3 + q] -= 2 * dl * mu * N[q];
-          }
-          for (int q = 0; q < 6; q++) t[3 + q] -= 2 * dl * tdm * N[q];
-        }
-        double e0[3] = {fabs(mv[0]) < 0.9 ? 1 : 0, fabs(mv[0]) < 0.9 ? 0 : 1, 0};
-        csph_v3_cross(mv, e0, b1);
-        double b1n = csph_v3_norm(b1);
-        for (int q = 0; q < 3; q++) b1[q] /= b1n;
-        csph_v3_cross(mv, b1, b2);
-        double dvs[3] = {t[0], t[1], t[2]};
-        t[0] = csph_v3_dot(dvs, b1), t[1] = csph_v3_dot(dvs, b2), t[2] = 0;
-        for (int64_t c = 0; c < cnt; c++) {
-          double *g = G + NN_ROWS * c, u[3] = {g[0], g[1], g[2]};
-          g[0] = csph_v3_dot(u, b1), g[1] = csph_v3_dot(u, b2), g[2] = 0;
-        }
-        tn = 0;
-        for (int q = 0; q < NN_ROWS; q++) tn += t[q] * t[q];
-        r = nnls9(G, t, (int)cnt, x);
-        if (!(r >= 0 && r < 1e-11 * sqrt(tn))) {
-          /* An edge or a corner, where one normal does not say which first moments the flux
-             condition frees: the second moments alone (positive, first order at the surface,
-             as the natural rows). */
-          for (int64_t c = 0; c < cnt; c++) G[NN_ROWS * c] = G[NN_ROWS * c + 1] = 0;
-          t[0] = t[1] = 0;
-          tn = 0;
-          for (int q = 0; q < NN_ROWS; q++) tn += t[q] * t[q];
-          r = nnls9(G, t, (int)cnt, x);
-          if (!(r >= 0 && r < 1e-11 * sqrt(tn))) {
-            /* No positive row meets even those (a corner whose one octant of neighbours
-               cannot give D's off-diagonal moments): the row from above without its negative
-               weights, so that the maximum principle still holds. */
-            for (int64_t c = 0; c < cnt; c++) m->a[p0 + c] = fmax(m->a[p0 + c], 0);
-            infeasible++;
-            continue;
-          }
-        }
-        boundary++;
-      }
-      for (int64_t c = 0; c < cnt; c++) m->a[p0 + c] = x[c] * d / (R * R);
+      if (positive_row(&r, X, nb->j + p0, (int)cnt, w0, 1, G, x, xs) != 1) continue;
+      for (int64_t c = 0; c < cnt; c++) m->a[p0 + c] = x[c] * r.d / (r.R * r.R);
       positive++;
+      pending[i] = 0;
     }
     free(G);
     free(x);
     free(w0);
     free(xs);
   }
+  csph_index n_pending = 0, k = 0;
+  for (csph_index i = 0; i < n; i++) n_pending += pending[i];
+  wide_row *wide = calloc((size_t)(n_pending ? n_pending : 1), sizeof *wide);
+  csph_grid grid = {0};
+  if (wide == NULL) oom = 1;
+  for (csph_index i = 0; wide && i < n; i++)
+    if (pending[i]) wide[k++].i = i;
+  if (!oom && n_pending > 0 && widen > 1) {
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    double rmax = 0;
+    for (csph_index i = 0; i < n; i++) {
+      for (int a = 0; a < 3; a++)
+        lo[a] = fmin(lo[a], X[3 * i + a]), hi[a] = fmax(hi[a], X[3 * i + a]);
+      rmax = fmax(rmax, nb->support[i]);
+    }
+    csph_grid_fit(&grid, lo, hi, rmax, 8 * (int64_t)n + 64, 1.5);
+    if (csph_grid_points(&grid, X, n) != CSPH_OK) oom = 1;
+  }
+  csph_index infeasible = 0;
+  if (!oom && n_pending > 0) {
+#pragma omp parallel reduction(+ : positive, boundary, widened, infeasible) reduction(| : oom)
+    {
+      double *G = malloc(sizeof *G * NN_ROWS * NN_MAX), *x = malloc(sizeof *x * NN_MAX);
+      double *xs = malloc(sizeof *xs * NN_MAX), *dist = malloc(sizeof *dist * NN_MAX);
+      csph_index *cols = malloc(sizeof *cols * NN_MAX);
+      if (!G || !x || !xs || !dist || !cols) oom = 1;
+#pragma omp for schedule(dynamic, 16)
+      for (csph_index q = 0; q < n_pending; q++) {
+        if (oom) continue;
+        csph_index i = wide[q].i;
+        int64_t p0 = nb->offset[i], cnt = nb->offset[i + 1] - p0;
+        double si = scale ? scale[i] : 1;
+        pos_row r;
+        positive_setup(&r, nb, X, V, D, si, wall, i);
+        int at_wall = wall && wall->distance[i] < r.R;
+        for (double f = 1.25; grid.start && !at_wall && f <= widen + 1e-9; f += 0.25) {
+          int wc = widened_candidates(&grid, X, scale, i, f * r.R, cols, dist);
+          if (wc < NN_ROWS || positive_row(&r, X, cols, wc, NULL, 1, G, x, xs) != 1) continue;
+          int keep = 0;
+          for (int c = 0; c < wc; c++) keep += x[c] > 0;
+          if (keep == 0) continue;
+          wide[q].cols = malloc(sizeof *wide[q].cols * (size_t)keep);
+          wide[q].a = malloc(sizeof *wide[q].a * (size_t)keep);
+          if (!wide[q].cols || !wide[q].a) {
+            oom = 1;
+            break;
+          }
+          for (int c = 0; c < wc; c++)
+            if (x[c] > 0) {
+              wide[q].cols[wide[q].cnt] = cols[c];
+              wide[q].a[wide[q].cnt++] = x[c] * r.d / (r.R * r.R);
+            }
+          break;
+        }
+        if (wide[q].cnt > 0) {
+          positive++;
+          widened++;
+          continue;
+        }
+        int kind = cnt > NN_MAX || cnt < NN_ROWS
+                       ? 0
+                       : positive_row(&r, X, nb->j + p0, (int)cnt, NULL, 0, G, x, xs);
+        if (kind == 0) { /* none: the row from above without its negative weights, so that
+                            the maximum principle still holds */
+          for (int64_t c = 0; c < cnt; c++) m->a[p0 + c] = fmax(m->a[p0 + c], 0);
+          infeasible++;
+          continue;
+        }
+        for (int64_t c = 0; c < cnt; c++) m->a[p0 + c] = x[c] * r.d / (r.R * r.R);
+        positive++;
+        boundary++;
+      }
+      free(G), free(x), free(xs), free(dist), free(cols);
+    }
+  }
+  csph_grid_free(&grid);
+  int rc = oom ? CSPH_ERR_NOMEM : CSPH_OK;
+  if (rc == CSPH_OK && widened > 0) rc = splice_rows(m, nb, wide, n_pending);
+  for (csph_index q = 0; wide && q < n_pending; q++) free(wide[q].cols), free(wide[q].a);
+  free(wide);
+  free(pending);
   m->positive = positive;
   m->infeasible = infeasible;
+  m->widened = widened;
   m->boundary = boundary;
-  return oom ? CSPH_ERR_NOMEM : CSPH_OK;
+  return rc;
 }
 
 int diff_assemble(diff_matrix *m, int op, int correct, const csph_neighbours *nb, const double *X,
                   const double *V, const double *D, const double *scale, const diff_wall *wall,
-                  int arithmetic, csph_index *bad) {
+                  int arithmetic, double widen, csph_index *bad) {
   m->n = nb->n;
   m->row = nb->offset;
   m->col = nb->j;
+  m->own_row = NULL;
+  m->own_col = NULL;
   m->a = malloc(sizeof *m->a * (size_t)(nb->pairs ? nb->pairs : 1));
   double *A = malloc(sizeof *A * 6 * (size_t)(nb->n ? nb->n : 1));
   unsigned char *in = calloc((size_t)(nb->n ? nb->n : 1), 1);
@@ -688,9 +892,9 @@ int diff_assemble(diff_matrix *m, int op, int correct, const csph_neighbours *nb
     for (csph_index i = 0; i < nb->n; i++) m->constrained += in[i];
     rc = correct_weights(m, nb, X, V, D, scale, in);
   }
-  m->positive = m->infeasible = 0;
+  m->positive = m->infeasible = m->widened = 0;
   if (correct == DIFF_CORRECT_POSITIVE || correct == DIFF_CORRECT_ENTROPIC)
-    rc = correct_positive(m, correct == DIFF_CORRECT_ENTROPIC, nb, X, V, D, scale, wall);
+    rc = correct_positive(m, correct == DIFF_CORRECT_ENTROPIC, nb, X, V, D, scale, wall, widen);
   free(A), free(in);
   if (rc != CSPH_OK) return rc;
   double gersh = 0;
@@ -698,7 +902,7 @@ int diff_assemble(diff_matrix *m, int op, int correct, const csph_neighbours *nb
 #pragma omp parallel for schedule(static) reduction(max : gersh) reduction(+ : negative)
   for (csph_index i = 0; i < nb->n; i++) {
     double row_abs = 0;
-    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
+    for (int64_t p = m->row[i]; p < m->row[i + 1]; p++) {
       row_abs += fabs(m->a[p]);
       if (m->a[p] < 0) negative++;
     }
@@ -720,6 +924,78 @@ void diff_apply(const diff_matrix *m, const double *v, double *out) {
     for (int64_t p = row[i]; p < row[i + 1]; p++) acc += a[p] * (v[col[p]] - vi);
     out[i] = acc;
   }
+}
+
+/* y = A x (diffusion.h, diff_solve). */
+static void shifted_apply(const diff_matrix *m, double c0, double c1, const unsigned char *fixed,
+                          const double *x, double *y) {
+  diff_apply(m, x, y);
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < m->n; i++) y[i] = fixed && fixed[i] ? x[i] : c0 * x[i] + c1 * y[i];
+}
+
+static double dot_n(const double *a, const double *b, csph_index n) {
+  double s = 0;
+#pragma omp parallel for reduction(+ : s) schedule(static)
+  for (csph_index i = 0; i < n; i++) s += a[i] * b[i];
+  return s;
+}
+
+int diff_solve(const diff_matrix *m, double c0, double c1, const unsigned char *fixed,
+               const double *b, double *u, double atol, double rtol, int max_it, double *residual,
+               double *work) {
+  csph_index n = m->n;
+  double *r = work, *r0 = work + n, *p = work + 2 * n, *v = work + 3 * n, *s = work + 4 * n;
+  double *t = work + 5 * n, *ph = work + 6 * n, *sh = work + 7 * n, *dinv = work + 8 * n;
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < n; i++) {
+    double rowsum = 0;
+    for (int64_t q = m->row[i]; q < m->row[i + 1]; q++) rowsum += m->a[q];
+    double d = c0 - c1 * rowsum; /* L's diagonal is -sum_j a_ij */
+    dinv[i] = (fixed && fixed[i]) || d == 0 ? 1 : 1 / d;
+  }
+  double bn = sqrt(dot_n(b, b, n));
+  shifted_apply(m, c0, c1, fixed, u, r);
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < n; i++) {
+    r[i] = b[i] - r[i];
+    r0[i] = r[i];
+    p[i] = v[i] = 0;
+  }
+  double rho = 1, alpha = 1, omega = 1, rn = sqrt(dot_n(r, r, n));
+  double tol = atol + rtol * (bn > 0 ? bn : 1);
+  int it = 0;
+  while (rn > tol && it < max_it) {
+    double rho1 = dot_n(r0, r, n);
+    if (rho1 == 0) break;
+    double beta = (rho1 / rho) * (alpha / omega);
+#pragma omp parallel for schedule(static)
+    for (csph_index i = 0; i < n; i++) {
+      p[i] = r[i] + beta * (p[i] - omega * v[i]);
+      ph[i] = dinv[i] * p[i];
+    }
+    shifted_apply(m, c0, c1, fixed, ph, v);
+    alpha = rho1 / dot_n(r0, v, n);
+#pragma omp parallel for schedule(static)
+    for (csph_index i = 0; i < n; i++) {
+      s[i] = r[i] - alpha * v[i];
+      sh[i] = dinv[i] * s[i];
+    }
+    shifted_apply(m, c0, c1, fixed, sh, t);
+    double tt = dot_n(t, t, n);
+    omega = tt > 0 ? dot_n(t, s, n) / tt : 0;
+#pragma omp parallel for schedule(static)
+    for (csph_index i = 0; i < n; i++) {
+      u[i] += alpha * ph[i] + omega * sh[i];
+      r[i] = s[i] - omega * t[i];
+    }
+    rho = rho1;
+    rn = sqrt(dot_n(r, r, n));
+    it++;
+    if (omega == 0) break;
+  }
+  *residual = rn;
+  return rn <= tol ? it : -1;
 }
 
 static csph_index find_root(csph_index *parent, csph_index i) {
@@ -770,7 +1046,82 @@ int diff_structure(const diff_matrix *m, const double *scale, csph_index *compon
   return CSPH_OK;
 }
 
+int diff_split_stiff(diff_matrix *m, double row_limit, diff_matrix *stiff, int64_t *pairs) {
+  csph_index n = m->n;
+  int64_t total = m->row[n];
+  *stiff = (diff_matrix){.n = n};
+  unsigned char *take = calloc((size_t)(total ? total : 1), 1);
+  unsigned char *closed = calloc((size_t)(total ? total : 1), 1);
+  stiff->own_row = calloc((size_t)n + 1, sizeof *stiff->own_row);
+  if (!take || !closed || !stiff->own_row) {
+    free(take), free(closed), diff_free(stiff);
+    return CSPH_ERR_NOMEM;
+  }
+#pragma omp parallel for schedule(dynamic, 256)
+  for (csph_index i = 0; i < n; i++) {
+    double sum = 0;
+    for (int64_t p = m->row[i]; p < m->row[i + 1]; p++) sum += fabs(m->a[p]);
+    while (sum > row_limit) { /* the largest weight left: rows are short */
+      int64_t best = -1;
+      for (int64_t p = m->row[i]; p < m->row[i + 1]; p++)
+        if (!take[p] && (best < 0 || fabs(m->a[p]) > fabs(m->a[best]))) best = p;
+      if (best < 0) break;
+      take[best] = 1;
+      sum -= fabs(m->a[best]);
+    }
+  }
+  /* The reverse pairs: each row writes only its own entries. */
+#pragma omp parallel for schedule(dynamic, 256)
+  for (csph_index i = 0; i < n; i++)
+    for (int64_t p = m->row[i]; p < m->row[i + 1]; p++) {
+      closed[p] = take[p];
+      csph_index j = m->col[p];
+      for (int64_t q = m->row[j]; !closed[p] && q < m->row[j + 1]; q++)
+        if (m->col[q] == i && take[q]) closed[p] = 1;
+    }
+  for (csph_index i = 0; i < n; i++) {
+    int64_t k = 0;
+    for (int64_t p = m->row[i]; p < m->row[i + 1]; p++) k += closed[p];
+    stiff->own_row[i + 1] = stiff->own_row[i] + k;
+  }
+  int64_t moved = stiff->own_row[n];
+  stiff->own_col = malloc(sizeof *stiff->own_col * (size_t)(moved ? moved : 1));
+  stiff->a = malloc(sizeof *stiff->a * (size_t)(moved ? moved : 1));
+  if (!stiff->own_col || !stiff->a) {
+    free(take), free(closed), diff_free(stiff);
+    return CSPH_ERR_NOMEM;
+  }
+  double gersh = 0, gersh_stiff = 0;
+#pragma omp parallel for schedule(static) reduction(max : gersh, gersh_stiff)
+  for (csph_index i = 0; i < n; i++) {
+    int64_t k = stiff->own_row[i];
+    double rest = 0, moved_sum = 0;
+    for (int64_t p = m->row[i]; p < m->row[i + 1]; p++) {
+      if (closed[p]) {
+        stiff->own_col[k] = m->col[p];
+        stiff->a[k++] = m->a[p];
+        moved_sum += fabs(m->a[p]);
+        m->a[p] = 0;
+      }
+      rest += fabs(m->a[p]);
+    }
+    gersh = fmax(gersh, rest);
+    gersh_stiff = fmax(gersh_stiff, moved_sum);
+  }
+  stiff->row = stiff->own_row;
+  stiff->col = stiff->own_col;
+  stiff->gersh = gersh_stiff;
+  m->gersh = gersh;
+  *pairs = moved;
+  free(take), free(closed);
+  return CSPH_OK;
+}
+
 void diff_free(diff_matrix *m) {
   free(m->a);
+  free(m->own_row);
+  free(m->own_col);
   m->a = NULL;
+  m->own_row = NULL;
+  m->own_col = NULL;
 }

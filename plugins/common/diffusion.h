@@ -53,6 +53,9 @@ typedef struct diff_matrix {
   csph_index positive;    /* correction positive: rows replaced by a positive stencil */
   csph_index infeasible;  /* and rows for which none exists (kept as they were) */
   csph_index boundary;    /* of the positive rows, those with the no-flux conditions */
+  csph_index widened;     /* of the positive rows, those found beyond the support */
+  int64_t *own_row;       /* row and col when this matrix owns them (diff_split_stiff's); */
+  csph_index *own_col;    /* NULL when they are the neighbour list's */
 } diff_matrix;
 
 /* The body's surface as its geometry knows it, per particle: the distance (m) to the nearest
@@ -65,11 +68,14 @@ typedef struct diff_wall {
    the tensors D (6 per particle, m^2/s; the caller's, read during the call) and the scales
    s (NULL: all 1), with the moment correction `correct`; `wall` (NULL: unknown) places the
    positive corrections' no-flux conditions on the surface rather than at the particle.
-   `arithmetic`: the scales' pair mean is arithmetic, not harmonic. Returns CSPH_OK,
+   `arithmetic`: the scales' pair mean is arithmetic, not harmonic. `widen` (positive and
+   entropic; 1: never): a row without a positive stencil among its neighbours looks for one
+   among the particles up to widen times its support away (then m owns its structure).
+   Returns CSPH_OK,
    CSPH_ERR_NOMEM, or CSPH_ERR_INPUT with *bad the first particle without neighbours. */
 int diff_assemble(diff_matrix *m, int op, int correct, const csph_neighbours *nb, const double *X,
                   const double *V, const double *D, const double *scale, const diff_wall *wall,
-                  int arithmetic, csph_index *bad);
+                  int arithmetic, double widen, csph_index *bad);
 /* The operator's graph, over the conducting particles (scale > 0; all without scales): its
    connected components through positive weights, and the weakest row's sum of positive
    weights relative to the mean row's (a particle that barely exchanges current). */
@@ -77,6 +83,22 @@ int diff_structure(const diff_matrix *m, const double *scale, csph_index *compon
                    double *weakest);
 /* out_i = (L v)_i for all rows. */
 void diff_apply(const diff_matrix *m, const double *v, double *out);
+/* Splits the stiff pairs off m for an implicit-explicit step: in each row whose sum_j |a_ij|
+   exceeds row_limit, its largest weights, until the rest is below it; then, so that the
+   symmetric forms stay conservative, the reverse pair of each one taken. They move into
+   *stiff (which owns its structure; diff_free it) and are zeroed in m, whose gersh becomes the
+   explicit rest's. m + stiff is the operator unchanged. *pairs: the pairs moved. */
+int diff_split_stiff(diff_matrix *m, double row_limit, diff_matrix *stiff, int64_t *pairs);
+/* Solves A u = b, with (A u)_i = c0 u_i + c1 (L u)_i on the free rows and u_i on the rows
+   where fixed[i] (fixed: NULL for none), by BiCGSTAB with a Jacobi preconditioner, from u as
+   the first guess (a warm start). Stops when |b - A u|_2 <= atol + rtol |b|_2 (|b| = 1 when
+   b = 0). Users: the Laplace frame (c0 = 0, c1 = 1, the boundary values on the fixed rows),
+   the monodomain's implicit diffusion (c0 = 1, c1 = -dt). `work` holds 9 n doubles (the
+   caller's). Returns the iterations, or -1 when max_it did not reach the tolerance; *residual
+   is the final |b - A u|_2 either way. */
+int diff_solve(const diff_matrix *m, double c0, double c1, const unsigned char *fixed,
+               const double *b, double *u, double atol, double rtol, int max_it, double *residual,
+               double *work);
 void diff_free(diff_matrix *m);
 
 #endif

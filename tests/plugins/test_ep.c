@@ -184,6 +184,22 @@ START_TEST(positive_stencils_exact) {
 }
 END_TEST
 
+/* widen: on a uniform random cloud at 2 spacings of support, interior rows exist without a
+   positive stencil among their neighbours (widen 1 leaves them first order); looking up to
+   twice the support makes every interior row exact for quadratics. */
+START_TEST(widened_rows_exact) {
+  const double dir[3] = {1, 2, 3};
+  double e1 = quadratic_error_in("random", 0.25e-3, 12, 1, 0.5e-3, "wendland_c2", "pair", dir,
+                                 ", correction: positive, widen: 1", NULL);
+  double e2 = quadratic_error_in("random", 0.25e-3, 12, 1, 0.5e-3, "wendland_c2", "pair", dir,
+                                 ", correction: positive", NULL);
+  fprintf(stderr, "random cloud, support 2 spacings: relative error widen 1 %.3e, widen 2 %.3e\n",
+          e1, e2);
+  ck_assert_double_gt(e1, 1e-3);
+  ck_assert_double_lt(e2, 1e-10);
+}
+END_TEST
+
 /* The largest excursion out of [0, 1] of one forward-Euler diffusion step at the operator's
    limit 1 / max_i sum_j |a_ij| from a random 0/1 field, with fibres at an angle (ar 0.16: the
    natural weights of cross-fibre pairs are negative); and the rows left without a positive
@@ -197,7 +213,8 @@ static double euler_overshoot(const char *fill, const char *correction, double r
            "fibres: {plugin: geometry/fibres_constant, direction: [1, 2, 3]}\n"
            "sph: {kernel: wendland_c2, support_radius: %g mm, volumes: %s}\n"
            "init: {plugin: test/ep_initial, noise: 1, binary: 1}\n"
-           "ep: {plugin: ep/mitchell_schaeffer, d_f: 1e-4, ar: 0.16, correction: %s}\n"
+           "ep: {plugin: ep/mitchell_schaeffer, d_f: 1e-4, ar: 0.16, correction: %s, "
+           "scheme: split}\n"   /* the whole operator's explicit limit */
            "time: {end: 0 s}\n" /* no step: the fields at the start, and the metrics */
            "output: {fields: [diffusion]}\n",
            fill, ratio * 0.25, strcmp(fill, "random") ? "geometry" : "shepard", correction);
@@ -401,7 +418,14 @@ static void print_modes(const char *what, const char *fill, const char *corr, do
           log(m[1].interior / m[2].interior) / rate);
 }
 
-static mode_error eigenmode_error(const char *fill, const char *corr, double k, double h) {
+/* What a run of eigenmode_run used: its step, whether it was imex, the whole operator's
+   explicit limit. */
+typedef struct mode_run {
+  double dt, imex, full_limit;
+} mode_run;
+
+static mode_error eigenmode_run(const char *fill, const char *corr, double k, double h,
+                                const char *extra, mode_run *used) {
   const double Lx = 6e-3, Ly = 3e-3, d_f = 1e-4, ar = 0.16, T = 10e-3, skin = 0.9e-3;
   char yaml[2048];
   snprintf(yaml, sizeof yaml,
@@ -411,9 +435,10 @@ static mode_error eigenmode_error(const char *fill, const char *corr, double k, 
            "sph: {kernel: wendland_c2, support_radius: %g mm}\n"
            "init: {plugin: test/ep_initial, c: 0.5, amplitude: 0.1, cosine: [%.17g, %.17g, 0]}\n"
            "ep: {plugin: ep/mitchell_schaeffer, d_f: %g, ar: %g, tau_in: 1e15 s, tau_out: 1e15 s, "
-           "correction: %s}\n"
+           "correction: %s%s}\n"
            "time: {end: %g s}\n",
-           1e3 * h, fill, 1e3 * k * h, TU_PI / Lx, TU_PI / Ly, d_f, ar, corr, T);
+           1e3 * h, fill, 1e3 * k * h, TU_PI / Lx, TU_PI / Ly, d_f, ar, corr, extra ? extra : "",
+           T);
   tu_run r = tu_scene(yaml, NULL, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
   const double *X = tu_field(r.s, "X"), *V = tu_field(r.s, "volume"), *v = tu_field(r.s, "ep_v");
@@ -426,12 +451,22 @@ static mode_error eigenmode_error(const char *fill, const char *corr, double k, 
   for (csph_index i = 0; i < n; i++) {
     const double *x = X + 3 * i;
     e[i] = v[i] - (0.5 + amp * cos(TU_PI * x[0] / Lx) * cos(TU_PI * x[1] / Ly));
-    inner[i] = x[0] > skin && x[0] < Lx - skin && x[1] > skin && x[1] < Ly - skin &&
-               x[2] > skin && x[2] < Ly - skin;
+    inner[i] = x[0] > skin && x[0] < Lx - skin && x[1] > skin && x[1] < Ly - skin && x[2] > skin &&
+               x[2] < Ly - skin;
   }
   mode_error m = mode_stats(n, V, e, inner, amp);
+  if (used) {
+    used->dt = r.s->dt;
+    used->imex = tu_metric(r.s, "ep.implicit_diffusion");
+    used->full_limit = used->imex ? tu_metric(r.s, "ep.dt_diffusion_full_limit")
+                                  : tu_metric(r.s, "ep.dt_diffusion_limit");
+  }
   tu_done(&r);
   return m;
+}
+
+static mode_error eigenmode_error(const char *fill, const char *corr, double k, double h) {
+  return eigenmode_run(fill, corr, k, h, NULL, NULL);
 }
 
 START_TEST(neumann_eigenmode_converges) {
@@ -453,6 +488,83 @@ START_TEST(neumann_eigenmode_converges) {
     ck_assert(m[2].shape < m[0].shape); /* the mode's shape converges on every form */
     if (!strcmp(cases[c].corr, "tensor")) ck_assert_double_lt(m[2].mean, 1e-10); /* conserved */
   }
+}
+END_TEST
+
+/* scheme auto on a uniform random cloud, whose close pairs make the explicit limit tens of
+   times the typical particle's: it takes imex there and split on a lattice. imex's step is at
+   least 8 times the explicit limit, and the Neumann eigenmode decays as analytically: its
+   error at that step is within 10% of the explicit scheme's at its own step, plus 1e-3 of the
+   amplitude (both against the exact mode, not against each other). */
+START_TEST(imex_eigenmode_on_random_cloud) {
+  mode_run used_imex, used_split, used_lattice;
+  mode_error imex = eigenmode_run("random", "positive", 2.5, 0.25e-3, NULL, &used_imex);
+  mode_error split =
+      eigenmode_run("random", "positive", 2.5, 0.25e-3, ", scheme: split", &used_split);
+  mode_error lattice = eigenmode_run("vertex", "positive", 2, 0.25e-3, NULL, &used_lattice);
+  fprintf(stderr,
+          "imex on a random cloud: step %.3g ms (the whole operator's explicit limit %.3g ms), "
+          "L2 error %.3e, shape %.3e; split at %.3g ms: L2 %.3e, shape %.3e; lattice: imex %g\n",
+          1e3 * used_imex.dt, 1e3 * used_imex.full_limit, imex.all, imex.shape, 1e3 * used_split.dt,
+          split.all, split.shape, used_lattice.imex);
+  ck_assert_double_eq(used_imex.imex, 1);
+  ck_assert_double_eq(used_split.imex, 0);
+  ck_assert_double_eq(used_lattice.imex, 0);
+  ck_assert_double_gt(used_imex.dt, 8 * used_split.dt);
+  ck_assert_double_lt(imex.all, 1.1 * split.all + 1e-3);
+  ck_assert_double_lt(imex.shape, 1.1 * split.shape + 1e-3);
+  (void)lattice;
+}
+END_TEST
+
+/* The stiff pairs are split off symmetrically: with the symmetric tensor form, imex conserves
+   sum V v to the solver's tolerance on a random cloud (pure diffusion, 20 ms). */
+START_TEST(imex_conserves_symmetric_forms) {
+  tu_run r =
+      tu_scene("geometry: {plugin: geometry/box, size: [3 mm, 2 mm, 2 mm], spacing: 0.25 mm, "
+               "fill: random, seed: 5}\n"
+               "fibres: {plugin: geometry/fibres_constant, direction: [1, 1, 0]}\n"
+               "sph: {kernel: wendland_c2, support_radius: 0.75 mm, volumes: shepard}\n"
+               "init: {plugin: test/ep_initial, noise: 0.5, c: 0.5}\n"
+               "ep: {plugin: ep/mitchell_schaeffer, d_f: 1e-4, tau_in: 1e15 s, tau_out: 1e15 s, "
+               "correction: tensor, scheme: imex, implicit_tolerance: 1e-13}\n"
+               "time: {end: 20 ms}\n",
+               NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  const double *V = tu_field(r.s, "volume"), *v0 = tu_field(r.s, "v_initial");
+  const double *v = tu_field(r.s, "ep_v");
+  double s0 = 0, s1 = 0, change = 0;
+  for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
+    s0 += V[i] * v0[i];
+    s1 += V[i] * v[i];
+    change += V[i] * fabs(v[i] - v0[i]);
+  }
+  double pairs = tu_metric(r.s, "ep.implicit_pairs");
+  fprintf(stderr, "imex, tensor, random cloud: %g stiff pairs, drift %.3e (change %.3f)\n", pairs,
+          (s1 - s0) / s0, change / s0);
+  ck_assert_double_gt(pairs, 0);
+  ck_assert_double_gt(change / s0, 0.05);
+  ck_assert_double_lt(fabs(s1 - s0) / s0, 1e-10);
+  tu_done(&r);
+}
+END_TEST
+
+/* A solve that does not reach its tolerance stops the run, with the residual and a hint. */
+START_TEST(imex_failure_reported) {
+  tu_run r = tu_scene(
+      "geometry: {plugin: geometry/box, size: [3 mm, 2 mm, 2 mm], spacing: 0.25 mm, "
+      "fill: random, seed: 5}\n"
+      "fibres: {plugin: geometry/fibres_constant, direction: [1, 1, 0]}\n"
+      "sph: {kernel: wendland_c2, support_radius: 0.5 mm, volumes: shepard}\n"
+      "init: {plugin: test/ep_initial, noise: 0.5, c: 0.5}\n"
+      "ep: {plugin: ep/mitchell_schaeffer, d_f: 1e-4, scheme: imex, implicit_tolerance: 1e-300, "
+      "implicit_max_iterations: 1}\n"
+      "time: {end: 1 ms}\n",
+      NULL, 1);
+  ck_assert_int_eq(r.status, CSPH_ERR_NUMERIC);
+  tu_assert_error_has(r.s, "implicit diffusion did not converge");
+  tu_assert_error_has(r.s, "implicit_max_iterations");
+  tu_done(&r);
 }
 END_TEST
 
@@ -606,8 +718,8 @@ static mode_error tube_error(const tube_mode *m, const char *fill, const char *c
     const double *x = X + 3 * i;
     double rad = hypot(x[0], x[1]);
     e[i] = v[i] - (0.5 + amp * cos(kz * x[2]) * tube_g(m, rad));
-    inner[i] = rad > tube_in + skin && rad < tube_out - skin && x[2] > skin &&
-               x[2] < tube_len - skin;
+    inner[i] =
+        rad > tube_in + skin && rad < tube_out - skin && x[2] > skin && x[2] < tube_len - skin;
   }
   mode_error me = mode_stats(n, V, e, inner, amp);
   tu_done(&r);
@@ -993,12 +1105,16 @@ int main(void) {
   tcase_add_test(op, quadratic_on_lattice);
   tcase_add_test(op, quadratic_on_random_cloud);
   tcase_add_test(op, positive_stencils_exact);
+  tcase_add_test(op, widened_rows_exact);
   tcase_add_test(op, positive_stencils_keep_the_maximum_principle);
   tcase_add_test(op, variable_conductivity_second_order);
   tcase_add_test(op, operators_conserve);
   tcase_add_test(op, positive_forms_drift);
   tcase_add_test(op, neumann_eigenmode_converges);
   tcase_add_test(op, helical_tube_eigenmode_converges);
+  tcase_add_test(op, imex_eigenmode_on_random_cloud);
+  tcase_add_test(op, imex_conserves_symmetric_forms);
+  tcase_add_test(op, imex_failure_reported);
   suite_add_tcase(s, op);
   TCase *t = tcase_create("time");
   tcase_set_timeout(t, 300);

@@ -99,20 +99,39 @@ static const csph_param params[] = {
         "exists, by non-negative weights exact for quadratic fields (a minimal positive stencil, "
         "by non-negative least squares: a maximum principle on any cloud; rows not symmetric); "
         "surface rows exact for the quadratics that meet the no-flux condition; a row with no "
-        "such stencil keeps its non-negative weights (counted: ep.operator_infeasible_rows); "
+        "such stencil among its neighbours looks further (widen); one with none at all keeps "
+        "its non-negative weights (counted: ep.operator_infeasible_rows); "
         "region interfaces keep their tensor-corrected weights; entropic: the same "
         "conditions met by the positive weights nearest the kernel's own (an entropic "
         "projection: dense, smooth weights instead of a sparse stencil)."),
+    CSPH_PARAM_REAL(
+        "widen", ms_cfg, widen, "2", NULL, 1, 4,
+        "Corrections positive and entropic: a row without a positive stencil among its "
+        "neighbours takes the first found among the particles within 1.25, 1.5, ... up to "
+        "widen times its support (the nearest 256; counted: ep.operator_widened_rows); 1: "
+        "never. Irregular clouds (a random fill, a cloud from a file) have such rows inside."),
     CSPH_PARAM_CHOICE(
-        "scheme", ms_cfg, scheme, "split", "split|euler",
+        "scheme", ms_cfg, scheme, "auto", "auto|split|euler|imex",
         "split: diffusion by forward Euler, then the reaction and stimulus sub-stepped below the "
         "reaction's limit, the gate by Rush-Larsen (the step is limited by diffusion only); "
-        "euler: forward Euler for v and w at one step (the thesis)."),
+        "euler: forward Euler for v and w at one step (the thesis); imex: as split, but the "
+        "stiffest pairs (a close pair of an irregular cloud) diffuse by backward Euler "
+        "(BiCGSTAB, warm-started), so that the step is set by the typical particle's rate: the "
+        "pairs taken from each row whose sum of weights exceeds the median row's; "
+        "auto: imex where that allows a step 8 times split's, split elsewhere (the choice: "
+        "ep.implicit_diffusion)."),
     CSPH_PARAM_REAL_F(
         "cfl", ms_cfg, cfl, "0.5", NULL, 0, 1,
-        "Stable step = cfl * the smallest limit (diffusion; reaction with euler). A fixed step "
-        "above it is refused.",
+        "Stable step = cfl * the smallest limit (diffusion, of its explicit part with imex; "
+        "reaction with euler). A fixed step above it is refused.",
         CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_REAL_F(
+        "implicit_tolerance", ms_cfg, implicit_tolerance, "1e-6", NULL, 0, 1,
+        "imex: the implicit diffusion's solve stops at |residual|_2 <= this (in v, over all "
+        "particles; so every particle's residual is below it).",
+        CSPH_PF_MIN_OPEN),
+    CSPH_PARAM_INT("implicit_max_iterations", ms_cfg, implicit_max_iterations, "200", 1, 1e6,
+                   "imex: BiCGSTAB iterations allowed per step; more stops the run."),
     CSPH_PARAM_PLUGIN(
         "kernel", ms_cfg, kernel, NULL, "kernels/",
         "Kernel of the diffusion operator (the thesis: mueller_viscosity); default the sph "
@@ -158,7 +177,8 @@ static const csph_field_spec provides[] = {
      "Latest action potential duration (repolarisation - activation); 0 before the first."},
     {"activations", CSPH_INT32, CSPH_PER_PARTICLE, NULL, "Number of activations so far."},
     {"diffusion", CSPH_SCALAR, CSPH_PER_PARTICLE, "1/s",
-     "div(D grad v) at the start of the latest step (at init: of the initial v).",
+     "div(D grad v) of the latest step: at its start (split, euler; with imex, the explicit "
+     "part at the start and the stiff pairs at the end); at init, of the initial v.",
      CSPH_FF_OPTIONAL},
     {"conductivity_scale", CSPH_SCALAR, CSPH_PER_PARTICLE, NULL,
      "Conductivity factor of the regions (1 outside them).", CSPH_FF_OPTIONAL},
@@ -205,6 +225,15 @@ typedef struct state {
   zone *stim;
   int n_stim;
   double dt_diffusion, dt_reaction;
+  int imex;            /* the scheme in use is imex (chosen, or by auto) */
+  diff_matrix stiff;   /* imex: the stiff pairs, split off m (which keeps the rest) */
+  int64_t stiff_pairs; /* and their number */
+  double dt_full;      /* imex: the whole operator's explicit limit, for the report */
+  double *inc, *b, *u; /* imex: the stiff part's latest increment (warm start), its rhs, */
+  double *work;        /* its solution, BiCGSTAB's work */
+  int64_t solves, solve_iterations;
+  int solve_iterations_max;
+  double solve_seconds;
   csph_index components; /* the operator's connected parts (diff_structure) */
   double weakest;        /* and its weakest row, relative to the mean */
   int64_t reactivations;
@@ -324,6 +353,27 @@ static void d_tensor(const double *f, double d_f, double ar, double t[6]) {
   t[5] = b * f[0] * f[2];
 }
 
+static int cmp_double(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+/* The median over the rows of sum_j |a_ij|: the typical particle's diffusion rate (1/s). */
+static int median_rate(const diff_matrix *m, double *out) {
+  double *sum = alloc_n(m->n, sizeof(double));
+  if (sum == NULL) return CSPH_ERR_NOMEM;
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < m->n; i++) {
+    double r = 0;
+    for (int64_t p = m->row[i]; p < m->row[i + 1]; p++) r += fabs(m->a[p]);
+    sum[i] = r;
+  }
+  qsort(sum, (size_t)m->n, sizeof *sum, cmp_double);
+  *out = m->n ? sum[m->n / 2] : 0;
+  free(sum);
+  return CSPH_OK;
+}
+
 static double wall_seconds(void) {
   struct timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -439,7 +489,7 @@ static int init(csph_ctx *ctx, void *st) {
     d_tensor(fibre ? fibre + 3 * i : NULL, c->d_f, c->ar, D + 6 * i);
   rc = diff_assemble(&s->m, c->op, c->correct, nb, s->X, s->V, D, s->scale,
                      wall.distance && wall.normal ? &wall : NULL,
-                     c->interface_mean == MS_ARITHMETIC, &bad);
+                     c->interface_mean == MS_ARITHMETIC, c->widen, &bad);
   free(D);
   if (rc == CSPH_ERR_INPUT)
     return api->fail_at(ctx, CSPH_ERR_INPUT, bad,
@@ -455,6 +505,13 @@ static int init(csph_ctx *ctx, void *st) {
              "cannot cross between them (a larger support_radius joins them)",
              (long long)s->components);
   s->dt_diffusion = s->m.gersh > 0 ? 1.0 / s->m.gersh : INFINITY;
+  s->dt_full = s->dt_diffusion;
+  double median;
+  CSPH_TRY(median_rate(&s->m, &median));
+  /* The explicit limit that imex would leave: every row at most MS_STIFF_ROW medians. */
+  double row_limit = MS_STIFF_ROW * median;
+  int gain = row_limit > 0 && s->m.gersh > MS_AUTO_RATIO * row_limit;
+  s->imex = c->scheme == MS_IMEX || (c->scheme == MS_AUTO && gain);
   /* The reaction's stiffest rate |df/dv| = w (3 v^2 - 2 v) / tau_in + 1 / tau_out grows with
      v: up to 1 without stimulus, up to the plateau v_s^2 (v_s - 1) = J tau_in where the
      strongest stimulus holds a cell that no neighbour drains. */
@@ -471,19 +528,38 @@ static int init(csph_ctx *ctx, void *st) {
   api->log(ctx, CSPH_LOG_INFO,
            "operator %s, kernel %s: %lld pairs (%.1f per particle, %.1f%% negative weights, "
            "%lld of %lld particles moment-corrected, %lld constrained in %d iterations to %.1e, "
-           "%lld positive rows (%lld at the surface), %lld without one; %lld connected part%s, "
-           "weakest row %.2f of the mean); limits: diffusion %.4g ms, reaction %.4g ms%s",
+           "%lld positive rows (%lld at the surface, %lld widened), %lld without one; %lld "
+           "connected part%s, "
+           "weakest row %.2f of the mean); limits: diffusion %.4g ms, reaction %.4g ms%s; "
+           "diffusion %s",
            c->op == DIFF_HESSIAN ? "hessian" : "pair", nb->kernel, (long long)nb->pairs,
            nb->mean_count, nb->pairs ? 100.0 * (double)s->m.negative / (double)nb->pairs : 0.0,
            (long long)s->m.corrected, (long long)s->n, (long long)s->m.constrained,
            s->m.cg_iterations, s->m.cg_residual, (long long)s->m.positive, (long long)s->m.boundary,
-           (long long)s->m.infeasible, (long long)s->components, s->components == 1 ? "" : "s",
-           s->weakest, 1e3 * s->dt_diffusion, 1e3 * s->dt_reaction,
-           c->scheme == MS_SPLIT ? " (sub-stepped)" : "");
-  diff_apply(&s->m, s->v, s->lv);
+           (long long)s->m.widened, (long long)s->m.infeasible, (long long)s->components,
+           s->components == 1 ? "" : "s", s->weakest, 1e3 * s->dt_full, 1e3 * s->dt_reaction,
+           c->scheme == MS_EULER ? "" : " (sub-stepped)", s->imex ? "imex" : "explicit");
+  diff_apply(&s->m, s->v, s->lv); /* with the whole operator, before imex splits it */
+  if (s->imex) {
+    CSPH_TRY(diff_split_stiff(&s->m, row_limit, &s->stiff, &s->stiff_pairs));
+    s->dt_diffusion = s->m.gersh > 0 ? 1.0 / s->m.gersh : INFINITY;
+    s->inc = alloc_n(s->n, sizeof(double));
+    s->b = alloc_n(s->n, sizeof(double));
+    s->u = alloc_n(s->n, sizeof(double));
+    s->work = alloc_n(9 * s->n, sizeof(double));
+    if (!s->inc || !s->b || !s->u || !s->work) return CSPH_ERR_NOMEM;
+    api->log(ctx, CSPH_LOG_INFO,
+             "imex: %lld stiff pairs (%.2f%%) by backward Euler; the explicit rest's limit "
+             "%.4g ms",
+             (long long)s->stiff_pairs,
+             s->m.row[s->n] ? 100.0 * (double)s->stiff_pairs / (double)s->m.row[s->n] : 0.0,
+             1e3 * s->dt_diffusion);
+  }
   return CSPH_OK;
 }
 
+/* The largest step allowed: the explicit limits that apply (with imex, the explicit part's
+   diffusion limit). */
 static double limit(const state *s) {
   double d = s->dt_diffusion;
   if (s->c.scheme == MS_EULER && s->dt_reaction < d) d = s->dt_reaction;
@@ -495,7 +571,10 @@ static int stable_dt(csph_ctx *ctx, void *st, double *dt) {
   *dt = s->c.cfl * limit(s);
   if (!CSPH_API_HAS(ctx->api, step_limit)) return CSPH_OK;
   int reaction = s->c.scheme == MS_EULER && s->dt_reaction < s->dt_diffusion;
-  return ctx->api->step_limit(ctx, *dt, reaction ? "reaction" : "diffusion");
+  return ctx->api->step_limit(ctx, *dt,
+                              reaction  ? "reaction"
+                              : s->imex ? "diffusion (imex: its explicit part)"
+                                        : "diffusion");
 }
 
 /* Overlap of [a, b] with [c, d]. */
@@ -539,9 +618,11 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
   state *s = st;
   const ms_cfg *c = &s->c;
   if (dt > limit(s) * (1 + 1e-9))
-    return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
-                           "step %g s is above the stability limit %g s (%s)", dt, limit(s),
-                           dt > s->dt_diffusion ? "diffusion" : "reaction");
+    return ctx->api->error(ctx, CSPH_ERR_NUMERIC, "step %g s is above the %s limit %g s (%s)", dt,
+                           s->imex ? "accuracy" : "stability", limit(s),
+                           s->imex                ? "the implicit diffusion's typical row"
+                           : dt > s->dt_diffusion ? "diffusion"
+                                                  : "reaction");
   double *v = s->v, *w = s->w, *lv = s->lv, *v_old = s->v_old;
   const double ti = c->tau_in, to = c->tau_out, tc = c->tau_close, top = c->tau_open;
   const double vg = c->v_gate;
@@ -550,6 +631,35 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
   diff_apply(&s->m, v, lv);
   s->op_seconds += wall_seconds() - t0;
   s->op_applies++;
+  if (s->imex) {
+    /* The stiff pairs by backward Euler after the explicit rest: (I - dt L_stiff) u = b with
+       b = v + dt L_rest v, from u = b + their latest increment. lv becomes the whole
+       diffusion applied, (u - v) / dt. */
+    double *u = s->u, *bb = s->b, *inc = s->inc, res;
+    t0 = wall_seconds();
+#pragma omp parallel for schedule(static)
+    for (csph_index i = 0; i < s->n; i++) {
+      bb[i] = v[i] + dt * lv[i];
+      u[i] = bb[i] + inc[i];
+    }
+    int it = diff_solve(&s->stiff, 1, -dt, NULL, bb, u, c->implicit_tolerance, 0,
+                        (int)c->implicit_max_iterations, &res, s->work);
+    if (it < 0)
+      return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
+                             "the implicit diffusion did not converge: residual %g after %lld "
+                             "BiCGSTAB iterations (raise implicit_max_iterations or "
+                             "implicit_tolerance)",
+                             res, (long long)c->implicit_max_iterations);
+#pragma omp parallel for schedule(static)
+    for (csph_index i = 0; i < s->n; i++) {
+      inc[i] = u[i] - bb[i];
+      lv[i] = (u[i] - v[i]) / dt;
+    }
+    s->solves++;
+    s->solve_iterations += it;
+    if (it > s->solve_iterations_max) s->solve_iterations_max = it;
+    s->solve_seconds += wall_seconds() - t0;
+  }
   stimulate(s, t, dt);
   if (c->scheme == MS_EULER) {
 #pragma omp parallel for schedule(static)
@@ -648,12 +758,23 @@ static int finalize(csph_ctx *ctx, void *st) {
   CSPH_TRY(api->metric(ctx, "first_reactivation", s->first_reactivation));
   CSPH_TRY(api->metric(ctx, "dt_diffusion_limit", s->dt_diffusion));
   CSPH_TRY(api->metric(ctx, "dt_reaction_limit", s->dt_reaction));
+  CSPH_TRY(api->metric(ctx, "implicit_diffusion", s->imex));
+  if (s->imex) {
+    CSPH_TRY(api->metric(ctx, "dt_diffusion_full_limit", s->dt_full));
+    CSPH_TRY(api->metric(ctx, "implicit_pairs", (double)s->stiff_pairs));
+    CSPH_TRY(api->metric(ctx, "implicit_solves", (double)s->solves));
+    CSPH_TRY(api->metric(ctx, "implicit_iterations_mean",
+                         s->solves ? (double)s->solve_iterations / (double)s->solves : 0.0));
+    CSPH_TRY(api->metric(ctx, "implicit_iterations_max", s->solve_iterations_max));
+    CSPH_TRY(api->metric(ctx, "implicit_seconds", s->solve_seconds));
+  }
   /* The operator's traffic per application: per pair the weight (8 bytes), the column (4)
      and the gathered v_j (8); per row its offset (8), v_i and the result (16). */
   double bytes = 20.0 * (double)s->m.row[s->m.n] + 24.0 * (double)s->m.n;
   if (s->c.correct == DIFF_CORRECT_POSITIVE || s->c.correct == DIFF_CORRECT_ENTROPIC) {
     CSPH_TRY(api->metric(ctx, "operator_positive_rows", (double)s->m.positive));
     CSPH_TRY(api->metric(ctx, "operator_infeasible_rows", (double)s->m.infeasible));
+    CSPH_TRY(api->metric(ctx, "operator_widened_rows", (double)s->m.widened));
   }
   CSPH_TRY(api->metric(ctx, "operator_components", (double)s->components));
   CSPH_TRY(api->metric(ctx, "operator_weakest_row", s->weakest));
@@ -677,6 +798,11 @@ static void destroy(void *st) {
   free(s->tau_close);
   free(s->t_first);
   free(s->apd_first);
+  diff_free(&s->stiff);
+  free(s->inc);
+  free(s->b);
+  free(s->u);
+  free(s->work);
   free(s);
 }
 

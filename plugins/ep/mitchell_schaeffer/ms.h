@@ -19,8 +19,14 @@
  *                        bound of the stiffest rate |df/dv| at w = 1 and v up to v_s: 1, or
  *                        the plateau v_s^2 (v_s - 1) = J tau_in to which the strongest
  *                        stimulus J can hold an undrained cell. Refused above with
- *                        `scheme: euler`; sub-stepped inside the step with `scheme: split`.
- * stable_dt reports cfl times the smaller of the limits that apply.
+ *                        `scheme: euler`; sub-stepped inside the step with `scheme: split`
+ *                        and `imex`.
+ *   diffusion, imex:     the pairs that make a row stiffer than MS_STIFF_ROW times the median
+ *                        row (the largest weights of each such row, and their reverse pairs)
+ *                        by backward Euler after the explicit rest: stable at the rest's limit,
+ *                        which the typical particle sets, not a close pair of the cloud.
+ * stable_dt reports cfl times the smaller of the limits that apply. `auto` takes `imex` where
+ * that gains a factor MS_AUTO_RATIO in the step, and `split` elsewhere.
  */
 #ifndef CSPH_EP_MS_H
 #define CSPH_EP_MS_H
@@ -32,7 +38,8 @@
 
 #include "../../common/diffusion.h"
 
-enum { MS_SPLIT = 0, MS_EULER = 1 };
+/* The schemes, in the order of the `scheme` choice. */
+enum { MS_AUTO = 0, MS_SPLIT = 1, MS_EULER = 2, MS_IMEX = 3 };
 enum { MS_HARMONIC = 0, MS_ARITHMETIC = 1 };
 /* The operator and correction choices are the diffusion's: DIFF_PAIR, DIFF_CORRECT_... */
 enum { MS_SET = 0, MS_SPHERE = 1, MS_BOX = 2, MS_APEX = 3 };
@@ -49,13 +56,21 @@ typedef struct ms_zone {
   int repeat;                        /* stimuli: repeat at the cycle length */
 } ms_zone;
 
+/* imex: each row's explicit part is at most this many times the median row's sum of
+   weights; auto takes imex where that gains this factor in the step (docs/VERIFICATION.md,
+   "The implicit diffusion", measures both). */
+#define MS_STIFF_ROW 1.0
+#define MS_AUTO_RATIO 8.0
+
 typedef struct ms_cfg {
   double tau_in, tau_out, tau_open, tau_close, v_gate, v_threshold;
   double d_f, ar;
   double v_rest, v_peak; /* V for the V_m output */
   double v0, w0;         /* initial state */
   int op, scheme, correct, interface_mean;
-  double cfl;
+  double cfl, widen;
+  double implicit_tolerance;
+  int64_t implicit_max_iterations;
   csph_sub *kernel;
   double support_radius;
   int64_t neighbours;

@@ -80,69 +80,20 @@ static int create(csph_ctx *ctx, const void *config, void **out) {
   return CSPH_OK;
 }
 
-/* y = A x: identity on the fixed rows, the operator elsewhere. */
-static void apply(const diff_matrix *m, const unsigned char *fixed, const double *x, double *y) {
-  diff_apply(m, x, y);
-#pragma omp parallel for schedule(static)
-  for (csph_index i = 0; i < m->n; i++)
-    if (fixed[i]) y[i] = x[i];
-}
-
-static double dotn(const double *a, const double *b, csph_index n) {
-  double s = 0;
-#pragma omp parallel for reduction(+ : s) schedule(static)
-  for (csph_index i = 0; i < n; i++) s += a[i] * b[i];
-  return s;
-}
-
-/* Solves A u = b (b = u on the fixed rows, 0 elsewhere) from u, by Jacobi-preconditioned
-   BiCGSTAB. Returns the iterations, or -1 when it did not reach tol. */
-static int bicgstab(const diff_matrix *m, const unsigned char *fixed, double *u, double tol,
-                    int max_it, double *res_out, double *work) {
-  csph_index n = m->n;
-  double *r = work, *r0 = work + n, *p = work + 2 * n, *v = work + 3 * n, *s = work + 4 * n;
-  double *t = work + 5 * n, *ph = work + 6 * n, *sh = work + 7 * n, *dinv = work + 8 * n;
-  for (csph_index i = 0; i < n; i++) {
-    double d = 0;
-    for (int64_t q = m->row[i]; q < m->row[i + 1]; q++) d -= m->a[q];
-    dinv[i] = fixed[i] || d == 0 ? 1 : 1 / d;
+/* Solves L u = 0 on the free rows, u given on the fixed ones, from u. Returns the
+   iterations, or -1 when it did not reach tol; *res_out is the relative residual. */
+static int solve_laplace(const diff_matrix *m, const unsigned char *fixed, double *u, double tol,
+                         int max_it, double *res_out, double *work, double *b) {
+  double bn = 0;
+  for (csph_index i = 0; i < m->n; i++) {
+    b[i] = fixed[i] ? u[i] : 0;
+    bn += b[i] * b[i];
   }
-  double *b = sh; /* b, until the loop needs sh */
-  for (csph_index i = 0; i < n; i++) b[i] = fixed[i] ? u[i] : 0;
-  double bn = sqrt(dotn(b, b, n));
-  apply(m, fixed, u, r);
-  for (csph_index i = 0; i < n; i++) {
-    r[i] = b[i] - r[i];
-    r0[i] = r[i];
-    p[i] = v[i] = 0;
-  }
-  double rho = 1, alpha = 1, omega = 1, rn = sqrt(dotn(r, r, n));
-  if (bn == 0) bn = 1;
-  int it = 0;
-  while (rn > tol * bn && it < max_it) {
-    double rho1 = dotn(r0, r, n);
-    if (rho1 == 0) break;
-    double beta = (rho1 / rho) * (alpha / omega);
-    for (csph_index i = 0; i < n; i++) p[i] = r[i] + beta * (p[i] - omega * v[i]);
-    for (csph_index i = 0; i < n; i++) ph[i] = dinv[i] * p[i];
-    apply(m, fixed, ph, v);
-    alpha = rho1 / dotn(r0, v, n);
-    for (csph_index i = 0; i < n; i++) s[i] = r[i] - alpha * v[i];
-    for (csph_index i = 0; i < n; i++) sh[i] = dinv[i] * s[i];
-    apply(m, fixed, sh, t);
-    double tt = dotn(t, t, n);
-    omega = tt > 0 ? dotn(t, s, n) / tt : 0;
-    for (csph_index i = 0; i < n; i++) {
-      u[i] += alpha * ph[i] + omega * sh[i];
-      r[i] = s[i] - omega * t[i];
-    }
-    rho = rho1;
-    rn = sqrt(dotn(r, r, n));
-    it++;
-    if (omega == 0) break;
-  }
+  bn = bn > 0 ? sqrt(bn) : 1;
+  double rn;
+  int it = diff_solve(m, 0, 1, fixed, b, u, 0, tol, max_it, &rn, work);
   *res_out = rn / bn;
-  return rn <= tol * bn ? it : -1;
+  return it;
 }
 
 static int get_set(csph_ctx *ctx, const char *name, const char *what, unsigned need,
@@ -197,7 +148,8 @@ static int init(csph_ctx *ctx, void *state_) {
   if (D == NULL) return CSPH_ERR_NOMEM;
   for (csph_index i = 0; i < n; i++)
     for (int k = 0; k < 6; k++) D[6 * i + k] = k < 3 ? 1.0 : 0.0;
-  int rc = diff_assemble(&m, DIFF_PAIR, DIFF_CORRECT_POSITIVE, nb, x, vol, D, NULL, NULL, 0, &bad);
+  int rc =
+      diff_assemble(&m, DIFF_PAIR, DIFF_CORRECT_POSITIVE, nb, x, vol, D, NULL, NULL, 0, 1, &bad);
   free(D);
   if (rc == CSPH_ERR_INPUT)
     return api->fail_at(ctx, rc, bad, "check the cloud and the support radius",
@@ -205,7 +157,7 @@ static int init(csph_ctx *ctx, void *state_) {
   if (rc != CSPH_OK) return rc;
   unsigned char *fixed = calloc((size_t)n, 1);
   double *phi = malloc(sizeof(double) * (size_t)n), *psi = malloc(sizeof(double) * (size_t)n);
-  double *work = malloc(sizeof(double) * 9 * (size_t)n);
+  double *work = malloc(sizeof(double) * 10 * (size_t)n); /* the solver's 9 n and b */
   double *gphi = malloc(sizeof(double) * 3 * (size_t)n),
          *gpsi = malloc(sizeof(double) * 3 * (size_t)n);
   if (!fixed || !phi || !psi || !work || !gphi || !gpsi) rc = CSPH_ERR_NOMEM;
@@ -228,8 +180,8 @@ static int init(csph_ctx *ctx, void *state_) {
     phi[i] = 1;
   }
   if (rc == CSPH_OK) {
-    s->iterations[0] =
-        bicgstab(&m, fixed, phi, c->tolerance, (int)c->max_iterations, &s->residual[0], work);
+    s->iterations[0] = solve_laplace(&m, fixed, phi, c->tolerance, (int)c->max_iterations,
+                                     &s->residual[0], work, work + 9 * n);
     if (s->iterations[0] < 0)
       rc = api->error(ctx, CSPH_ERR_NUMERIC,
                       "the transmural solve did not converge: relative residual %g after %lld "
@@ -297,8 +249,8 @@ static int init(csph_ctx *ctx, void *state_) {
         }
     }
     if (rc == CSPH_OK) {
-      s->iterations[1] =
-          bicgstab(&m, fixed, psi, c->tolerance, (int)c->max_iterations, &s->residual[1], work);
+      s->iterations[1] = solve_laplace(&m, fixed, psi, c->tolerance, (int)c->max_iterations,
+                                       &s->residual[1], work, work + 9 * n);
       if (s->iterations[1] < 0)
         rc = api->error(ctx, CSPH_ERR_NUMERIC,
                         "the apico-basal solve did not converge: relative residual %g after "
