@@ -1046,15 +1046,16 @@ int diff_structure(const diff_matrix *m, const double *scale, csph_index *compon
   return CSPH_OK;
 }
 
-int diff_split_stiff(diff_matrix *m, double row_limit, diff_matrix *stiff, int64_t *pairs) {
+int diff_split_stiff(diff_matrix *m, double row_limit, diff_stiff *out) {
   csph_index n = m->n;
   int64_t total = m->row[n];
-  *stiff = (diff_matrix){.n = n};
+  *out = (diff_stiff){0};
+  diff_matrix *st = &out->m;
   unsigned char *take = calloc((size_t)(total ? total : 1), 1);
   unsigned char *closed = calloc((size_t)(total ? total : 1), 1);
-  stiff->own_row = calloc((size_t)n + 1, sizeof *stiff->own_row);
-  if (!take || !closed || !stiff->own_row) {
-    free(take), free(closed), diff_free(stiff);
+  csph_index *loc = malloc(sizeof *loc * (size_t)(n ? n : 1));
+  if (!take || !closed || !loc) {
+    free(take), free(closed), free(loc);
     return CSPH_ERR_NOMEM;
   }
 #pragma omp parallel for schedule(dynamic, 256)
@@ -1079,27 +1080,50 @@ int diff_split_stiff(diff_matrix *m, double row_limit, diff_matrix *stiff, int64
       for (int64_t q = m->row[j]; !closed[p] && q < m->row[j + 1]; q++)
         if (m->col[q] == i && take[q]) closed[p] = 1;
     }
-  for (csph_index i = 0; i < n; i++) {
-    int64_t k = 0;
-    for (int64_t p = m->row[i]; p < m->row[i + 1]; p++) k += closed[p];
-    stiff->own_row[i + 1] = stiff->own_row[i] + k;
-  }
-  int64_t moved = stiff->own_row[n];
-  stiff->own_col = malloc(sizeof *stiff->own_col * (size_t)(moved ? moved : 1));
-  stiff->a = malloc(sizeof *stiff->a * (size_t)(moved ? moved : 1));
-  if (!stiff->own_col || !stiff->a) {
-    free(take), free(closed), diff_free(stiff);
+  /* The rows the stiff pairs touch, numbered: both ends of each pair (a neighbour list that
+     is not symmetric may lack the reverse pair; that row is then an identity row). */
+  for (csph_index i = 0; i < n; i++) loc[i] = -1;
+  int64_t moved = 0;
+  for (csph_index i = 0; i < n; i++)
+    for (int64_t p = m->row[i]; p < m->row[i + 1]; p++)
+      if (closed[p]) {
+        loc[i] = loc[m->col[p]] = 0;
+        moved++;
+      }
+  csph_index k = 0;
+  for (csph_index i = 0; i < n; i++)
+    if (loc[i] == 0) loc[i] = k++;
+  st->n = out->n = k;
+  out->pairs = moved;
+  out->rows = malloc(sizeof *out->rows * (size_t)(k ? k : 1));
+  st->own_row = calloc((size_t)k + 1, sizeof *st->own_row);
+  st->own_col = malloc(sizeof *st->own_col * (size_t)(moved ? moved : 1));
+  st->a = malloc(sizeof *st->a * (size_t)(moved ? moved : 1));
+  if (!out->rows || !st->own_row || !st->own_col || !st->a) {
+    free(take), free(closed), free(loc);
+    diff_stiff_free(out);
     return CSPH_ERR_NOMEM;
   }
+  for (csph_index i = 0; i < n; i++) {
+    if (loc[i] < 0) continue;
+    csph_index r = loc[i];
+    out->rows[r] = i;
+    int64_t at = st->own_row[r];
+    for (int64_t p = m->row[i]; p < m->row[i + 1]; p++)
+      if (closed[p]) {
+        st->own_col[at] = loc[m->col[p]];
+        st->a[at++] = m->a[p];
+      }
+    st->own_row[r + 1] = at;
+  }
+  st->row = st->own_row;
+  st->col = st->own_col;
   double gersh = 0, gersh_stiff = 0;
 #pragma omp parallel for schedule(static) reduction(max : gersh, gersh_stiff)
   for (csph_index i = 0; i < n; i++) {
-    int64_t k = stiff->own_row[i];
     double rest = 0, moved_sum = 0;
     for (int64_t p = m->row[i]; p < m->row[i + 1]; p++) {
       if (closed[p]) {
-        stiff->own_col[k] = m->col[p];
-        stiff->a[k++] = m->a[p];
         moved_sum += fabs(m->a[p]);
         m->a[p] = 0;
       }
@@ -1108,13 +1132,16 @@ int diff_split_stiff(diff_matrix *m, double row_limit, diff_matrix *stiff, int64
     gersh = fmax(gersh, rest);
     gersh_stiff = fmax(gersh_stiff, moved_sum);
   }
-  stiff->row = stiff->own_row;
-  stiff->col = stiff->own_col;
-  stiff->gersh = gersh_stiff;
+  st->gersh = gersh_stiff;
   m->gersh = gersh;
-  *pairs = moved;
-  free(take), free(closed);
+  free(take), free(closed), free(loc);
   return CSPH_OK;
+}
+
+void diff_stiff_free(diff_stiff *s) {
+  diff_free(&s->m);
+  free(s->rows);
+  s->rows = NULL;
 }
 
 void diff_free(diff_matrix *m) {

@@ -83,12 +83,22 @@ int diff_structure(const diff_matrix *m, const double *scale, csph_index *compon
                    double *weakest);
 /* out_i = (L v)_i for all rows. */
 void diff_apply(const diff_matrix *m, const double *v, double *out);
-/* Splits the stiff pairs off m for an implicit-explicit step: in each row whose sum_j |a_ij|
-   exceeds row_limit, its largest weights, until the rest is below it; then, so that the
-   symmetric forms stay conservative, the reverse pair of each one taken. They move into
-   *stiff (which owns its structure; diff_free it) and are zeroed in m, whose gersh becomes the
-   explicit rest's. m + stiff is the operator unchanged. *pairs: the pairs moved. */
-int diff_split_stiff(diff_matrix *m, double row_limit, diff_matrix *stiff, int64_t *pairs);
+/* The stiff pairs of an operator, split off for an implicit-explicit step: the operator
+   among the rows they touch, numbered 0 .. n-1 (rows[k] is row k's index in the whole), its
+   columns in that numbering. */
+typedef struct diff_stiff {
+  diff_matrix m;    /* owns its structure; m.n = n */
+  csph_index n;     /* the rows touched */
+  csph_index *rows; /* n: their indices in the whole operator */
+  int64_t pairs;    /* the pairs moved */
+} diff_stiff;
+
+/* Splits the stiff pairs off m: in each row whose sum_j |a_ij| exceeds row_limit, its largest
+   weights, until the rest is below it; then, so that the symmetric forms stay conservative,
+   the reverse pair of each one taken. They move into *out and are zeroed in m, whose gersh
+   becomes the explicit rest's. m + out is the operator unchanged. Free with diff_stiff_free. */
+int diff_split_stiff(diff_matrix *m, double row_limit, diff_stiff *out);
+void diff_stiff_free(diff_stiff *s);
 /* Solves A u = b, with (A u)_i = c0 u_i + c1 (L u)_i on the free rows and u_i on the rows
    where fixed[i] (fixed: NULL for none), by BiCGSTAB with a Jacobi preconditioner, from u as
    the first guess (a warm start). Stops when |b - A u|_2 <= atol + rtol |b|_2 (|b| = 1 when

@@ -2,7 +2,9 @@
 """Regenerates docs/VERIFICATION.md and its plots. Mechanics: the Land et al. 2015 benchmark
 (problems 1-3) at several resolutions, error against wall time, and the effect of the kernel
 and the integrator. Electrophysiology (verify_ep.py): the SPH Mitchell-Schaeffer slab against
-an independent finite-difference solver, conduction velocities, the ventricle and the scar.
+an independent finite-difference solver, conduction velocities, the ventricle and the scar;
+thin fronts on lattices and relaxed clouds (verify_ep_thin.py) and on uniform random clouds
+(verify_ep_random.py).
 The cardiac elastodynamics benchmark (verify_elastodynamics.py): Arostica et al. 2025, its six
 cases at three resolutions, step 0B against finite elements. The independent finite-element
 references (verify_fem.py, part `fem`): they take hours, so they are stored in
@@ -12,7 +14,8 @@ made and stored); the command of each run is written next to its result.
 
     make verify                                   # the full study (hours on 2 cores)
     /usr/bin/python3 tools/verify/verify.py [--build build] [--threads 2] [--quick]
-                                            [--only mech|ep|ep_thin|ep_lv|ep_imaging|elastodynamics|fem]
+                                            [--only mech|ep|ep_thin|ep_random|ep_lv|ep_imaging|
+                                                   elastodynamics|fem]
                                             [--docs docs] [--runs DIR] [--fem-jobs N]
                                             [--fem-budget MINUTES]
 
@@ -42,6 +45,7 @@ import verify_ep  # noqa: E402
 import verify_elastodynamics  # noqa: E402
 import verify_fem  # noqa: E402
 import verify_ep_lv  # noqa: E402
+import verify_ep_random  # noqa: E402
 import verify_ep_thin  # noqa: E402
 import verify_incompressible  # noqa: E402
 
@@ -436,6 +440,10 @@ def main():
     if a.only in (None, "ep_thin"):
         print("ep, thin fronts", flush=True)
         thin = verify_ep_thin.study(R, build, a.threads, a.quick, figdir, plt, table)
+    rnd = None
+    if a.only in (None, "ep_random"):
+        print("ep, a uniform random cloud", flush=True)
+        rnd = verify_ep_random.study(R, build, a.threads, a.quick, table)
     lv = None
     if a.only in (None, "ep_lv"):
         print("ep, the LV with thin fronts", flush=True)
@@ -453,7 +461,7 @@ def main():
     # parts found there, so that one part can be regenerated alone (--only PART --docs docs).
     stamp = stamp_of(a, minutes, R.reused_minutes)
     for name, text in (("mech", render(*mech) if mech else None), ("ep", ep),
-                       ("ep_thin", thin), ("ep_lv", lv), ("ep_imaging", img),
+                       ("ep_thin", thin), ("ep_random", rnd), ("ep_lv", lv), ("ep_imaging", img),
                        ("elastodynamics", ed), ("fem", fem)):
         if text:
             with open(os.path.join(figdir, name + ".md"), "w") as f:
@@ -478,7 +486,7 @@ def main():
 DYNAMIC = ("250ms", 0.032)
 
 
-PARTS = ["mech", "ep", "ep_thin", "ep_lv", "ep_imaging", "elastodynamics", "fem"]
+PARTS = ["mech", "ep", "ep_thin", "ep_random", "ep_lv", "ep_imaging", "elastodynamics", "fem"]
 
 
 def header(a):

@@ -73,7 +73,8 @@ def sph_run(R, h_mm, fill, correction, ratio, extra=()):
             "p9": 1e3 * (a["p9"] - a["p1"]) if ok else float("nan"),
             "not_activated": int(m.get("ep.not_activated", 0)),
             "infeasible": m.get("ep.operator_infeasible_rows"),
-            "wall": s["wall_seconds"], "particles": s["particles"], "command": s["command"]}
+            "wall": s["wall_seconds"], "particles": s["particles"], "command": s["command"],
+            "metrics": m}
 
 
 def feasibility(R, table, quick):

@@ -126,7 +126,7 @@ static const csph_param params[] = {
         "reaction with euler). A fixed step above it is refused.",
         CSPH_PF_MIN_OPEN),
     CSPH_PARAM_REAL_F(
-        "implicit_tolerance", ms_cfg, implicit_tolerance, "1e-6", NULL, 0, 1,
+        "implicit_tolerance", ms_cfg, implicit_tolerance, "1e-5", NULL, 0, 1,
         "imex: the implicit diffusion's solve stops at |residual|_2 <= this (in v, over all "
         "particles; so every particle's residual is below it).",
         CSPH_PF_MIN_OPEN),
@@ -225,12 +225,12 @@ typedef struct state {
   zone *stim;
   int n_stim;
   double dt_diffusion, dt_reaction;
-  int imex;            /* the scheme in use is imex (chosen, or by auto) */
-  diff_matrix stiff;   /* imex: the stiff pairs, split off m (which keeps the rest) */
-  int64_t stiff_pairs; /* and their number */
-  double dt_full;      /* imex: the whole operator's explicit limit, for the report */
-  double *inc, *b, *u; /* imex: the stiff part's latest increment (warm start), its rhs, */
-  double *work;        /* its solution, BiCGSTAB's work */
+  int imex;             /* the scheme in use is imex (chosen, or by auto) */
+  diff_stiff stiff;     /* imex: the stiff pairs, split off m (which keeps the rest) */
+  double dt_full;       /* imex: the whole operator's explicit limit, for the report */
+  double *b;            /* imex: v after the explicit rest (all rows); on the stiff rows: */
+  double *inc, *bs, *u; /* the latest increment (the warm start), b, the solution, */
+  double *work;         /* and BiCGSTAB's work */
   int64_t solves, solve_iterations;
   int solve_iterations_max;
   double solve_seconds;
@@ -541,19 +541,21 @@ static int init(csph_ctx *ctx, void *st) {
            c->scheme == MS_EULER ? "" : " (sub-stepped)", s->imex ? "imex" : "explicit");
   diff_apply(&s->m, s->v, s->lv); /* with the whole operator, before imex splits it */
   if (s->imex) {
-    CSPH_TRY(diff_split_stiff(&s->m, row_limit, &s->stiff, &s->stiff_pairs));
+    CSPH_TRY(diff_split_stiff(&s->m, row_limit, &s->stiff));
     s->dt_diffusion = s->m.gersh > 0 ? 1.0 / s->m.gersh : INFINITY;
-    s->inc = alloc_n(s->n, sizeof(double));
+    csph_index ns = s->stiff.n;
     s->b = alloc_n(s->n, sizeof(double));
-    s->u = alloc_n(s->n, sizeof(double));
-    s->work = alloc_n(9 * s->n, sizeof(double));
-    if (!s->inc || !s->b || !s->u || !s->work) return CSPH_ERR_NOMEM;
+    s->inc = alloc_n(ns, sizeof(double));
+    s->bs = alloc_n(ns, sizeof(double));
+    s->u = alloc_n(ns, sizeof(double));
+    s->work = alloc_n(9 * ns, sizeof(double));
+    if (!s->b || !s->inc || !s->bs || !s->u || !s->work) return CSPH_ERR_NOMEM;
     api->log(ctx, CSPH_LOG_INFO,
-             "imex: %lld stiff pairs (%.2f%%) by backward Euler; the explicit rest's limit "
-             "%.4g ms",
-             (long long)s->stiff_pairs,
-             s->m.row[s->n] ? 100.0 * (double)s->stiff_pairs / (double)s->m.row[s->n] : 0.0,
-             1e3 * s->dt_diffusion);
+             "imex: %lld stiff pairs (%.2f%%, on %lld particles) by backward Euler; the explicit "
+             "rest's limit %.4g ms",
+             (long long)s->stiff.pairs,
+             s->m.row[s->n] ? 100.0 * (double)s->stiff.pairs / (double)s->m.row[s->n] : 0.0,
+             (long long)s->stiff.n, 1e3 * s->dt_diffusion);
   }
   return CSPH_OK;
 }
@@ -632,17 +634,20 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
   s->op_seconds += wall_seconds() - t0;
   s->op_applies++;
   if (s->imex) {
-    /* The stiff pairs by backward Euler after the explicit rest: (I - dt L_stiff) u = b with
-       b = v + dt L_rest v, from u = b + their latest increment. lv becomes the whole
-       diffusion applied, (u - v) / dt. */
-    double *u = s->u, *bb = s->b, *inc = s->inc, res;
+    /* The stiff pairs by backward Euler after the explicit rest: b = v + dt L_rest v, then
+       (I - dt L_stiff) u = b on the rows they touch (the others keep u = b), from u = b +
+       their latest increment. lv becomes the whole diffusion applied, (u - v) / dt. */
+    const csph_index ns = s->stiff.n, *rows = s->stiff.rows;
+    double *b = s->b, *bs = s->bs, *u = s->u, *inc = s->inc, res;
     t0 = wall_seconds();
 #pragma omp parallel for schedule(static)
-    for (csph_index i = 0; i < s->n; i++) {
-      bb[i] = v[i] + dt * lv[i];
-      u[i] = bb[i] + inc[i];
+    for (csph_index i = 0; i < s->n; i++) b[i] = v[i] + dt * lv[i];
+#pragma omp parallel for schedule(static)
+    for (csph_index k = 0; k < ns; k++) {
+      bs[k] = b[rows[k]];
+      u[k] = bs[k] + inc[k];
     }
-    int it = diff_solve(&s->stiff, 1, -dt, NULL, bb, u, c->implicit_tolerance, 0,
+    int it = diff_solve(&s->stiff.m, 1, -dt, NULL, bs, u, c->implicit_tolerance, 0,
                         (int)c->implicit_max_iterations, &res, s->work);
     if (it < 0)
       return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
@@ -651,10 +656,12 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
                              "implicit_tolerance)",
                              res, (long long)c->implicit_max_iterations);
 #pragma omp parallel for schedule(static)
-    for (csph_index i = 0; i < s->n; i++) {
-      inc[i] = u[i] - bb[i];
-      lv[i] = (u[i] - v[i]) / dt;
+    for (csph_index k = 0; k < ns; k++) {
+      inc[k] = u[k] - bs[k];
+      b[rows[k]] = u[k];
     }
+#pragma omp parallel for schedule(static)
+    for (csph_index i = 0; i < s->n; i++) lv[i] = (b[i] - v[i]) / dt;
     s->solves++;
     s->solve_iterations += it;
     if (it > s->solve_iterations_max) s->solve_iterations_max = it;
@@ -761,7 +768,8 @@ static int finalize(csph_ctx *ctx, void *st) {
   CSPH_TRY(api->metric(ctx, "implicit_diffusion", s->imex));
   if (s->imex) {
     CSPH_TRY(api->metric(ctx, "dt_diffusion_full_limit", s->dt_full));
-    CSPH_TRY(api->metric(ctx, "implicit_pairs", (double)s->stiff_pairs));
+    CSPH_TRY(api->metric(ctx, "implicit_pairs", (double)s->stiff.pairs));
+    CSPH_TRY(api->metric(ctx, "implicit_rows", (double)s->stiff.n));
     CSPH_TRY(api->metric(ctx, "implicit_solves", (double)s->solves));
     CSPH_TRY(api->metric(ctx, "implicit_iterations_mean",
                          s->solves ? (double)s->solve_iterations / (double)s->solves : 0.0));
@@ -798,8 +806,9 @@ static void destroy(void *st) {
   free(s->tau_close);
   free(s->t_first);
   free(s->apd_first);
-  diff_free(&s->stiff);
+  diff_stiff_free(&s->stiff);
   free(s->inc);
+  free(s->bs);
   free(s->b);
   free(s->u);
   free(s->work);
