@@ -620,11 +620,10 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
   state *s = st;
   const ms_cfg *c = &s->c;
   if (dt > limit(s) * (1 + 1e-9))
-    return ctx->api->error(ctx, CSPH_ERR_NUMERIC, "step %g s is above the %s limit %g s (%s)", dt,
-                           s->imex ? "accuracy" : "stability", limit(s),
-                           s->imex                ? "the implicit diffusion's typical row"
-                           : dt > s->dt_diffusion ? "diffusion"
-                                                  : "reaction");
+    return ctx->api->error(
+        ctx, CSPH_ERR_NUMERIC, "step %g s is above the stability limit %g s (%s)", dt, limit(s),
+        dt > s->dt_diffusion ? (s->imex ? "diffusion, its explicit part" : "diffusion")
+                             : "reaction");
   double *v = s->v, *w = s->w, *lv = s->lv, *v_old = s->v_old;
   const double ti = c->tau_in, to = c->tau_out, tc = c->tau_close, top = c->tau_open;
   const double vg = c->v_gate;
@@ -821,7 +820,7 @@ static const csph_plugin desc = {
     .name = "ep/mitchell_schaeffer",
     .kind = CSPH_KIND_EP,
     .summary = "Monodomain Mitchell-Schaeffer EP with an assembled SPH diffusion operator",
-    .version = "1.0",
+    .version = "1.1",
     .config_size = sizeof(ms_cfg),
     .params = params,
     .provides = provides,
