@@ -703,9 +703,11 @@ static int splice_rows(diff_matrix *m, const csph_neighbours *nb, const wide_row
    stencil among its neighbours; failing that, with widen above 1 and away from the wall (its
    distance to the wall, where the geometry knows it, at least the support), an interior one
    among the particles within 1.25, 1.5, ... up to widen times its support (the nearest
-   NN_MAX; the first found); failing that, a surface row among its neighbours; failing that,
-   its non-negative weights (counted). A wider reach along a wall would cost more accuracy
-   than the first-order row it replaces (the helical tube of test_ep). */
+   NN_MAX, so that a dense cloud reaches less far; the first found; a minimal stencil, also
+   under `entropic`, whose prior is the kernel's and vanishes beyond the support); failing that, a
+   surface row among its neighbours; failing that, its non-negative weights (counted). A wider reach
+   along a wall would cost more accuracy than the first-order row it replaces (the helical tube of
+   test_ep). */
 static int correct_positive(diff_matrix *m, int entropic, const csph_neighbours *nb,
                             const double *X, const double *V, const double *D, const double *scale,
                             const diff_wall *wall, double widen) {
@@ -781,8 +783,12 @@ static int correct_positive(diff_matrix *m, int entropic, const csph_neighbours 
         pos_row r;
         positive_setup(&r, nb, X, V, D, si, wall, i);
         int at_wall = wall && wall->distance[i] < r.R;
+        double reached = r.R; /* the radius the last candidate set spanned */
         for (double f = 1.25; grid.start && !at_wall && f <= widen + 1e-9; f += 0.25) {
           int wc = widened_candidates(&grid, X, scale, i, f * r.R, cols, dist);
+          /* capped at NN_MAX inside the last radius: the same set as the last try */
+          if (wc == NN_MAX && sqrt(dist[NN_MAX - 1]) < reached) break;
+          reached = f * r.R;
           if (wc < NN_ROWS || positive_row(&r, X, cols, wc, NULL, 1, G, x, xs) != 1) continue;
           int keep = 0;
           for (int c = 0; c < wc; c++) keep += x[c] > 0;
@@ -942,8 +948,8 @@ static double dot_n(const double *a, const double *b, csph_index n) {
 }
 
 int diff_solve(const diff_matrix *m, double c0, double c1, const unsigned char *fixed,
-               const double *b, double *u, double atol, double rtol, int max_it, double *residual,
-               double *work) {
+               const double *b, double *u, double atol, double rtol, int max_it, double *work,
+               diff_solve_report *rep) {
   csph_index n = m->n;
   double *r = work, *r0 = work + n, *p = work + 2 * n, *v = work + 3 * n, *s = work + 4 * n;
   double *t = work + 5 * n, *ph = work + 6 * n, *sh = work + 7 * n, *dinv = work + 8 * n;
@@ -964,38 +970,58 @@ int diff_solve(const diff_matrix *m, double c0, double c1, const unsigned char *
   }
   double rho = 1, alpha = 1, omega = 1, rn = sqrt(dot_n(r, r, n));
   double tol = atol + rtol * (bn > 0 ? bn : 1);
-  int it = 0;
+  int it = 0, restarts = 0;
+  *rep = (diff_solve_report){0};
   while (rn > tol && it < max_it) {
     double rho1 = dot_n(r0, r, n);
-    if (rho1 == 0) break;
-    double beta = (rho1 / rho) * (alpha / omega);
+    int broke = rho1 == 0 || !isfinite(rho1);
+    if (!broke) {
+      double beta = (rho1 / rho) * (alpha / omega);
 #pragma omp parallel for schedule(static)
-    for (csph_index i = 0; i < n; i++) {
-      p[i] = r[i] + beta * (p[i] - omega * v[i]);
-      ph[i] = dinv[i] * p[i];
+      for (csph_index i = 0; i < n; i++) {
+        p[i] = r[i] + beta * (p[i] - omega * v[i]);
+        ph[i] = dinv[i] * p[i];
+      }
+      shifted_apply(m, c0, c1, fixed, ph, v);
+      alpha = rho1 / dot_n(r0, v, n);
+      broke = !isfinite(alpha);
     }
-    shifted_apply(m, c0, c1, fixed, ph, v);
-    alpha = rho1 / dot_n(r0, v, n);
+    if (!broke) {
 #pragma omp parallel for schedule(static)
-    for (csph_index i = 0; i < n; i++) {
-      s[i] = r[i] - alpha * v[i];
-      sh[i] = dinv[i] * s[i];
-    }
-    shifted_apply(m, c0, c1, fixed, sh, t);
-    double tt = dot_n(t, t, n);
-    omega = tt > 0 ? dot_n(t, s, n) / tt : 0;
+      for (csph_index i = 0; i < n; i++) {
+        s[i] = r[i] - alpha * v[i];
+        sh[i] = dinv[i] * s[i];
+      }
+      shifted_apply(m, c0, c1, fixed, sh, t);
+      double tt = dot_n(t, t, n);
+      omega = tt > 0 ? dot_n(t, s, n) / tt : 0;
 #pragma omp parallel for schedule(static)
-    for (csph_index i = 0; i < n; i++) {
-      u[i] += alpha * ph[i] + omega * sh[i];
-      r[i] = s[i] - omega * t[i];
+      for (csph_index i = 0; i < n; i++) {
+        u[i] += alpha * ph[i] + omega * sh[i];
+        r[i] = s[i] - omega * t[i];
+      }
+      rho = rho1;
+      rn = sqrt(dot_n(r, r, n));
+      it++;
+      broke = omega == 0 || !isfinite(rn);
     }
-    rho = rho1;
-    rn = sqrt(dot_n(r, r, n));
-    it++;
-    if (omega == 0) break;
+    if (broke) { /* a breakdown: once, start again from the shadow residual r0 = r */
+      if (restarts++ > 0 || !isfinite(rn)) {
+        rep->breakdown = 1;
+        break;
+      }
+#pragma omp parallel for schedule(static)
+      for (csph_index i = 0; i < n; i++) {
+        r0[i] = r[i];
+        p[i] = v[i] = 0;
+      }
+      rho = alpha = omega = 1;
+    }
   }
-  *residual = rn;
-  return rn <= tol ? it : -1;
+  rep->iterations = it;
+  rep->residual = rn;
+  rep->converged = rn <= tol;
+  return rep->converged;
 }
 
 static csph_index find_root(csph_index *parent, csph_index i) {
@@ -1053,30 +1079,37 @@ int diff_split_stiff(diff_matrix *m, double row_limit, diff_stiff *out) {
   diff_matrix *st = &out->m;
   unsigned char *take = calloc((size_t)(total ? total : 1), 1);
   unsigned char *closed = calloc((size_t)(total ? total : 1), 1);
+  unsigned char *took = calloc((size_t)(n ? n : 1), 1);
   csph_index *loc = malloc(sizeof *loc * (size_t)(n ? n : 1));
-  if (!take || !closed || !loc) {
-    free(take), free(closed), free(loc);
+  if (!take || !closed || !took || !loc) {
+    free(take), free(closed), free(took), free(loc);
     return CSPH_ERR_NOMEM;
   }
 #pragma omp parallel for schedule(dynamic, 256)
   for (csph_index i = 0; i < n; i++) {
     double sum = 0;
     for (int64_t p = m->row[i]; p < m->row[i + 1]; p++) sum += fabs(m->a[p]);
-    while (sum > row_limit) { /* the largest weight left: rows are short */
+    /* the largest positive weight left (rows are short): only those, so that the stiff
+       operator keeps non-negative weights and I - dt L_stiff is an M-matrix; a negative
+       weight stays in the explicit rest, in its Gershgorin bound */
+    while (sum > row_limit) {
       int64_t best = -1;
       for (int64_t p = m->row[i]; p < m->row[i + 1]; p++)
-        if (!take[p] && (best < 0 || fabs(m->a[p]) > fabs(m->a[best]))) best = p;
+        if (!take[p] && m->a[p] > 0 && (best < 0 || m->a[p] > m->a[best])) best = p;
       if (best < 0) break;
       take[best] = 1;
-      sum -= fabs(m->a[best]);
+      sum -= m->a[best];
+      took[i] = 1;
     }
   }
-  /* The reverse pairs: each row writes only its own entries. */
+  /* The reverse pairs (positive too): each row writes only its own entries, and looks only
+     into the rows that took a pair. */
 #pragma omp parallel for schedule(dynamic, 256)
   for (csph_index i = 0; i < n; i++)
     for (int64_t p = m->row[i]; p < m->row[i + 1]; p++) {
       closed[p] = take[p];
       csph_index j = m->col[p];
+      if (closed[p] || !took[j] || !(m->a[p] > 0)) continue;
       for (int64_t q = m->row[j]; !closed[p] && q < m->row[j + 1]; q++)
         if (m->col[q] == i && take[q]) closed[p] = 1;
     }
@@ -1100,7 +1133,7 @@ int diff_split_stiff(diff_matrix *m, double row_limit, diff_stiff *out) {
   st->own_col = malloc(sizeof *st->own_col * (size_t)(moved ? moved : 1));
   st->a = malloc(sizeof *st->a * (size_t)(moved ? moved : 1));
   if (!out->rows || !st->own_row || !st->own_col || !st->a) {
-    free(take), free(closed), free(loc);
+    free(take), free(closed), free(took), free(loc);
     diff_stiff_free(out);
     return CSPH_ERR_NOMEM;
   }
@@ -1134,7 +1167,7 @@ int diff_split_stiff(diff_matrix *m, double row_limit, diff_stiff *out) {
   }
   st->gersh = gersh_stiff;
   m->gersh = gersh;
-  free(take), free(closed), free(loc);
+  free(take), free(closed), free(took), free(loc);
   return CSPH_OK;
 }
 

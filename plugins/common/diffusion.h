@@ -41,8 +41,8 @@ enum {
 /* The assembled operator: (L v)_i = sum_p a[p] (v[col[p]] - v[i]), p in [row[i], row[i+1]). */
 typedef struct diff_matrix {
   csph_index n;
-  const int64_t *row;     /* the neighbour list's offsets (owned by the kernel) */
-  const csph_index *col;  /* its neighbour indices (owned by the kernel) */
+  const int64_t *row;     /* row offsets: the neighbour list's (owned by the kernel), or */
+  const csph_index *col;  /* own_row / own_col; columns: local particle indices */
   double *a;              /* one weight per pair (1/s), owned here */
   double gersh;           /* max_i sum_j |a_ij| (1/s) */
   int64_t negative;       /* entries below zero (anti-diffusive pairs; allowed, counted) */
@@ -54,8 +54,8 @@ typedef struct diff_matrix {
   csph_index infeasible;  /* and rows for which none exists (kept as they were) */
   csph_index boundary;    /* of the positive rows, those with the no-flux conditions */
   csph_index widened;     /* of the positive rows, those found beyond the support */
-  int64_t *own_row;       /* row and col when this matrix owns them (diff_split_stiff's); */
-  csph_index *own_col;    /* NULL when they are the neighbour list's */
+  int64_t *own_row;       /* row and col when this matrix owns them (widened rows, */
+  csph_index *own_col;    /* diff_split_stiff); NULL when they are the neighbour list's */
 } diff_matrix;
 
 /* The body's surface as its geometry knows it, per particle: the distance (m) to the nearest
@@ -94,21 +94,30 @@ typedef struct diff_stiff {
 } diff_stiff;
 
 /* Splits the stiff pairs off m: in each row whose sum_j |a_ij| exceeds row_limit, its largest
-   weights, until the rest is below it; then, so that the symmetric forms stay conservative,
-   the reverse pair of each one taken. They move into *out and are zeroed in m, whose gersh
-   becomes the explicit rest's. m + out is the operator unchanged. Free with diff_stiff_free. */
+   positive weights, until the rest is below it (or no positive weight is left); then, so that
+   the symmetric forms stay conservative, the reverse pair of each one taken. They move into *out
+   and are zeroed in m, whose gersh becomes the explicit rest's. m + out is the operator unchanged.
+   Free with diff_stiff_free. */
 int diff_split_stiff(diff_matrix *m, double row_limit, diff_stiff *out);
 void diff_stiff_free(diff_stiff *s);
+/* What diff_solve did. */
+typedef struct diff_solve_report {
+  int converged;   /* the tolerance was reached */
+  int iterations;  /* BiCGSTAB iterations taken */
+  int breakdown;   /* it stopped on a breakdown (after one restart) */
+  double residual; /* the final |b - A u|_2 of its recurrence */
+} diff_solve_report;
+
 /* Solves A u = b, with (A u)_i = c0 u_i + c1 (L u)_i on the free rows and u_i on the rows
    where fixed[i] (fixed: NULL for none), by BiCGSTAB with a Jacobi preconditioner, from u as
    the first guess (a warm start). Stops when |b - A u|_2 <= atol + rtol |b|_2 (|b| = 1 when
-   b = 0). Users: the Laplace frame (c0 = 0, c1 = 1, the boundary values on the fixed rows),
-   the monodomain's implicit diffusion (c0 = 1, c1 = -dt). `work` holds 9 n doubles (the
-   caller's). Returns the iterations, or -1 when max_it did not reach the tolerance; *residual
-   is the final |b - A u|_2 either way. */
+   b = 0), after max_it iterations, or on a second breakdown (the first restarts it). Users:
+   the Laplace frame (c0 = 0, c1 = 1, the boundary values on the fixed rows), the
+   monodomain's implicit diffusion (c0 = 1, c1 = -dt). `work` holds 9 n doubles (the
+   caller's). Returns rep->converged. */
 int diff_solve(const diff_matrix *m, double c0, double c1, const unsigned char *fixed,
-               const double *b, double *u, double atol, double rtol, int max_it, double *residual,
-               double *work);
+               const double *b, double *u, double atol, double rtol, int max_it, double *work,
+               diff_solve_report *rep);
 void diff_free(diff_matrix *m);
 
 #endif

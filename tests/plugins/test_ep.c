@@ -197,6 +197,25 @@ START_TEST(widened_rows_exact) {
           e1, e2);
   ck_assert_double_gt(e1, 1e-3);
   ck_assert_double_lt(e2, 1e-10);
+  /* On a lattice no interior row needs it (the rows without a stencil are its corners, at
+     the wall): widen 2 leaves the operator bit for bit as widen 1. */
+  const char *lattice =
+      "geometry: {plugin: geometry/box, size: [3 mm, 2 mm, 2 mm], spacing: 0.25 mm}\n"
+      "fibres: {plugin: geometry/fibres_constant, direction: [1, 2, 3]}\n"
+      "sph: {kernel: wendland_c2, support_radius: 0.5 mm}\n"
+      "init: {plugin: test/ep_initial, noise: 1}\n"
+      "ep: {plugin: ep/mitchell_schaeffer, correction: positive}\n"
+      "time: {end: 0 s}\n" /* no step: the operator at the start, and the metrics */
+      "output: {fields: [diffusion]}\n";
+  const char *one[] = {"ep.widen=1", NULL};
+  tu_run a = tu_scene(lattice, one, 1), b = tu_scene(lattice, NULL, 1);
+  ck_assert_msg(a.status == CSPH_OK && b.status == CSPH_OK, "%s", csph_session_error(a.s));
+  ck_assert_double_eq(tu_metric(b.s, "ep.operator_widened_rows"), 0);
+  ck_assert_double_gt(tu_metric(b.s, "ep.operator_infeasible_rows"), 0);
+  ck_assert(memcmp(tu_field(a.s, "diffusion"), tu_field(b.s, "diffusion"),
+                   sizeof(double) * (size_t)a.s->reg.n_owned) == 0);
+  tu_done(&a);
+  tu_done(&b);
 }
 END_TEST
 

@@ -79,7 +79,10 @@ def sph_run(R, h_mm, fill, correction, ratio, extra=()):
 
 def feasibility(R, table, quick):
     """Rows without a consistent positive stencil, by cloud, support and anisotropy, on a
-    3 mm cube at 0.25 mm with oblique fibres (set-up only: time.end 0)."""
+    3 mm cube at 0.25 mm with oblique fibres (set-up only: time.end 0): among the neighbours
+    (widen 1) and after the interior rows have looked further (widen 2, the default); and the
+    whole operator's explicit limit (scheme split, so that imex does not take the stiff pairs
+    out of it)."""
     ratios = [2, 3] if quick else [1.5, 2, 2.5, 3]
     ars = [0.16, 1.0] if quick else [0.16, 0.3, 1.0]
     rows = []
@@ -87,15 +90,18 @@ def feasibility(R, table, quick):
         for k in ratios:
             cells = []
             for ar in ars:
-                s = R.run("scenes/ep_slab.yaml",
-                          ["geometry.size=[3 mm, 3 mm, 3 mm]", "geometry.fill=%s" % fill,
-                           "sph.volumes=%s" % ("shepard" if fill == "random" else "geometry"),
-                           "fibres.direction=[1, 2, 3]", "sph.support_radius=%gmm" % (0.25 * k),
-                           "ep.ar=%g" % ar, "ep.correction=positive", "time.end=0s"])
+                sets = ["geometry.size=[3 mm, 3 mm, 3 mm]", "geometry.fill=%s" % fill,
+                        "sph.volumes=%s" % ("shepard" if fill == "random" else "geometry"),
+                        "fibres.direction=[1, 2, 3]", "sph.support_radius=%gmm" % (0.25 * k),
+                        "ep.ar=%g" % ar, "ep.correction=positive", "ep.scheme=split",
+                        "time.end=0s"]
+                near = R.run("scenes/ep_slab.yaml", sets + ["ep.widen=1"])
+                s = R.run("scenes/ep_slab.yaml", sets)
                 m = s["metrics"]
-                cells.append("%d of %d; %.3g ms" % (m["ep.operator_infeasible_rows"],
-                                                    s["particles"],
-                                                    1e3 * m["ep.dt_diffusion_limit"]))
+                cells.append("%d, %d of %d; %.3g ms" % (
+                    near["metrics"]["ep.operator_infeasible_rows"],
+                    m["ep.operator_infeasible_rows"], s["particles"],
+                    1e3 * m["ep.dt_diffusion_limit"]))
             rows.append([fill, "%g" % k] + cells)
     return table(["cloud", "support (spacings)"] + ["ar %g" % a for a in ars], rows)
 
@@ -205,14 +211,17 @@ def study(R, build, threads, quick, figdir, plt, table):
     out.append("![Thin fronts: error against run time](verification/ep_thin_error_vs_time.png)\n")
     out.append("## Where a positive stencil exists\n")
     out.append("Rows without a consistent positive stencil (edges and corners; on random clouds "
-               "interior rows too; they keep only their non-negative weights), and the diffusion "
-               "step limit, on a 3 mm cube at 0.25 mm with fibres along (1, 2, 3), d_f 3e-4: "
-               "`build/bin/cardiosph run scenes/ep_slab.yaml --set \"geometry.size=[3 mm, 3 mm, "
-               "3 mm]\" --set \"fibres.direction=[1, 2, 3]\" --set ep.correction=positive --set "
-               "time.end=0s` with the cloud (`geometry.fill`, and `sph.volumes=shepard` for "
-               "random), support and ar set. On a random cloud the step limit falls about ten "
-               "times below the lattice's (its points come close, and a stencil may weigh a "
-               "close pair heavily); the relaxed (blue-noise) cloud keeps it near the "
-               "lattice's.\n")
+               "interior rows too; they keep only their non-negative weights): first among their "
+               "neighbours (`ep.widen=1`), then after the interior rows have looked up to twice "
+               "the support (the default `widen: 2`); and the whole operator's explicit "
+               "diffusion step limit, on a 3 mm cube at 0.25 mm with fibres along (1, 2, 3), "
+               "d_f 3e-4: `build/bin/cardiosph run scenes/ep_slab.yaml --set \"geometry.size=[3 "
+               "mm, 3 mm, 3 mm]\" --set \"fibres.direction=[1, 2, 3]\" --set "
+               "ep.correction=positive --set ep.scheme=split --set time.end=0s` with the cloud "
+               "(`geometry.fill`, and `sph.volumes=shepard` for random), support, ar and widen "
+               "set. On a random cloud the step limit falls about ten times below the lattice's "
+               "(its points come close, and a stencil may weigh a close pair heavily; `scheme: "
+               "imex` takes those pairs out of the explicit step, the section below); the relaxed "
+               "(blue-noise) cloud keeps it near the lattice's.\n")
     out.append(feasibility(R, table, quick))
     return "\n".join(out) + "\n"

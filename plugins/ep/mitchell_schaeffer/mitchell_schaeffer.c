@@ -106,10 +106,12 @@ static const csph_param params[] = {
         "projection: dense, smooth weights instead of a sparse stencil)."),
     CSPH_PARAM_REAL(
         "widen", ms_cfg, widen, "2", NULL, 1, 4,
-        "Corrections positive and entropic: a row without a positive stencil among its "
-        "neighbours takes the first found among the particles within 1.25, 1.5, ... up to "
-        "widen times its support (the nearest 256; counted: ep.operator_widened_rows); 1: "
-        "never. Irregular clouds (a random fill, a cloud from a file) have such rows inside."),
+        "Corrections positive and entropic: an interior row (further than its support from the "
+        "wall, where the geometry knows it) without a positive stencil among its neighbours "
+        "takes the first minimal one found among the particles within 1.25, 1.5, ... up to "
+        "widen times its support (the nearest 256; counted: ep.operator_widened_rows); below "
+        "1.25: never. Irregular clouds (a random fill, a cloud from a file) have such rows "
+        "inside."),
     CSPH_PARAM_CHOICE(
         "scheme", ms_cfg, scheme, "auto", "auto|split|euler|imex",
         "split: diffusion by forward Euler, then the reaction and stimulus sub-stepped below the "
@@ -117,7 +119,7 @@ static const csph_param params[] = {
         "euler: forward Euler for v and w at one step (the thesis); imex: as split, but the "
         "stiffest pairs (a close pair of an irregular cloud) diffuse by backward Euler "
         "(BiCGSTAB, warm-started), so that the step is set by the typical particle's rate: the "
-        "pairs taken from each row whose sum of weights exceeds the median row's; "
+        "largest positive weights of each row whose sum of |weights| exceeds the median row's; "
         "auto: imex where that allows a step 8 times split's, split elsewhere (the choice: "
         "ep.implicit_diffusion)."),
     CSPH_PARAM_REAL_F(
@@ -358,18 +360,19 @@ static int cmp_double(const void *a, const void *b) {
   return (x > y) - (x < y);
 }
 
-/* The median over the rows of sum_j |a_ij|: the typical particle's diffusion rate (1/s). */
+/* The median over the conducting rows (those that exchange anything; a scar's do not) of
+   sum_j |a_ij|: the typical particle's diffusion rate (1/s); 0 when none conducts. */
 static int median_rate(const diff_matrix *m, double *out) {
   double *sum = alloc_n(m->n, sizeof(double));
   if (sum == NULL) return CSPH_ERR_NOMEM;
-#pragma omp parallel for schedule(static)
+  csph_index k = 0;
   for (csph_index i = 0; i < m->n; i++) {
     double r = 0;
     for (int64_t p = m->row[i]; p < m->row[i + 1]; p++) r += fabs(m->a[p]);
-    sum[i] = r;
+    if (r > 0) sum[k++] = r;
   }
-  qsort(sum, (size_t)m->n, sizeof *sum, cmp_double);
-  *out = m->n ? sum[m->n / 2] : 0;
+  qsort(sum, (size_t)k, sizeof *sum, cmp_double);
+  *out = k ? sum[k / 2] : 0;
   free(sum);
   return CSPH_OK;
 }
@@ -511,7 +514,9 @@ static int init(csph_ctx *ctx, void *st) {
   /* The explicit limit that imex would leave: every row at most MS_STIFF_ROW medians. */
   double row_limit = MS_STIFF_ROW * median;
   int gain = row_limit > 0 && s->m.gersh > MS_AUTO_RATIO * row_limit;
-  s->imex = c->scheme == MS_IMEX || (c->scheme == MS_AUTO && gain);
+  s->imex = row_limit > 0 && (c->scheme == MS_IMEX || (c->scheme == MS_AUTO && gain));
+  if (c->scheme == MS_IMEX && !s->imex)
+    api->log(ctx, CSPH_LOG_WARN, "scheme imex: no row conducts, so the scheme is split");
   /* The reaction's stiffest rate |df/dv| = w (3 v^2 - 2 v) / tau_in + 1 / tau_out grows with
      v: up to 1 without stimulus, up to the plateau v_s^2 (v_s - 1) = J tau_in where the
      strongest stimulus holds a cell that no neighbour drains. */
@@ -532,8 +537,9 @@ static int init(csph_ctx *ctx, void *st) {
            "connected part%s, "
            "weakest row %.2f of the mean); limits: diffusion %.4g ms, reaction %.4g ms%s; "
            "diffusion %s",
-           c->op == DIFF_HESSIAN ? "hessian" : "pair", nb->kernel, (long long)nb->pairs,
-           nb->mean_count, nb->pairs ? 100.0 * (double)s->m.negative / (double)nb->pairs : 0.0,
+           c->op == DIFF_HESSIAN ? "hessian" : "pair", nb->kernel, (long long)s->m.row[s->n],
+           nb->mean_count,
+           s->m.row[s->n] ? 100.0 * (double)s->m.negative / (double)s->m.row[s->n] : 0.0,
            (long long)s->m.corrected, (long long)s->n, (long long)s->m.constrained,
            s->m.cg_iterations, s->m.cg_residual, (long long)s->m.positive, (long long)s->m.boundary,
            (long long)s->m.widened, (long long)s->m.infeasible, (long long)s->components,
@@ -548,7 +554,7 @@ static int init(csph_ctx *ctx, void *st) {
     s->inc = alloc_n(ns, sizeof(double));
     s->bs = alloc_n(ns, sizeof(double));
     s->u = alloc_n(ns, sizeof(double));
-    s->work = alloc_n(9 * ns, sizeof(double));
+    s->work = alloc_n(ns, 9 * sizeof(double));
     if (!s->b || !s->inc || !s->bs || !s->u || !s->work) return CSPH_ERR_NOMEM;
     api->log(ctx, CSPH_LOG_INFO,
              "imex: %lld stiff pairs (%.2f%%, on %lld particles) by backward Euler; the explicit "
@@ -637,7 +643,7 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
        (I - dt L_stiff) u = b on the rows they touch (the others keep u = b), from u = b +
        their latest increment. lv becomes the whole diffusion applied, (u - v) / dt. */
     const csph_index ns = s->stiff.n, *rows = s->stiff.rows;
-    double *b = s->b, *bs = s->bs, *u = s->u, *inc = s->inc, res;
+    double *b = s->b, *bs = s->bs, *u = s->u, *inc = s->inc;
     t0 = wall_seconds();
 #pragma omp parallel for schedule(static)
     for (csph_index i = 0; i < s->n; i++) b[i] = v[i] + dt * lv[i];
@@ -646,14 +652,17 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
       bs[k] = b[rows[k]];
       u[k] = bs[k] + inc[k];
     }
-    int it = diff_solve(&s->stiff.m, 1, -dt, NULL, bs, u, c->implicit_tolerance, 0,
-                        (int)c->implicit_max_iterations, &res, s->work);
-    if (it < 0)
+    diff_solve_report rep;
+    if (!diff_solve(&s->stiff.m, 1, -dt, NULL, bs, u, c->implicit_tolerance, 0,
+                    (int)c->implicit_max_iterations, s->work, &rep))
       return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
-                             "the implicit diffusion did not converge: residual %g after %lld "
-                             "BiCGSTAB iterations (raise implicit_max_iterations or "
-                             "implicit_tolerance)",
-                             res, (long long)c->implicit_max_iterations);
+                             "the implicit diffusion did not converge: residual %g after %d "
+                             "BiCGSTAB iterations%s (%s)",
+                             rep.residual, rep.iterations, rep.breakdown ? ", on a breakdown" : "",
+                             rep.breakdown ? "lower cfl, or use scheme: split"
+                                           : "raise implicit_max_iterations or "
+                                             "implicit_tolerance");
+    int it = rep.iterations;
 #pragma omp parallel for schedule(static)
     for (csph_index k = 0; k < ns; k++) {
       inc[k] = u[k] - bs[k];

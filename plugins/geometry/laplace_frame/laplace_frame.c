@@ -90,10 +90,10 @@ static int solve_laplace(const diff_matrix *m, const unsigned char *fixed, doubl
     bn += b[i] * b[i];
   }
   bn = bn > 0 ? sqrt(bn) : 1;
-  double rn;
-  int it = diff_solve(m, 0, 1, fixed, b, u, 0, tol, max_it, &rn, work);
-  *res_out = rn / bn;
-  return it;
+  diff_solve_report rep;
+  diff_solve(m, 0, 1, fixed, b, u, 0, tol, max_it, work, &rep);
+  *res_out = rep.residual / bn;
+  return rep.converged ? rep.iterations : -1;
 }
 
 static int get_set(csph_ctx *ctx, const char *name, const char *what, unsigned need,
@@ -151,13 +151,14 @@ static int init(csph_ctx *ctx, void *state_) {
   int rc =
       diff_assemble(&m, DIFF_PAIR, DIFF_CORRECT_POSITIVE, nb, x, vol, D, NULL, NULL, 0, 1, &bad);
   free(D);
+  if (rc != CSPH_OK) diff_free(&m);
   if (rc == CSPH_ERR_INPUT)
     return api->fail_at(ctx, rc, bad, "check the cloud and the support radius",
                         "a particle has no neighbours");
   if (rc != CSPH_OK) return rc;
   unsigned char *fixed = calloc((size_t)n, 1);
   double *phi = malloc(sizeof(double) * (size_t)n), *psi = malloc(sizeof(double) * (size_t)n);
-  double *work = malloc(sizeof(double) * 10 * (size_t)n); /* the solver's 9 n and b */
+  double *work = malloc(sizeof(double) * 10 * (size_t)n); /* the solver's 9 n, and b */
   double *gphi = malloc(sizeof(double) * 3 * (size_t)n),
          *gpsi = malloc(sizeof(double) * 3 * (size_t)n);
   if (!fixed || !phi || !psi || !work || !gphi || !gpsi) rc = CSPH_ERR_NOMEM;
@@ -181,7 +182,7 @@ static int init(csph_ctx *ctx, void *state_) {
   }
   if (rc == CSPH_OK) {
     s->iterations[0] = solve_laplace(&m, fixed, phi, c->tolerance, (int)c->max_iterations,
-                                     &s->residual[0], work, work + 9 * n);
+                                     &s->residual[0], work, work + 9 * (size_t)n);
     if (s->iterations[0] < 0)
       rc = api->error(ctx, CSPH_ERR_NUMERIC,
                       "the transmural solve did not converge: relative residual %g after %lld "
@@ -250,7 +251,7 @@ static int init(csph_ctx *ctx, void *state_) {
     }
     if (rc == CSPH_OK) {
       s->iterations[1] = solve_laplace(&m, fixed, psi, c->tolerance, (int)c->max_iterations,
-                                       &s->residual[1], work, work + 9 * n);
+                                       &s->residual[1], work, work + 9 * (size_t)n);
       if (s->iterations[1] < 0)
         rc = api->error(ctx, CSPH_ERR_NUMERIC,
                         "the apico-basal solve did not converge: relative residual %g after "
