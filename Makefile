@@ -40,7 +40,10 @@ test-sanitize: deps
 	@cmake -S . -B $(SANBUILD) -DCMAKE_C_COMPILER=$(SANCC) -DCMAKE_BUILD_TYPE=Debug \
 	  -DCSPH_SANITIZE=ON >/dev/null
 	@cmake --build $(SANBUILD) -j $(JOBS)
-	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	@# intercept_tls_get_addr=0: LeakSanitizer's tracer can crash at a test's exit ("Tracer
+	@# caught signal 11") while it walks the dynamic TLS of OpenMP threads, a race of the
+	@# sanitizer runtime (google/sanitizers issue 1322); seen twice in test_ep under load.
+	ASAN_OPTIONS=detect_leaks=1:intercept_tls_get_addr=0 UBSAN_OPTIONS=print_stacktrace=1 \
 	  LSAN_OPTIONS=suppressions=$(CURDIR)/tests/support/lsan.supp \
 	  ctest --test-dir $(SANBUILD) --output-on-failure -j $(JOBS) -L unit
 
