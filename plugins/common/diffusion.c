@@ -940,13 +940,6 @@ static void shifted_apply(const diff_matrix *m, double c0, double c1, const unsi
   for (csph_index i = 0; i < m->n; i++) y[i] = fixed && fixed[i] ? x[i] : c0 * x[i] + c1 * y[i];
 }
 
-static double dot_n(const double *a, const double *b, csph_index n) {
-  double s = 0;
-#pragma omp parallel for reduction(+ : s) schedule(static)
-  for (csph_index i = 0; i < n; i++) s += a[i] * b[i];
-  return s;
-}
-
 int diff_solve(const diff_matrix *m, double c0, double c1, const unsigned char *fixed,
                const double *b, double *u, double atol, double rtol, int max_it, double *work,
                diff_solve_report *rep) {
@@ -960,7 +953,7 @@ int diff_solve(const diff_matrix *m, double c0, double c1, const unsigned char *
     double d = c0 - c1 * rowsum; /* L's diagonal is -sum_j a_ij */
     dinv[i] = (fixed && fixed[i]) || d == 0 ? 1 : 1 / d;
   }
-  double bn = sqrt(dot_n(b, b, n));
+  double bn = sqrt(dot(b, b, n));
   shifted_apply(m, c0, c1, fixed, u, r);
 #pragma omp parallel for schedule(static)
   for (csph_index i = 0; i < n; i++) {
@@ -968,12 +961,12 @@ int diff_solve(const diff_matrix *m, double c0, double c1, const unsigned char *
     r0[i] = r[i];
     p[i] = v[i] = 0;
   }
-  double rho = 1, alpha = 1, omega = 1, rn = sqrt(dot_n(r, r, n));
+  double rho = 1, alpha = 1, omega = 1, rn = sqrt(dot(r, r, n));
   double tol = atol + rtol * (bn > 0 ? bn : 1);
   int it = 0, restarts = 0;
   *rep = (diff_solve_report){0};
   while (rn > tol && it < max_it) {
-    double rho1 = dot_n(r0, r, n);
+    double rho1 = dot(r0, r, n);
     int broke = rho1 == 0 || !isfinite(rho1);
     if (!broke) {
       double beta = (rho1 / rho) * (alpha / omega);
@@ -983,7 +976,7 @@ int diff_solve(const diff_matrix *m, double c0, double c1, const unsigned char *
         ph[i] = dinv[i] * p[i];
       }
       shifted_apply(m, c0, c1, fixed, ph, v);
-      alpha = rho1 / dot_n(r0, v, n);
+      alpha = rho1 / dot(r0, v, n);
       broke = !isfinite(alpha);
     }
     if (!broke) {
@@ -993,15 +986,15 @@ int diff_solve(const diff_matrix *m, double c0, double c1, const unsigned char *
         sh[i] = dinv[i] * s[i];
       }
       shifted_apply(m, c0, c1, fixed, sh, t);
-      double tt = dot_n(t, t, n);
-      omega = tt > 0 ? dot_n(t, s, n) / tt : 0;
+      double tt = dot(t, t, n);
+      omega = tt > 0 ? dot(t, s, n) / tt : 0;
 #pragma omp parallel for schedule(static)
       for (csph_index i = 0; i < n; i++) {
         u[i] += alpha * ph[i] + omega * sh[i];
         r[i] = s[i] - omega * t[i];
       }
       rho = rho1;
-      rn = sqrt(dot_n(r, r, n));
+      rn = sqrt(dot(r, r, n));
       it++;
       broke = omega == 0 || !isfinite(rn);
     }

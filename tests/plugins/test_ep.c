@@ -347,6 +347,21 @@ START_TEST(operators_conserve) {
 }
 END_TEST
 
+/* The relative drift of sum V v from the initial field v_initial over a run, and how much the
+   field itself changed (sum V |v - v0| over sum V v0). */
+static double volume_drift(const tu_run *r, double *change) {
+  const double *V = tu_field(r->s, "volume"), *v0 = tu_field(r->s, "v_initial");
+  const double *v = tu_field(r->s, "ep_v");
+  double s0 = 0, s1 = 0, moved = 0;
+  for (csph_index i = 0; i < r->s->reg.n_owned; i++) {
+    s0 += V[i] * v0[i];
+    s1 += V[i] * v[i];
+    moved += V[i] * fabs(v[i] - v0[i]);
+  }
+  *change = moved / s0;
+  return (s1 - s0) / s0;
+}
+
 /* The row-wise positive forms do not conserve sum V v exactly (V_i a_ij is not symmetric):
    their drift over a pure-diffusion run (no reaction: tau_in = tau_out = 1e15 s) from a random
    field, 20 ms at the default step, on a lattice and a blue-noise cloud, against the symmetric
@@ -368,19 +383,11 @@ START_TEST(positive_forms_drift) {
                fills[f], c ? "0.5 mm" : "0.75 mm", corr[c]);
       tu_run r = tu_scene(yaml, NULL, 1);
       ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
-      const double *V = tu_field(r.s, "volume"), *v0 = tu_field(r.s, "v_initial");
-      const double *v = tu_field(r.s, "ep_v");
-      double s0 = 0, s1 = 0, change = 0;
-      for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
-        s0 += V[i] * v0[i];
-        s1 += V[i] * v[i];
-        change += V[i] * fabs(v[i] - v0[i]);
-      }
-      double drift = (s1 - s0) / s0;
+      double change, drift = volume_drift(&r, &change);
       fprintf(stderr,
               "conservation, %s, correction %s: sum V v drifts by %.3e over 20 ms (the field "
               "itself changes by %.3f of it)\n",
-              fills[f], corr[c], drift, change / s0);
+              fills[f], corr[c], drift, change);
       /* measured: tensor 2e-15; positive -5.3e-3 (lattice) and 6.3e-3 (blue noise), entropic
          1.2e-2 and 6.1e-3, while the field itself changes by half its mean: the price of
          rows that are not symmetric, reported here, bounded loosely */
@@ -550,20 +557,13 @@ START_TEST(imex_conserves_symmetric_forms) {
                "time: {end: 20 ms}\n",
                NULL, 1);
   ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
-  const double *V = tu_field(r.s, "volume"), *v0 = tu_field(r.s, "v_initial");
-  const double *v = tu_field(r.s, "ep_v");
-  double s0 = 0, s1 = 0, change = 0;
-  for (csph_index i = 0; i < r.s->reg.n_owned; i++) {
-    s0 += V[i] * v0[i];
-    s1 += V[i] * v[i];
-    change += V[i] * fabs(v[i] - v0[i]);
-  }
+  double change, drift = volume_drift(&r, &change);
   double pairs = tu_metric(r.s, "ep.implicit_pairs");
   fprintf(stderr, "imex, tensor, random cloud: %g stiff pairs, drift %.3e (change %.3f)\n", pairs,
-          (s1 - s0) / s0, change / s0);
+          drift, change);
   ck_assert_double_gt(pairs, 0);
-  ck_assert_double_gt(change / s0, 0.05);
-  ck_assert_double_lt(fabs(s1 - s0) / s0, 1e-10);
+  ck_assert_double_gt(change, 0.05);
+  ck_assert_double_lt(fabs(drift), 1e-10);
   tu_done(&r);
 }
 END_TEST
