@@ -5,6 +5,8 @@ foreach(law guccione neo_hookean holzapfel_ogden svk linear)
 endforeach()
 cardiosph_add_plugin(mech/tlsph SOURCES tlsph/tlsph.c tlsph/forces.c tlsph/integrate.c
                      tlsph/modes.c tlsph/viscous.c tlsph/newton.c)
+# The pair loops' sqrt inline, without a call for errno (nothing here reads errno).
+target_compile_options(plugin_mech_tlsph PRIVATE -fno-math-errno)
 # The static solver: PETSc (and MPI under it) are loaded only by scenes that name it. Linked
 # -z nodelete: PETSc and MPI, once initialised, stay for the process (static_newton.c).
 pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc)

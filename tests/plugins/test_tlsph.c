@@ -123,6 +123,71 @@ START_TEST(affine_patch_exact) {
 }
 END_TEST
 
+/* The pair loops (F, dF/dt, the stress divergence, the artificial viscosity) were rewritten
+   for speed with the scheme unchanged (issue 23, part 3): a kicked random cloud with every
+   pair term on (Guccione with fibres, tissue viscosity, Monaghan's viscosity, hourglass
+   control) ends where the code before the rewrite put it, to round-off. The reference is that
+   code's output (tests/plugins/data/tlsph_pair_loops.txt says how it was made). Round-off
+   moved x by 1.5e-16, v by 2e-14 and the fibre strain rate by 4e-14 of their largest values;
+   a 1% change of the viscosity's softening (0.01 h^2) moves x by 1e-6. */
+START_TEST(pair_loops_reproduce_the_reference) {
+  enum { N = 96 };
+  static double ref[2][N][7];
+  FILE *f = fopen(CSPH_SOURCE_DIR "/tests/plugins/data/tlsph_pair_loops.txt", "r");
+  ck_assert_msg(f != NULL, "the reference data is missing");
+  char line[1024], name[16];
+  int rows = 0;
+  while (fgets(line, sizeof line, f)) {
+    int i;
+    double *q;
+    if (line[0] == '#') continue;
+    ck_assert(sscanf(line, "%15s %d", name, &i) == 2 && i >= 0 && i < N);
+    q = ref[strcmp(name, "rk4") == 0][i];
+    ck_assert(sscanf(line, "%*s %*d %lf %lf %lf %lf %lf %lf %lf", q, q + 1, q + 2, q + 3, q + 4,
+                     q + 5, q + 6) == 7);
+    rows++;
+  }
+  fclose(f);
+  ck_assert_int_eq(rows, 2 * N);
+  const char *integrators[2] = {"verlet", "rk4"};
+  for (int k = 0; k < 2; k++) {
+    char yaml[2048];
+    snprintf(yaml, sizeof yaml,
+             "geometry: {plugin: geometry/box, size: [3 mm, 2 mm, 2 mm], spacing: 0.5 mm, "
+             "fill: random, seed: 4}\n"
+             "sph: {kernel: wendland_c2, neighbours: 35}\n"
+             "time: {end: 0.3 ms}\n"
+             "output: {every: 0.3 ms, fields: [x, v, e_fibre_rate]}\n"
+             "fibres: {plugin: geometry/fibres_constant, direction: [1, 1, 0]}\n"
+             "mech:\n  plugin: mech/tlsph\n  integrator: %s\n"
+             "  law: {plugin: guccione, C: 2 kPa, bf: 8, bt: 2, bfs: 4}\n"
+             "  tissue_viscosity: 50 Pa*s\n  viscosity_alpha: 1\n  viscosity_beta: 0.5\n"
+             "  hourglass: 5\n"
+             "kick: {plugin: test/kick, noise_x: 20 um, noise_v: 0.05 m/s, spin: 30 1/s, "
+             "stretch: [1.02, 0.99, 1]}\n",
+             integrators[k]);
+    tu_run r = run_ok(yaml);
+    ck_assert_int_eq(r.s->reg.n_owned, N);
+    const double *x = tu_field(r.s, "x"), *v = tu_field(r.s, "v"),
+                 *e = tu_field(r.s, "e_fibre_rate");
+    double err[3] = {0}, big[3] = {0};
+    for (int i = 0; i < N; i++) {
+      const double *q = ref[k][i];
+      for (int c = 0; c < 3; c++) {
+        err[0] = fmax(err[0], fabs(x[3 * i + c] - q[c])), big[0] = fmax(big[0], fabs(q[c]));
+        err[1] = fmax(err[1], fabs(v[3 * i + c] - q[3 + c])), big[1] = fmax(big[1], fabs(q[3 + c]));
+      }
+      err[2] = fmax(err[2], fabs(e[i] - q[6])), big[2] = fmax(big[2], fabs(q[6]));
+    }
+    const char *what[3] = {"x", "v", "e_fibre_rate"};
+    for (int c = 0; c < 3; c++)
+      ck_assert_msg(err[c] <= 1e-11 * big[c], "%s: %s is %g from the reference (largest %g)",
+                    integrators[k], what[c], err[c], big[c]);
+    tu_done(&r);
+  }
+}
+END_TEST
+
 #ifndef CSPH_SANITIZED /* three quasi-static solves of up to 7 layers: release only */
 /* A cantilever 6 x 1 x 1 mm in linear bending (neo-Hookean, mu 10 kPa, nu 0.3; x = 0
    clamped, 0.1 Pa on z = 0) with 3, 5 and 7 particle layers across it and the support of
@@ -1158,6 +1223,7 @@ int main(void) {
       momentum_conserved,
       rigid_rotation_no_force,
       affine_patch_exact,
+      pair_loops_reproduce_the_reference,
       cavity_volume_of_the_land_ellipsoid,
       cavity_volumes_of_the_biventricle,
       quasi_static_reaches_equilibrium,

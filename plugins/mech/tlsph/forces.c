@@ -46,33 +46,81 @@ int tl_constrain(tl_state *s, double t, double dt, double *x, double *v, double 
   return CSPH_OK;
 }
 
-/* F_i = [sum_j (x_j - x_i) (x) V_j gradW_ij] L_i^T, and dF/dt from v the same way. */
-void tl_deformation(tl_state *s, const double *x, const double *v) {
+/* The pair loops below use two-wide vectors: each lane does the scalar loop's operations in
+   its order (no reassociation), so that the results are bitwise those of the scalar loops
+   compiled alike, with half the arithmetic instructions. */
+typedef double tl_pair2 __attribute__((vector_size(16)));
+
+/* G = sum_j (u_j - u_i) (x) V_j gradW_ij over the pairs of i, as (G0 G1) (G3 G4) (G6 G7) by
+   rows, (G2 G5) by the third column, and G8. */
+static inline void pair_gradient(const csph_neighbours *nb, const double *vg, const double *u,
+                                 csph_index i, double G[9]) {
+  const double *ui = u + 3 * i;
+  const tl_pair2 ui01 = {ui[0], ui[1]};
+  const double ui2 = ui[2];
+  tl_pair2 r0 = {0, 0}, r1 = r0, r2 = r0, c2 = r0;
+  double g8 = 0;
+  for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
+    const double *uj = u + 3 * nb->j[p], *g = vg + 3 * p;
+    const tl_pair2 d01 = (tl_pair2){uj[0], uj[1]} - ui01, g01 = {g[0], g[1]};
+    const double d2 = uj[2] - ui2, g2 = g[2];
+    r0 += (tl_pair2){d01[0], d01[0]} * g01;
+    r1 += (tl_pair2){d01[1], d01[1]} * g01;
+    r2 += (tl_pair2){d2, d2} * g01;
+    c2 += d01 * (tl_pair2){g2, g2};
+    g8 += d2 * g2;
+  }
+  G[0] = r0[0], G[1] = r0[1], G[2] = c2[0];
+  G[3] = r1[0], G[4] = r1[1], G[5] = c2[1];
+  G[6] = r2[0], G[7] = r2[1], G[8] = g8;
+}
+
+/* F_i = [sum_j (x_j - x_i) (x) V_j gradW_ij] L_i^T. */
+static void deformation_only(tl_state *s, const double *x) {
   const csph_neighbours *nb = s->nbr.nb;
   const double *L = s->nbr.L, *vg = s->nbr.vg;
-  double *Fdot = s->want_rate ? s->w.Fdot : NULL;
 #pragma omp parallel for schedule(static)
   for (csph_index i = 0; i < s->n; i++) {
-    double G[9] = {0}, H[9] = {0};
+    double G[9];
+    pair_gradient(nb, vg, x, i, G);
+    csph_m3_mult(G, L + 9 * i, s->fd.F + 9 * i);
+  }
+}
+
+/* F and dF/dt in one pass: each accumulator holds the same component of both sums, (x, v),
+   so that 18 sums fit in 9 two-wide registers. */
+static void deformation_and_rate(tl_state *s, const double *x, const double *v) {
+  const csph_neighbours *nb = s->nbr.nb;
+  const double *L = s->nbr.L, *vg = s->nbr.vg;
+  double *Fdot = s->w.Fdot;
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < s->n; i++) {
     const double *xi = x + 3 * i, *vi = v + 3 * i;
+    const tl_pair2 b0 = {xi[0], vi[0]}, b1 = {xi[1], vi[1]}, b2 = {xi[2], vi[2]};
+    tl_pair2 a0 = {0, 0}, a1 = a0, a2 = a0, a3 = a0, a4 = a0, a5 = a0, a6 = a0, a7 = a0, a8 = a0;
     for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
-      const double *xj = x + 3 * nb->j[p], *g = vg + 3 * p;
-      double d0 = xj[0] - xi[0], d1 = xj[1] - xi[1], d2 = xj[2] - xi[2];
-      G[0] += d0 * g[0], G[1] += d0 * g[1], G[2] += d0 * g[2];
-      G[3] += d1 * g[0], G[4] += d1 * g[1], G[5] += d1 * g[2];
-      G[6] += d2 * g[0], G[7] += d2 * g[1], G[8] += d2 * g[2];
-      if (Fdot) {
-        const double *vj = v + 3 * nb->j[p];
-        double e0 = vj[0] - vi[0], e1 = vj[1] - vi[1], e2 = vj[2] - vi[2];
-        H[0] += e0 * g[0], H[1] += e0 * g[1], H[2] += e0 * g[2];
-        H[3] += e1 * g[0], H[4] += e1 * g[1], H[5] += e1 * g[2];
-        H[6] += e2 * g[0], H[7] += e2 * g[1], H[8] += e2 * g[2];
-      }
+      const double *xj = x + 3 * nb->j[p], *vj = v + 3 * nb->j[p], *g = vg + 3 * p;
+      const tl_pair2 d0 = (tl_pair2){xj[0], vj[0]} - b0, d1 = (tl_pair2){xj[1], vj[1]} - b1,
+                     d2 = (tl_pair2){xj[2], vj[2]} - b2;
+      const tl_pair2 g0 = {g[0], g[0]}, g1 = {g[1], g[1]}, g2 = {g[2], g[2]};
+      a0 += d0 * g0, a1 += d0 * g1, a2 += d0 * g2;
+      a3 += d1 * g0, a4 += d1 * g1, a5 += d1 * g2;
+      a6 += d2 * g0, a7 += d2 * g1, a8 += d2 * g2;
     }
+    const double G[9] = {a0[0], a1[0], a2[0], a3[0], a4[0], a5[0], a6[0], a7[0], a8[0]};
+    const double H[9] = {a0[1], a1[1], a2[1], a3[1], a4[1], a5[1], a6[1], a7[1], a8[1]};
     const double *Li = L + 9 * i;
     csph_m3_mult(G, Li, s->fd.F + 9 * i);
-    if (Fdot) csph_m3_mult(H, Li, Fdot + 9 * i);
+    csph_m3_mult(H, Li, Fdot + 9 * i);
   }
+}
+
+/* F, and dF/dt from v the same way where the run needs it. */
+void tl_deformation(tl_state *s, const double *x, const double *v) {
+  if (s->want_rate)
+    deformation_and_rate(s, x, v);
+  else
+    deformation_only(s, x);
 }
 
 void tl_rate(const tl_state *s, const double *u, const csph_index *subset, csph_index m,
@@ -82,15 +130,8 @@ void tl_rate(const tl_state *s, const double *u, const csph_index *subset, csph_
 #pragma omp parallel for schedule(static)
   for (csph_index k = 0; k < m; k++) {
     csph_index i = subset ? subset[k] : k;
-    double H[9] = {0};
-    const double *ui = u + 3 * i;
-    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
-      const double *uj = u + 3 * nb->j[p], *g = vg + 3 * p;
-      double e0 = uj[0] - ui[0], e1 = uj[1] - ui[1], e2 = uj[2] - ui[2];
-      H[0] += e0 * g[0], H[1] += e0 * g[1], H[2] += e0 * g[2];
-      H[3] += e1 * g[0], H[4] += e1 * g[1], H[5] += e1 * g[2];
-      H[6] += e2 * g[0], H[7] += e2 * g[1], H[8] += e2 * g[2];
-    }
+    double H[9];
+    pair_gradient(nb, vg, u, i, H);
     csph_m3_mult(H, L + 9 * i, out + 9 * i);
   }
 }
@@ -259,32 +300,50 @@ static int term_hourglass(tl_state *s, const csph_mech_stage *st, double *f_int,
   return CSPH_OK;
 }
 
-/* Monaghan, between approaching pairs, along the current separation. */
+/* Monaghan, between approaching pairs, along the current separation:
+   f_i = -sum_j m_i m_j Pi_ij dW/dr (x_i - x_j) / r with Pi = (-alpha c0 phi + beta phi^2) / rho
+   and phi = h vr / (r^2 + 0.01 h^2). One division a pair: t = 1 / (r (r^2 + 0.01 h^2)) gives
+   both phi = h vr r t and 1 / r = (r^2 + 0.01 h^2) t; m_i / rho is taken out of the sum.
+   A row's pairs go in blocks: the approaching ones are gathered without a branch, their
+   coefficients computed by a loop the compiler vectorises (the square root and the division
+   dominate), then summed in the pairs' order. */
 static int term_viscosity(tl_state *s, const csph_mech_stage *st, double *f_int, tl_power *pw) {
   (void)f_int;
   (void)pw;
+  enum { BLOCK = 64 };
   const csph_neighbours *nb = s->nbr.nb;
-  const double *x = st->x, *v = st->v, *mass = s->w.mass;
-  const tl_cfg *c = &s->cfg;
+  const double *x = st->x, *v = st->v, *mass = s->w.mass, *h = nb->h;
+  const double alpha_c0 = s->cfg.av_alpha * s->st.c0, beta = s->cfg.av_beta;
+  const double rho = s->cfg.density;
   double *fd = s->w.f_dyn;
 #pragma omp parallel for schedule(static)
   for (csph_index i = 0; i < s->n; i++) {
     const double *xi = x + 3 * i, *vi = v + 3 * i;
-    double f[3] = {0, 0, 0};
-    for (int64_t p = nb->offset[i]; p < nb->offset[i + 1]; p++) {
-      csph_index j = nb->j[p];
-      const double *xj = x + 3 * j, *vj = v + 3 * j;
-      double dx[3] = {xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]};
-      double vr = (vi[0] - vj[0]) * dx[0] + (vi[1] - vj[1]) * dx[1] + (vi[2] - vj[2]) * dx[2];
-      if (vr >= 0) continue;
-      double r2 = csph_v3_dot(dx, dx), r = sqrt(r2);
-      double hb = 0.5 * (nb->h[i] + nb->h[j]);
-      double phi = hb * vr / (r2 + 0.01 * hb * hb);
-      double Pi = (-c->av_alpha * s->st.c0 * phi + c->av_beta * phi * phi) / c->density;
-      double k = -mass[i] * mass[j] * Pi * nb->dwdr[p] / r;
-      for (int q = 0; q < 3; q++) f[q] += k * dx[q];
+    double f0 = 0, f1 = 0, f2 = 0;
+    for (int64_t p0 = nb->offset[i]; p0 < nb->offset[i + 1]; p0 += BLOCK) {
+      int64_t p1 = p0 + BLOCK < nb->offset[i + 1] ? p0 + BLOCK : nb->offset[i + 1];
+      double d0[BLOCK], d1[BLOCK], d2[BLOCK], vr[BLOCK], hb[BLOCK], mj[BLOCK], dw[BLOCK], k[BLOCK];
+      int m = 0;
+      for (int64_t p = p0; p < p1; p++) {
+        csph_index j = nb->j[p];
+        const double *xj = x + 3 * j, *vj = v + 3 * j;
+        double e0 = xi[0] - xj[0], e1 = xi[1] - xj[1], e2 = xi[2] - xj[2];
+        double r = (vi[0] - vj[0]) * e0 + (vi[1] - vj[1]) * e1 + (vi[2] - vj[2]) * e2;
+        d0[m] = e0, d1[m] = e1, d2[m] = e2, vr[m] = r;
+        hb[m] = 0.5 * (h[i] + h[j]);
+        mj[m] = mass[j], dw[m] = nb->dwdr[p];
+        m += r < 0;
+      }
+      for (int q = 0; q < m; q++) {
+        double r2 = d0[q] * d0[q] + d1[q] * d1[q] + d2[q] * d2[q], r = sqrt(r2);
+        double den = r2 + 0.01 * hb[q] * hb[q];
+        double t = 1 / (r * den), phi = hb[q] * vr[q] * r * t;
+        k[q] = mj[q] * phi * (alpha_c0 - beta * phi) * dw[q] * den * t;
+      }
+      for (int q = 0; q < m; q++) f0 += k[q] * d0[q], f1 += k[q] * d1[q], f2 += k[q] * d2[q];
     }
-    for (int q = 0; q < 3; q++) fd[3 * i + q] += f[q];
+    double mi = mass[i] / rho;
+    fd[3 * i] += mi * f0, fd[3 * i + 1] += mi * f1, fd[3 * i + 2] += mi * f2;
   }
   return CSPH_OK;
 }

@@ -456,9 +456,12 @@ static int start(tl_state *s, double t) {
    J's band; the balances. */
 static int commit(csph_ctx *ctx, tl_state *s, double t, double dt) {
   tl_fields *f = &s->fd;
-  /* Verlet and the relaxation end on an evaluation at the final x, so F is current; RK4's
-     last is at stage 4's, and a rate needs the final v. */
-  if (s->cfg.integrator == TL_RK4 || s->want_rate) tl_deformation(s, f->x, f->v);
+  /* Verlet and the relaxation end on an evaluation at the final x, so F is current and only
+     the rate needs the final v; RK4's last evaluation is at stage 4's x. */
+  if (s->cfg.integrator == TL_RK4)
+    tl_deformation(s, f->x, f->v);
+  else if (s->want_rate)
+    tl_rate(s, f->v, NULL, s->n, s->w.Fdot);
   double jmin = INFINITY, jmax = -INFINITY, w_act = 0;
   csph_index imin = -1, imax = -1;
   int qs = s->cfg.integrator == TL_QUASI_STATIC;
