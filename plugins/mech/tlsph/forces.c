@@ -328,11 +328,11 @@ static int term_viscosity(tl_state *s, const csph_mech_stage *st, double *f_int,
         csph_index j = nb->j[p];
         const double *xj = x + 3 * j, *vj = v + 3 * j;
         double e0 = xi[0] - xj[0], e1 = xi[1] - xj[1], e2 = xi[2] - xj[2];
-        double r = (vi[0] - vj[0]) * e0 + (vi[1] - vj[1]) * e1 + (vi[2] - vj[2]) * e2;
-        d0[m] = e0, d1[m] = e1, d2[m] = e2, vr[m] = r;
+        double approach = (vi[0] - vj[0]) * e0 + (vi[1] - vj[1]) * e1 + (vi[2] - vj[2]) * e2;
+        d0[m] = e0, d1[m] = e1, d2[m] = e2, vr[m] = approach;
         hb[m] = 0.5 * (h[i] + h[j]);
         mj[m] = mass[j], dw[m] = nb->dwdr[p];
-        m += r < 0;
+        m += approach < 0; /* the slot is kept only for an approaching pair */
       }
       for (int q = 0; q < m; q++) {
         double r2 = d0[q] * d0[q] + d1[q] * d1[q] + d2[q] * d2[q], r = sqrt(r2);
