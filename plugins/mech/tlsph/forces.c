@@ -75,18 +75,6 @@ static inline void pair_gradient(const csph_neighbours *nb, const double *vg, co
   G[6] = r2[0], G[7] = r2[1], G[8] = g8;
 }
 
-/* F_i = [sum_j (x_j - x_i) (x) V_j gradW_ij] L_i^T. */
-static void deformation_only(tl_state *s, const double *x) {
-  const csph_neighbours *nb = s->nbr.nb;
-  const double *L = s->nbr.L, *vg = s->nbr.vg;
-#pragma omp parallel for schedule(static)
-  for (csph_index i = 0; i < s->n; i++) {
-    double G[9];
-    pair_gradient(nb, vg, x, i, G);
-    csph_m3_mult(G, L + 9 * i, s->fd.F + 9 * i);
-  }
-}
-
 /* F and dF/dt in one pass: each accumulator holds the same component of both sums, (x, v),
    so that 18 sums fit in 9 two-wide registers. */
 static void deformation_and_rate(tl_state *s, const double *x, const double *v) {
@@ -119,8 +107,8 @@ static void deformation_and_rate(tl_state *s, const double *x, const double *v) 
 void tl_deformation(tl_state *s, const double *x, const double *v) {
   if (s->want_rate)
     deformation_and_rate(s, x, v);
-  else
-    deformation_only(s, x);
+  else /* F_i = [sum_j (x_j - x_i) (x) V_j gradW_ij] L_i^T: the rate's sum of x */
+    tl_rate(s, x, NULL, s->n, s->fd.F);
 }
 
 void tl_rate(const tl_state *s, const double *u, const csph_index *subset, csph_index m,
