@@ -34,8 +34,10 @@ wk:
   cavity: lv
   period: 0.8 s
   ventricular_onset: 0.1 s
-  isovolumic_compliance: 4e-12 m^3/Pa   # RESULTS.md: 4 x the default halves the shut cavity's
-                                        # frequency, which limits the step; the volume then
-                                        # changes by 0.05 mL per 100 mmHg while shut
+  isovolumic_compliance: 4e-12 m^3/Pa   # 4 x the default: the volume changes by 0.05 mL per
+                                        # 100 mmHg while shut. It halved the shut cavity's
+                                        # frequency, which limited the step when the cavity was
+                                        # coupled explicitly (RESULTS.md); the implicit
+                                        # coupling, the default, holds at any compliance
 base: {plugin: bc/tagged, file: data/lv_beat_base_track.csv, interpolation: cubic}
 pericardium: {plugin: bc/pericardium, set: epi, exclude: base}

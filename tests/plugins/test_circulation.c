@@ -337,7 +337,8 @@ START_TEST(windkessel_coupled_implicitly) {
   ck_assert_msg(strncmp(step.term, "wave", 4) == 0, "the step was set by '%s'", step.term);
   double explicit_need = tu_metric(imp.s, "mech.stable_step_cavities_explicit");
   ck_assert_double_lt(explicit_need, imp.s->dt);
-  tu_run exp = isovolumetric_phases("verlet, explicit", ", integrator: verlet", "", 2e-3);
+  tu_run exp = isovolumetric_phases("verlet, explicit",
+                                    ", integrator: verlet, cavity_scheme: explicit", "", 2e-3);
   step = tu_smallest_step(&exp);
   ck_assert_msg(strcmp(step.term, "bc lv") == 0, "the explicit step was set by '%s'", step.term);
 #ifndef CSPH_SANITIZED
@@ -351,6 +352,22 @@ START_TEST(windkessel_coupled_implicitly) {
 #endif
   tu_done(&exp);
   tu_done(&imp);
+}
+END_TEST
+
+START_TEST(implicit_cavity_at_stiff_shut_valves) {
+  /* Shut valves 1e5 times stiffer than the default compliance, the thesis' leak law in effect
+     (C / K_p = 0.2 us, far below the step). The valves switch on the pressure the wall carried
+     (lv.wall_pressure, the implicit solve's), and each kick starts from it, so that they pass
+     through the phases once each, as at the default, and shut means shut: before, they
+     chattered between filling and contraction every step, and the wall leaked through the
+     mitral valve. auto takes the implicit coupling with Verlet, and the tissue sets the step. */
+  tu_run r = isovolumetric_phases("verlet, auto, compliance 1e-17", ", integrator: verlet",
+                                  ", isovolumic_compliance: 1e-17 m^3/Pa", 3e-3);
+  ck_assert_double_eq(tu_metric(r.s, "mech.cavities_implicit"), 1);
+  tu_step step = tu_smallest_step(&r);
+  ck_assert_msg(strncmp(step.term, "wave", 4) == 0, "the step was set by '%s'", step.term);
+  tu_done(&r);
 }
 END_TEST
 
@@ -398,7 +415,7 @@ START_TEST(windkessel_coupled_extreme_cases) {
   extreme_case("K_p 100x smaller", "", ", K_p: 5e-13 m^3/(Pa*s)", NULL);
   extreme_case("Guccione C 5x larger", "", "", "mech.law.C=5kPa");
   /* the implicit cavity at shut valves 1e5 times stiffer than the default: its solve holds
-     the wall (the valves then chatter between steps: docs/ARCHITECTURE.md) */
+     the wall (implicit_cavity_at_stiff_shut_valves checks its phases) */
   extreme_case("implicit cavity, compliance 1e-17 m^3/Pa",
                ", integrator: verlet, cavity_scheme: implicit",
                ", isovolumic_compliance: 1e-17 m^3/Pa", NULL);
@@ -558,6 +575,7 @@ int main(void) {
   tcase_set_timeout(coupled, 600);
   tcase_add_test(coupled, windkessel_coupled_isovolumetric_phases);
   tcase_add_test(coupled, windkessel_coupled_implicitly);
+  tcase_add_test(coupled, implicit_cavity_at_stiff_shut_valves);
   tcase_add_test(coupled, closed_loop_with_a_3d_ventricle);
 #ifndef CSPH_SANITIZED /* the same code paths as above, each a coupled run: release only */
   tcase_add_test(coupled, windkessel_too_stiff_shut_valves_are_diagnosed);

@@ -199,6 +199,12 @@ static const csph_field_spec requires[] = {
     {"{RV_cavity}.volume", CSPH_SCALAR, CSPH_GLOBAL, "m^3", "A 3D right ventricle's volume.",
      CSPH_FF_IF_SET},
     {"{RV_cavity}.flow", CSPH_SCALAR, CSPH_GLOBAL, "m^3/s", "Its dV/dt.", CSPH_FF_IF_SET},
+    {"{LV_cavity}.wall_pressure", CSPH_SCALAR, CSPH_GLOBAL, "Pa",
+     "The pressure its wall carried at the step's end, on which its valves switch (absent: its "
+     "law's at its volume and flow).",
+     CSPH_FF_IF_SET | CSPH_FF_OPTIONAL},
+    {"{RV_cavity}.wall_pressure", CSPH_SCALAR, CSPH_GLOBAL, "Pa", "The same for the RV.",
+     CSPH_FF_IF_SET | CSPH_FF_OPTIONAL},
     {NULL},
 };
 /* the provided fields in that order: 4 volumes, 4 chamber pressures, 4 compartments, total */
@@ -209,7 +215,7 @@ typedef struct ventricle3d {
   const char *name; /* the cavity instance; NULL: the ventricle is 0D */
   int x, up, in, out, down; /* chamber, upstream chamber, inlet and outlet valves, the
                                compartment downstream (a state index) */
-  const double *V, *Q;
+  const double *V, *Q, *wall_pressure;
   double *p, *phase, *beat;
   double V_n, pv_n, V_shut; /* at the last step's end; V_shut: where both valves shut */
   int branch, ejected; /* VALVES_*; the outlet opened in this beat */
@@ -378,11 +384,12 @@ static int init(csph_ctx *ctx, void *st) {
     ventricle3d *v = &s->v3[k];
     if (!v->name) continue;
     const char *key = k == 0 ? "LV" : "RV";
-    char f[5][160];
-    const char *what[5] = {"volume", "flow", "pressure", "phase", "beat"};
-    for (int q = 0; q < 5; q++) snprintf(f[q], sizeof f[q], "{%s_cavity}.%s", key, what[q]);
+    char f[6][160];
+    const char *what[6] = {"volume", "flow", "pressure", "phase", "beat", "wall_pressure"};
+    for (int q = 0; q < 6; q++) snprintf(f[q], sizeof f[q], "{%s_cavity}.%s", key, what[q]);
     v->V = csph_field_data(ctx, f[0], 0, &rc);
     v->Q = csph_field_data(ctx, f[1], 0, &rc);
+    v->wall_pressure = csph_field_data(ctx, f[5], 0, &rc);
     v->p = csph_field_data(ctx, f[2], 1, &rc);
     v->phase = csph_field_data(ctx, f[3], 1, &rc);
     v->beat = csph_field_data(ctx, f[4], 1, &rc);
@@ -412,7 +419,7 @@ static int init(csph_ctx *ctx, void *st) {
   double p[N_CHAMBERS], q[N_VALVES];
   pressures_and_valves(s, t0, s->y, p, q);
   for (int k = 0; k < N_3D; k++)
-    if (s->v3[k].name) p[s->v3[k].x] = s->v3[k].pv_n;
+    if (s->v3[k].name) p[s->v3[k].x] = *s->v3[k].p; /* as published */
   publish(s, p);
   for (int x = 0; x < N_CHAMBERS; x++)
     beat_init(&s->beat[x], x == LV || x == RV, (long)floor(t0 / s->c.period + 1e-9), p[x]);
@@ -436,14 +443,16 @@ static void record(state *s, double t, double dt, const double *p) {
 }
 
 /* A 3D ventricle after the loop's step to t: its pressure at the step's end, and its valves
-   switched for the next step (pressure opens them, a reversed flow shuts them). */
+   switched for the next step on the pressure its wall carried (pressure opens them, a
+   reversed flow shuts them). */
 static void v3_commit(state *s, ventricle3d *v, double t) {
   const cfg *c = &s->c;
   double V = *v->V, Q = *v->Q, dpdV, dpdQ;
   double p = v3_pressure(s, v, t, V, Q, &dpdV, &dpdQ);
   double up = chamber_pressure(c, v->up, t, s->y[V_LA + v->up]), down = s->y[v->down];
   double C_down = v->down == P_AR_SYS ? c->sys.C_AR : c->pul.C_AR;
-  int b = valves_next(v->branch, p, up, down, Q, -Q);
+  double p_wall = v->wall_pressure ? *v->wall_pressure : p;
+  int b = valves_next(v->branch, p_wall, up, down, Q, p_wall - down);
   if (b != v->branch && b == VALVES_EJECTING) { /* the volume displaced while shut goes on */
     s->y[v->down] += (v->V_shut - V) / C_down;
     p = s->y[v->down] - c->R_min * Q; /* as the next step begins */
@@ -453,6 +462,7 @@ static void v3_commit(state *s, ventricle3d *v, double t) {
   } else if (b != v->branch) { /* the flow reversed: both shut */
     v->V_shut = V;
   }
+  int stays = b == v->branch;
   long beat = (long)floor(t / c->period + 1e-9);
   if (beat != (long)*v->beat) v->ejected = 0;
   if (b == VALVES_EJECTING) v->ejected = 1;
@@ -460,7 +470,9 @@ static void v3_commit(state *s, ventricle3d *v, double t) {
   v->pv_n = p;
   v->V_n = V;
   s->y[V_LA + v->x] = V;
-  *v->p = p;
+  /* the field: the pressure the wall carried where the valves stay (the law's value at the
+     final state stays the shut spring's anchor, as circulation/windkessel's) */
+  *v->p = stays ? p_wall : p;
   *v->beat = (double)beat;
   *v->phase = valves_phase(b, v->ejected);
 }
@@ -497,7 +509,7 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
   double p[N_CHAMBERS], q[N_VALVES];
   pressures_and_valves(s, t + dt, s->y, p, q);
   for (int k = 0; k < N_3D; k++)
-    if (s->v3[k].name) p[s->v3[k].x] = s->v3[k].pv_n;
+    if (s->v3[k].name) p[s->v3[k].x] = *s->v3[k].p; /* as published */
   publish(s, p);
   record(s, t + dt, dt, p);
   return CSPH_OK;
@@ -545,7 +557,7 @@ static const csph_plugin desc = {
     .kind = CSPH_KIND_CIRCULATION,
     .summary = "Closed-loop lumped circulation (Regazzoni et al. 2022): four 0D chambers, four "
                "valves, systemic and pulmonary R-C-L",
-    .version = "1.2",
+    .version = "1.3",
     .flags = CSPH_PLUGIN_SUBSTEPS,
     .config_size = sizeof(cfg),
     .params = params,

@@ -133,13 +133,17 @@ static const csph_field_spec provides[] = {
 static const csph_field_spec requires[] = {
     {"{cavity}.volume", CSPH_SCALAR, CSPH_GLOBAL, "m^3", "The cavity's volume."},
     {"{cavity}.flow", CSPH_SCALAR, CSPH_GLOBAL, "m^3/s", "The cavity's dV/dt."},
+    {"{cavity}.wall_pressure", CSPH_SCALAR, CSPH_GLOBAL, "Pa",
+     "The pressure the cavity's wall carried at the step's end, on which the valves switch "
+     "(absent: the valve law's at the cavity's volume and flow).",
+     CSPH_FF_OPTIONAL},
     {NULL},
 };
 
 typedef struct state {
   cfg c;
   const char *cavity;
-  const double *V, *Q;
+  const double *V, *Q, *wall_pressure;
   double *p_v, *p_ar, *p_at, *q_ao, *phase, *beat;
   double t_n, pc, qao_n, qdot_n, V_n; /* the state at the last step's end */
   int branch_n;                        /* its valve branch (VALVES_*) */
@@ -245,6 +249,7 @@ static int init(csph_ctx *ctx, void *st) {
   int rc = CSPH_OK;
   s->V = csph_field_data(ctx, "{cavity}.volume", 0, &rc);
   s->Q = csph_field_data(ctx, "{cavity}.flow", 0, &rc);
+  s->wall_pressure = csph_field_data(ctx, "{cavity}.wall_pressure", 0, &rc);
   s->p_v = csph_field_data(ctx, "{cavity}.pressure", 1, &rc);
   s->p_ar = csph_field_data(ctx, "{instance}.p_ar", 1, &rc);
   s->p_at = csph_field_data(ctx, "{instance}.p_at", 1, &rc);
@@ -316,9 +321,15 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
   double pc = pc_after(c, s->pc, q_ao, dt);
   valve v = valve_law(c, s->branch_n, t + dt, q_now, pc, c->L_ar > 0 ? qdot : 0, s->pv_n, dt,
                       V - s->V_n);
-  /* The valves switch between steps. */
+  /* The valves switch between steps, on the pressure the wall carried (the aortic flow's
+     sign at that pressure: p_v - p_ar with p_ar at zero aortic flow, the inertance's
+     included). */
   if (s->branch_n == VALVES_SHUT) s->leaked += c->K_p * (s->pv_n - v.p_at) * dt;
-  int branch = valves_next(s->branch_n, v.p_v, v.p_at, pc, -q_now, v.q_ao);
+  double p_wall = s->wall_pressure ? *s->wall_pressure : v.p_v, q_ao_wall = v.q_ao;
+  if (s->wall_pressure && s->branch_n == VALVES_EJECTING)
+    q_ao_wall = p_wall - pc + (c->L_ar > 0 && dt > 0 ? c->L_ar * s->qao_n / dt : 0);
+  int branch = valves_next(s->branch_n, p_wall, v.p_at, pc, -q_now, q_ao_wall),
+      stays = branch == s->branch_n;
   if (branch != s->branch_n && branch == VALVES_EJECTING) {
     /* The volume the wall displaced while shut (beyond the leak) goes on into the arteries. */
     pc += (s->V_shut - s->leaked - V) / c->C_ar;
@@ -338,6 +349,10 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
   s->branch_n = branch;
   *s->q_ao = q_ao;
   publish(s, t + dt, s->branch_n == VALVES_EJECTING ? v.p_ar : pc);
+  /* The field is the pressure the wall carried, where the valves stay: the law's value at the
+     final state, which stays the shut spring's anchor (pv_n at V_n), magnifies the volume's
+     round-off by 1 / (K_p dt) once the leak dominates the shut compliance. */
+  if (s->wall_pressure && stays) *s->p_v = p_wall;
   if (!isfinite(*s->p_v) || !isfinite(s->pc))
     return ctx->api->error(ctx, CSPH_ERR_NUMERIC,
                            "the Windkessel's pressure is not finite at t = %g s (outflow %g "
@@ -369,7 +384,7 @@ static const csph_plugin desc = {
     .kind = CSPH_KIND_CIRCULATION,
     .summary = "The thesis' circulation for one cavity: valve law, atrial pressure curve with "
                "the AV delay, and a four-element Windkessel",
-    .version = "1.2",
+    .version = "1.3",
     .config_size = sizeof(cfg),
     .params = params,
     .provides = provides,

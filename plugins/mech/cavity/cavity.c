@@ -64,6 +64,10 @@ static const csph_field_spec provides[] = {
      "Volume of the cavity, of the mechanics' state at the end of each step."},
     {"{instance}.flow", CSPH_SCALAR, CSPH_GLOBAL, "m^3/s",
      "dV/dt of the cavity (negative while ejecting), of the same state."},
+    {"{instance}.wall_pressure", CSPH_SCALAR, CSPH_GLOBAL, "Pa",
+     "The pressure the wall carried at the end of each step: coupled implicitly, the one the "
+     "mechanics' solve chose; explicitly, the provider's at the step's final volume and flow. "
+     "A circulation switches its valves on it."},
     {NULL},
 };
 
@@ -88,7 +92,7 @@ typedef struct state {
   const csph_index *idx;
   const double *N, *A;
   csph_index *rim;
-  double *g_volume, *g_flow;
+  double *g_volume, *g_flow, *g_wall_pressure;
   const double *g_pressure, *g_phase, *g_beat;
   csph_instance_view provider;
   double volume0, volume_last, v_min, v_max, p_last;
@@ -101,6 +105,7 @@ typedef struct state {
   csph_bc_mode last;
   double V_stage; /* the last stage's volume */
   double correction;
+  int implicit;      /* the mechanics takes the load implicitly (it asked for the mode) */
   beat_tracker beat; /* with a circulation's phase and beat */
 } state;
 
@@ -345,6 +350,7 @@ static int init(csph_ctx *ctx, void *st) {
   s->X = csph_field_data(ctx, "X", 0, &rc);
   s->g_volume = csph_field_data(ctx, "{instance}.volume", 1, &rc);
   s->g_flow = csph_field_data(ctx, "{instance}.flow", 1, &rc);
+  s->g_wall_pressure = csph_field_data(ctx, "{instance}.wall_pressure", 1, &rc);
   s->g_pressure = csph_field_data(ctx, "{instance}.pressure", 0, &rc);
   s->g_phase = csph_field_data(ctx, "{instance}.phase", 0, &rc);
   s->g_beat = csph_field_data(ctx, "{instance}.beat", 0, &rc);
@@ -361,6 +367,7 @@ static int init(csph_ctx *ctx, void *st) {
   s->volume0 = s->volume_last = s->v_min = s->v_max = V;
   *s->g_volume = V;
   *s->g_flow = 0;
+  *s->g_wall_pressure = s->g_pressure ? *s->g_pressure : 0;
   if (s->g_phase && s->g_beat)
     beat_init(&s->beat, 1, (long)*s->g_beat, s->g_pressure ? *s->g_pressure : 0);
   if (!(V > 0))
@@ -436,7 +443,8 @@ static int forces(csph_ctx *ctx, void *st, const csph_mech_stage *stage, double 
 static int mode(csph_ctx *ctx, void *st, const csph_mech_stage *stage, csph_bc_mode *out) {
   (void)ctx;
   (void)stage;
-  const state *s = st;
+  state *s = st;
+  s->implicit = 1;
   *out = s->last;
   return CSPH_OK;
 }
@@ -516,13 +524,16 @@ static int commit(csph_ctx *ctx, void *st, const csph_mech_stage *stage) {
   s->volume_last = V;
   s->v_min = fmin(s->v_min, V);
   s->v_max = fmax(s->v_max, V);
+  /* The pressure the wall carried: taken implicitly, the solve's; else the provider's at the
+     step's final state. */
+  double p = s->p_last + s->correction;
+  if (s->provider.iface && !s->implicit) {
+    const csph_pressure_fn *fn = s->provider.iface;
+    CSPH_TRY(
+        fn->pressure(s->provider.ctx, s->provider.state, s->name, stage->t, V, Q, &p, NULL, NULL));
+  }
+  *s->g_wall_pressure = p;
   if (s->g_phase && s->g_beat) { /* the valves' phase as the circulation last published it */
-    double p = s->p_last + s->correction;
-    if (s->provider.iface) {
-      const csph_pressure_fn *fn = s->provider.iface;
-      CSPH_TRY(fn->pressure(s->provider.ctx, s->provider.state, s->name, stage->t, V, Q, &p, NULL,
-                            NULL));
-    }
     int phase = (int)*s->g_phase;
     beat_record(&s->beat, (long)*s->g_beat, stage->dt, V, p, phase == 0, phase == 2);
   }
@@ -595,7 +606,7 @@ static const csph_plugin desc = {
     .kind = CSPH_KIND_BC,
     .summary = "A lid-closed cavity: volume and flow fields, and the pressure of its provider "
                "on the wall at every stage",
-    .version = "1.2",
+    .version = "1.3",
     .config_size = sizeof(cfg),
     .params = params,
     .provides = provides,

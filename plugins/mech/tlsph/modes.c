@@ -34,7 +34,16 @@
 
 int tl_modes_setup(tl_state *s) {
   tl_modes *m = &s->modes;
-  if (s->cfg.cavity_scheme != TL_CAVITY_IMPLICIT) return CSPH_OK;
+  int scheme = s->cfg.cavity_scheme;
+  for (int b = 0; b < s->n_bc; b++) {
+    const csph_bc_fn *fn = s->bc[b].iface;
+    m->loads += fn->mode != NULL && fn->mode_solve != NULL;
+  }
+  if (scheme == TL_CAVITY_EXPLICIT || m->loads == 0) return CSPH_OK;
+  if (scheme == TL_CAVITY_AUTO &&
+      (s->cfg.integrator != TL_VERLET || s->cfg.viscous_scheme == TL_VISCOUS_SPLIT ||
+       m->loads > TL_MAX_MODES))
+    return CSPH_OK; /* rk4, the relaxation and the split viscosity couple explicitly */
   if (s->cfg.integrator != TL_VERLET)
     return s->ctx->api->error(s->ctx, CSPH_ERR_INPUT,
                               "cavity_scheme implicit needs integrator verlet (rk4 couples its "

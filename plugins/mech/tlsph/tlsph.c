@@ -36,16 +36,17 @@ static const csph_param params[] = {
                       "series element's, Es / mu at rest and up to 30 times that when the "
                       "contractile element shortens). On lv_beat they agree to 0.02% in the "
                       "ESV, and implicit is 1.6 times faster (docs/RESULTS.md)."),
-    CSPH_PARAM_CHOICE("cavity_scheme", tl_cfg, cavity_scheme, "explicit", "explicit|implicit",
+    CSPH_PARAM_CHOICE("cavity_scheme", tl_cfg, cavity_scheme, "auto", "auto|explicit|implicit",
                       "How a cavity's pressure p(V, Q) from a circulation is coupled to its wall. "
                       "explicit: the pressure of each stage's own volume and flow, with the step "
                       "kept below 2 / max(sqrt(|dp/dV| M), |dp/dQ| M), M the wall's mobility; "
-                      "implicit (verlet only; not yet the default): each step's kick takes the "
-                      "pressure of the cavity's volume mode after the kick (backward Euler in "
-                      "the mode, one scalar equation per cavity with the provider's own p), so "
-                      "that the tissue sets the step. Its limit: shut valves far stiffer than "
-                      "the default compliance make the valves, which switch between steps, "
-                      "chatter (docs/ARCHITECTURE.md)."),
+                      "implicit (verlet only): each step's kick takes the pressure of the "
+                      "cavity's volume mode after the kick (backward Euler in the mode, one "
+                      "scalar equation per cavity with the provider's own p, its valves "
+                      "switching inside it), so that the tissue sets the step at any shut-valve "
+                      "stiffness (docs/ARCHITECTURE.md). auto: implicit with verlet, except "
+                      "with viscosity_scheme split; explicit with rk4 and quasi_static. "
+                      "summary.json: mech.cavities_implicit."),
     CSPH_PARAM_REAL("cfl", tl_cfg, cfl, "0", NULL, 0, 4,
                     "Stable step = cfl * min_i(spacing_i / c_i), c the tangent wave speed, "
                     "spacing the nearest neighbour's distance. 0: 1.0 for rk4, 0.7 for verlet "
@@ -618,6 +619,8 @@ static int finalize(csph_ctx *ctx, void *state) {
   if (isfinite(s->st.dt_bc_min)) CSPH_TRY(api->metric(ctx, "stable_step_bc_min", s->st.dt_bc_min));
   if (isfinite(s->st.dt_modes_min)) /* what the cavities' explicit coupling would have needed */
     CSPH_TRY(api->metric(ctx, "stable_step_cavities_explicit", s->st.dt_modes_min));
+  if (s->modes.loads > 0 && s->cfg.integrator != TL_QUASI_STATIC) /* how they were coupled */
+    CSPH_TRY(api->metric(ctx, "cavities_implicit", (double)s->modes.n));
   CSPH_TRY(api->metric(ctx, "substeps", (double)(s->st.substeps > 1 ? s->st.substeps : 1)));
   CSPH_TRY(api->metric(ctx, "residual", s->st.residual));
   const tl_viscous *vs = &s->visc;
@@ -686,7 +689,7 @@ static const csph_plugin desc = {
     .kind = CSPH_KIND_MECH,
     .summary = "Total-Lagrangian SPH solid mechanics with corrected gradients (RK4, Verlet, "
                "quasi-static)",
-    .version = "1.3",
+    .version = "1.4",
     .config_size = sizeof(tl_cfg),
     .params = params,
     .provides = provides,

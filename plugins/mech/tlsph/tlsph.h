@@ -21,8 +21,8 @@ enum { TL_RK4 = 0, TL_VERLET = 1, TL_QUASI_STATIC = 2 };
    rule, or by its own implicit step to each stage's time with the stage's strain. */
 enum { TL_ACTIVE_IMPLICIT = 0, TL_ACTIVE_EXPLICIT = 1 };
 /* How a cavity's pressure is coupled to the wall: explicit at every stage, or implicit in its
-   volume mode (Verlet). */
-enum { TL_CAVITY_EXPLICIT = 0, TL_CAVITY_IMPLICIT = 1 };
+   volume mode (Verlet); auto: implicit wherever it can be. */
+enum { TL_CAVITY_AUTO = 0, TL_CAVITY_EXPLICIT = 1, TL_CAVITY_IMPLICIT = 2 };
 /* How the tissue viscosity is integrated: with every other force, or split off and
    integrated by its own stabilised explicit method (viscous.c); auto: split where its
    explicit limit at rest is below the wave limit. */
@@ -142,7 +142,8 @@ typedef struct tl_stability {
 /* The cavities whose load the mechanics takes implicitly (modes.c): the BCs with a mode
    hook, and per mode its wall's constrained a_i / m_i. */
 typedef struct tl_modes {
-  int n;
+  int n;                   /* the cavities taken implicitly */
+  int loads;               /* the BCs with a load mode (csph_bc_fn.mode): cavities */
   int bc[TL_MAX_MODES];    /* index into tl_state.bc */
   double *w[TL_MAX_MODES]; /* 3 per wall particle, allocated at the first evaluation */
   csph_index n_w[TL_MAX_MODES];
