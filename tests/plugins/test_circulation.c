@@ -358,10 +358,11 @@ END_TEST
 START_TEST(implicit_cavity_at_stiff_shut_valves) {
   /* Shut valves 1e5 times stiffer than the default compliance, the thesis' leak law in effect
      (C / K_p = 0.2 us, far below the step). The valves switch on the pressure the wall carried
-     (lv.wall_pressure, the implicit solve's), and each kick starts from it, so that they pass
-     through the phases once each, as at the default, and shut means shut: before, they
-     chattered between filling and contraction every step, and the wall leaked through the
-     mitral valve. auto takes the implicit coupling with Verlet, and the tissue sets the step. */
+     (lv.wall_pressure, the implicit solve's), so that they pass through the phases once each,
+     as at the default, and shut means shut. Before, when they switched on the sign of the
+     committed flow, they chattered between filling and contraction every step, and the wall
+     leaked through the mitral valve. auto takes the implicit coupling with Verlet, and the
+     tissue sets the step. */
   tu_run r = isovolumetric_phases("verlet, auto, compliance 1e-17", ", integrator: verlet",
                                   ", isovolumic_compliance: 1e-17 m^3/Pa", 3e-3);
   ck_assert_double_eq(tu_metric(r.s, "mech.cavities_implicit"), 1);

@@ -42,11 +42,11 @@ static const csph_param params[] = {
                       "kept below 2 / max(sqrt(|dp/dV| M), |dp/dQ| M), M the wall's mobility; "
                       "implicit (verlet only): each step's kick takes the pressure of the "
                       "cavity's volume mode after the kick (backward Euler in the mode, one "
-                      "scalar equation per cavity with the provider's own p, its valves "
-                      "switching inside it), so that the tissue sets the step at any shut-valve "
-                      "stiffness (docs/ARCHITECTURE.md). auto: implicit with verlet, except "
-                      "with viscosity_scheme split; explicit with rk4 and quasi_static. "
-                      "summary.json: mech.cavities_implicit."),
+                      "scalar equation per cavity with the provider's own p; the valves switch "
+                      "on the pressure it chose, the cavity's wall_pressure), so that the tissue "
+                      "sets the step at any shut-valve stiffness (docs/ARCHITECTURE.md). auto: "
+                      "implicit with verlet, except with viscosity_scheme split; explicit with "
+                      "rk4 and quasi_static. summary.json: mech.cavities_implicit."),
     CSPH_PARAM_REAL("cfl", tl_cfg, cfl, "0", NULL, 0, 4,
                     "Stable step = cfl * min_i(spacing_i / c_i), c the tangent wave speed, "
                     "spacing the nearest neighbour's distance. 0: 1.0 for rk4, 0.7 for verlet "
