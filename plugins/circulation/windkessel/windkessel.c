@@ -32,7 +32,9 @@
  * volume the wall displaced while shut, beyond the leak, then goes on into the arteries), and
  * shuts when the aortic flow reverses; the mitral valve opens when p_v falls to p_at while the
  * wall relaxes, and shuts when the filling flow reverses. These switches happen between steps,
- * so a step's stages all see one branch; p_v is continuous across each.
+ * so a step's stages all see one branch; p_v is continuous across each. They read the pressure
+ * the wall carried (the cavity's wall_pressure: coupled implicitly, the mechanics' solve's),
+ * since the flow of a wall that a shut valve's pressure holds is round-off around zero.
  *
  * Coupling: the cavity asks p(t, V, Q) at every stage (csph_pressure) with dp/dQ (the open
  * branch's resistance) and dp/dV (-1/C while shut), from which the mechanics bounds its step;
@@ -90,8 +92,9 @@ static const csph_param params[] = {
     CSPH_PARAM_REAL_F("isovolumic_compliance", cfg, C_iso, "1e-12 m^3/Pa", "m^3/Pa", 0, INFINITY,
                       "Compliance of the blood in the cavity while both valves are shut: "
                       "1e-12 lets the volume change by 0.013 mL per 100 mmHg, 1e-4 of a human "
-                      "EDV. Smaller is stiffer: the mechanics shortens its step if it must "
-                      "(its metric stable_step_bc_min).",
+                      "EDV. Smaller is stiffer: a mechanics that couples the cavity explicitly "
+                      "(rk4) shortens its step if it must (its metric stable_step_bc_min); "
+                      "Verlet's implicit coupling, the default, holds at any compliance.",
                       CSPH_PF_MIN_OPEN),
     CSPH_PARAM_REAL_F("K_ar", cfg, K_ar, "1e-6 m^3/(Pa*s)", CONDUCTANCE, 0, INFINITY,
                       "Conductance of the open aortic valve (1e-7, the value of other "
