@@ -26,10 +26,10 @@ static inline double valves_shut_bounded(double p, double up, double down, doubl
 
 /* The branch for the next step, from the state at the end of this one: p the pressure the
    wall carried (the cavity's `wall_pressure`: coupled implicitly, the one the mechanics' solve
-   chose), Q the flow, outflow the outlet's flow at p. Pressure opens a valve while the wall
-   moves that way; a reversed flow shuts it, read from the pressure (the inlet's flow reverses
-   when p rises above up), since the flow of a wall held by a shut valve's pressure is
-   round-off around zero. */
+   chose), Q the flow, outflow the outlet's flow at p (only its sign is read: a pressure
+   difference of that sign will do). Pressure opens a valve while the wall moves that way; a
+   reversed flow shuts it, read from the pressure (the inlet's flow reverses when p rises above
+   up), since the flow of a wall held by a shut valve's pressure is round-off around zero. */
 static inline int valves_next(int branch, double p, double up, double down, double Q,
                               double outflow) {
   if (branch == VALVES_SHUT && p >= down && Q < 0) return VALVES_EJECTING;

@@ -328,10 +328,10 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
      sign at that pressure: p_v - p_ar with p_ar at zero aortic flow, the inertance's
      included). */
   if (s->branch_n == VALVES_SHUT) s->leaked += c->K_p * (s->pv_n - v.p_at) * dt;
-  double p_wall = s->wall_pressure ? *s->wall_pressure : v.p_v, q_ao_wall = v.q_ao;
-  if (s->wall_pressure && s->branch_n == VALVES_EJECTING)
-    q_ao_wall = p_wall - pc + (c->L_ar > 0 && dt > 0 ? c->L_ar * s->qao_n / dt : 0);
-  int branch = valves_next(s->branch_n, p_wall, v.p_at, pc, -q_now, q_ao_wall),
+  double p_wall = s->wall_pressure ? *s->wall_pressure : v.p_v, outflow = v.q_ao;
+  if (s->wall_pressure && s->branch_n == VALVES_EJECTING) /* of the aortic flow's sign */
+    outflow = p_wall - pc + (c->L_ar > 0 && dt > 0 ? c->L_ar * s->qao_n / dt : 0);
+  int branch = valves_next(s->branch_n, p_wall, v.p_at, pc, -q_now, outflow),
       stays = branch == s->branch_n;
   if (branch != s->branch_n && branch == VALVES_EJECTING) {
     /* The volume the wall displaced while shut (beyond the leak) goes on into the arteries. */
