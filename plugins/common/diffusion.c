@@ -1164,6 +1164,39 @@ int diff_split_stiff(diff_matrix *m, double row_limit, diff_stiff *out) {
   return CSPH_OK;
 }
 
+int diff_compact(diff_matrix *m) {
+  csph_index n = m->n;
+  int64_t *row = malloc(sizeof *row * ((size_t)n + 1));
+  if (row == NULL) return CSPH_ERR_NOMEM;
+  row[0] = 0;
+  for (csph_index i = 0; i < n; i++) {
+    int64_t k = 0;
+    for (int64_t p = m->row[i]; p < m->row[i + 1]; p++) k += m->a[p] != 0;
+    row[i + 1] = row[i] + k;
+  }
+  int64_t nnz = row[n];
+  csph_index *col = malloc(sizeof *col * (size_t)(nnz ? nnz : 1));
+  double *a = malloc(sizeof *a * (size_t)(nnz ? nnz : 1));
+  if (col == NULL || a == NULL) {
+    free(row), free(col), free(a);
+    return CSPH_ERR_NOMEM;
+  }
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < n; i++) {
+    int64_t at = row[i];
+    for (int64_t p = m->row[i]; p < m->row[i + 1]; p++)
+      if (m->a[p] != 0) {
+        col[at] = m->col[p];
+        a[at++] = m->a[p];
+      }
+  }
+  diff_free(m);
+  m->a = a;
+  m->row = m->own_row = row;
+  m->col = m->own_col = col;
+  return CSPH_OK;
+}
+
 void diff_stiff_free(diff_stiff *s) {
   diff_free(&s->m);
   free(s->rows);

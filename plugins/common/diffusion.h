@@ -100,6 +100,11 @@ typedef struct diff_stiff {
    Free with diff_stiff_free. */
 int diff_split_stiff(diff_matrix *m, double row_limit, diff_stiff *out);
 void diff_stiff_free(diff_stiff *s);
+/* Drops m's zero weights (a positive row's unused neighbours, the pairs diff_split_stiff
+   moved), so that diff_apply reads only the weights that act: the same sums to the bit (a zero
+   term adds nothing), m then owning its structure. Its pairs no longer line up with the
+   neighbour list. Returns CSPH_OK or CSPH_ERR_NOMEM (m unchanged). */
+int diff_compact(diff_matrix *m);
 /* What diff_solve did. */
 typedef struct diff_solve_report {
   int converged;   /* the tolerance was reached */

@@ -961,6 +961,48 @@ START_TEST(tiny_anisotropy_ratio) {
 }
 END_TEST
 
+/* The far end's activation of the coarse bar (split scheme) with a splitting at a cfl. */
+static double bar_front(const char *splitting, double cfl) {
+  char yaml[2048];
+  snprintf(yaml, sizeof yaml,
+           "%stime: {end: 20 ms}\n"
+           "ep:\n  plugin: ep/mitchell_schaeffer\n  scheme: split\n  splitting: %s\n  cfl: %g\n"
+           "  stimuli: [{shape: set, set: x0}]\n",
+           coarse_bar, splitting, cfl);
+  tu_run r = tu_scene(yaml, NULL, 1);
+  ck_assert_msg(r.status == CSPH_OK, "%s", csph_session_error(r.s));
+  double lo, hi, far = far_activation(&r, &lo, &hi);
+  ck_assert_msg(far > 0, "the wave did not reach the far end");
+  ck_assert_msg(lo > -1e-6 && hi < 1.5, "v left its range: [%g, %g]", lo, hi);
+  tu_done(&r);
+  return far;
+}
+
+/* Strang splitting (the reaction over half the step on each side of the diffusion) against
+   lie, the default, on the coarse bar. Lie's splitting error is first order, Strang's second:
+   their difference halves with the step (ratio 2 within 25%), and is well above what is
+   left at a small step. Both converge to one front. What strang keeps is forward Euler's
+   error in the diffusion, whose sign (fronts run ahead) is the opposite of lie's splitting
+   error here: so strang's whole step error is not always the smaller (printed). */
+START_TEST(strang_splitting_removes_the_splitting_error) {
+  double ref = bar_front("strang", 1.0 / 32), ref_lie = bar_front("lie", 1.0 / 32);
+  double lie[2], strang[2], cfls[2] = {1, 0.5};
+  for (int k = 0; k < 2; k++) {
+    lie[k] = bar_front("lie", cfls[k]);
+    strang[k] = bar_front("strang", cfls[k]);
+    fprintf(stderr,
+            "coarse bar at cfl %g: far activation lie %.5f ms, strang %.5f ms (at cfl 1/32: "
+            "strang %.5f ms, lie %.5f ms)\n",
+            cfls[k], 1e3 * lie[k], 1e3 * strang[k], 1e3 * ref, 1e3 * ref_lie);
+  }
+  double d1 = lie[0] - strang[0], d05 = lie[1] - strang[1];
+  ck_assert_double_gt(d05, 5 * fabs(ref_lie - ref));
+  ck_assert_double_gt(d1 / d05, 1.5);
+  ck_assert_double_lt(d1 / d05, 2.5);
+  ck_assert_double_lt(fabs(ref_lie - ref), 0.002 * ref);
+}
+END_TEST
+
 /* The EP instance of a prepared session. */
 static csk_inst *ep_instance(tu_run *r) {
   for (int k = 0; k < r->s->n_inst; k++)
@@ -1139,6 +1181,7 @@ int main(void) {
   tcase_set_timeout(t, 300);
   tcase_add_test(t, cell_against_rk4);
   tcase_add_test(t, beats_at_cycle_length);
+  tcase_add_test(t, strang_splitting_removes_the_splitting_error);
   suite_add_tcase(s, t);
   TCase *x = tcase_create("extreme");
   tcase_set_timeout(x, 300);

@@ -122,6 +122,13 @@ static const csph_param params[] = {
         "largest positive weights of each row whose sum of |weights| exceeds the median row's; "
         "auto: imex where that allows a step 8 times split's, split elsewhere (the choice: "
         "ep.implicit_diffusion)."),
+    CSPH_PARAM_CHOICE(
+        "splitting", ms_cfg, splitting, "lie", "lie|strang",
+        "split and imex: how the diffusion and the reaction share a step. lie: the diffusion "
+        "over the step, then the reaction over it (first order; the fronts lag with the "
+        "step); strang: the reaction over half the step on each side of the diffusion, for the "
+        "same one operator application a step (its step error is a third of lie's on the "
+        "random-cloud slab, docs/VERIFICATION.md). euler ignores it."),
     CSPH_PARAM_REAL_F(
         "cfl", ms_cfg, cfl, "0.5", NULL, 0, 1,
         "Stable step = cfl * the smallest limit (diffusion, of its explicit part with imex; "
@@ -563,6 +570,9 @@ static int init(csph_ctx *ctx, void *st) {
              s->m.row[s->n] ? 100.0 * (double)s->stiff.pairs / (double)s->m.row[s->n] : 0.0,
              (long long)s->stiff.n, 1e3 * s->dt_diffusion);
   }
+  /* the steps read only the weights that act: positive rows use a few of their neighbours,
+     and imex zeroed the stiff pairs */
+  CSPH_TRY(diff_compact(&s->m));
   return CSPH_OK;
 }
 
@@ -622,6 +632,37 @@ static void stimulate(state *s, double t, double dt) {
   }
 }
 
+/* The reaction and the stimulus (s->jstim, over the whole step) over a time h, in sub-steps
+   below the reaction's limit, the gate by Rush-Larsen (exact for v frozen over a sub-step),
+   after v += dt lv when lv is given (the diffusion's step, in the same pass). first: this
+   starts the step (v_old gets v). */
+static int react(csph_ctx *ctx, state *s, double h, int first, const double *lv, double dt) {
+  const ms_cfg *c = &s->c;
+  double *v = s->v, *w = s->w, *v_old = s->v_old;
+  const double ti = c->tau_in, to = c->tau_out, tc = c->tau_close, top = c->tau_open;
+  const double vg = c->v_gate;
+  const double *js = s->jstim, *tcl = s->tau_close;
+  int sub = (int)ceil(h / (c->cfl * s->dt_reaction) - 1e-9);
+  if (sub < 1) sub = 1;
+  double hs = h / sub, eo = exp(-hs / top), ec = exp(-hs / tc);
+  if (sub > 1 && CSPH_API_HAS(ctx->api, step_limit))
+    CSPH_TRY(ctx->api->step_limit(ctx, hs, "reaction (sub-steps of the split)"));
+#pragma omp parallel for schedule(static)
+  for (csph_index i = 0; i < s->n; i++) {
+    double vi = v[i], wi = w[i], ji = js ? js[i] : 0, eci = tcl ? exp(-hs / tcl[i]) : ec;
+    if (first) v_old[i] = vi;
+    if (lv) vi += dt * lv[i];
+    for (int k = 0; k < sub; k++) {
+      double wn = vi < vg ? 1 + (wi - 1) * eo : wi * eci;
+      vi += hs * (wi * vi * vi * (1 - vi) / ti - vi / to + ji);
+      wi = wn;
+    }
+    v[i] = vi;
+    w[i] = wi;
+  }
+  return CSPH_OK;
+}
+
 static int step(csph_ctx *ctx, void *st, double t, double dt) {
   state *s = st;
   const ms_cfg *c = &s->c;
@@ -634,6 +675,9 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
   const double ti = c->tau_in, to = c->tau_out, tc = c->tau_close, top = c->tau_open;
   const double vg = c->v_gate;
   const double *js = s->jstim, *tcl = s->tau_close;
+  const int strang = c->splitting == MS_STRANG && c->scheme != MS_EULER;
+  stimulate(s, t, dt);
+  if (strang) CSPH_TRY(react(ctx, s, 0.5 * dt, 1, NULL, 0));
   double t0 = wall_seconds();
   diff_apply(&s->m, v, lv);
   s->op_seconds += wall_seconds() - t0;
@@ -675,7 +719,6 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
     if (it > s->solve_iterations_max) s->solve_iterations_max = it;
     s->solve_seconds += wall_seconds() - t0;
   }
-  stimulate(s, t, dt);
   if (c->scheme == MS_EULER) {
 #pragma omp parallel for schedule(static)
     for (csph_index i = 0; i < s->n; i++) {
@@ -686,26 +729,9 @@ static int step(csph_ctx *ctx, void *st, double t, double dt) {
       w[i] = wi + dt * (vi < vg ? (1 - wi) / top : -wi / tci);
     }
   } else {
-    /* Diffusion over the step, then the reaction and the stimulus in sub-steps below the
-       reaction's limit, the gate by Rush-Larsen (exact for v frozen over a sub-step). */
-    int sub = (int)ceil(dt / (c->cfl * s->dt_reaction) - 1e-9);
-    if (sub < 1) sub = 1;
-    double h = dt / sub, eo = exp(-h / top), ec = exp(-h / tc);
-    if (sub > 1 && CSPH_API_HAS(ctx->api, step_limit))
-      CSPH_TRY(ctx->api->step_limit(ctx, h, "reaction (sub-steps of the split)"));
-#pragma omp parallel for schedule(static)
-    for (csph_index i = 0; i < s->n; i++) {
-      double vi = v[i], wi = w[i], ji = js ? js[i] : 0, eci = tcl ? exp(-h / tcl[i]) : ec;
-      v_old[i] = vi;
-      vi += dt * lv[i];
-      for (int k = 0; k < sub; k++) {
-        double wn = vi < vg ? 1 + (wi - 1) * eo : wi * eci;
-        vi += h * (wi * vi * vi * (1 - vi) / ti - vi / to + ji);
-        wi = wn;
-      }
-      v[i] = vi;
-      w[i] = wi;
-    }
+    /* The diffusion over the step, then (lie) the reaction over it or (strang) over the
+       step's second half, its first half before the diffusion */
+    CSPH_TRY(react(ctx, s, strang ? 0.5 * dt : dt, !strang, lv, dt));
   }
 
   /* Crossings of the threshold inside [t, t + dt]. */
@@ -784,8 +810,9 @@ static int finalize(csph_ctx *ctx, void *st) {
     CSPH_TRY(api->metric(ctx, "implicit_iterations_max", s->solve_iterations_max));
     CSPH_TRY(api->metric(ctx, "implicit_seconds", s->solve_seconds));
   }
-  /* The operator's traffic per application: per pair the weight (8 bytes), the column (4)
-     and the gathered v_j (8); per row its offset (8), v_i and the result (16). */
+  /* The operator's traffic per application: per weight that acts (diff_compact) the weight (8
+     bytes), the column (4) and the gathered v_j (8); per row its offset (8), v_i and the result
+     (16). */
   double bytes = 20.0 * (double)s->m.row[s->m.n] + 24.0 * (double)s->m.n;
   if (s->c.correct == DIFF_CORRECT_POSITIVE || s->c.correct == DIFF_CORRECT_ENTROPIC) {
     CSPH_TRY(api->metric(ctx, "operator_positive_rows", (double)s->m.positive));
@@ -829,7 +856,7 @@ static const csph_plugin desc = {
     .name = "ep/mitchell_schaeffer",
     .kind = CSPH_KIND_EP,
     .summary = "Monodomain Mitchell-Schaeffer EP with an assembled SPH diffusion operator",
-    .version = "1.1",
+    .version = "1.2",
     .config_size = sizeof(ms_cfg),
     .params = params,
     .provides = provides,

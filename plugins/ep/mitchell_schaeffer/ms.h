@@ -41,6 +41,7 @@
 /* The schemes, in the order of the `scheme` choice. */
 enum { MS_AUTO = 0, MS_SPLIT = 1, MS_EULER = 2, MS_IMEX = 3 };
 enum { MS_HARMONIC = 0, MS_ARITHMETIC = 1 };
+enum { MS_LIE = 0, MS_STRANG = 1 }; /* the `splitting` choice */
 /* The operator and correction choices are the diffusion's: DIFF_PAIR, DIFF_CORRECT_... */
 enum { MS_SET = 0, MS_SPHERE = 1, MS_BOX = 2, MS_APEX = 3 };
 
@@ -67,7 +68,7 @@ typedef struct ms_cfg {
   double d_f, ar;
   double v_rest, v_peak; /* V for the V_m output */
   double v0, w0;         /* initial state */
-  int op, scheme, correct, interface_mean;
+  int op, scheme, correct, interface_mean, splitting;
   double cfl, widen;
   double implicit_tolerance;
   int64_t implicit_max_iterations;
