@@ -7,7 +7,8 @@ diffusion limit tens of times smaller than the typical particle's, and lopsided 
 where no positive stencil exists among a particle's neighbours. Compared, each against its run
 time: the scheme and operator before issue 23's part 4 (scheme split, widen 1), and after
 (scheme auto, which takes imex there, and widened rows), with correction positive at 2 spacings
-and entropic at 2.5; then the step of imex against its refinement.
+and entropic at 2.5; then the step of imex against its refinement, with either splitting; then
+the finest run under a minute on three random clouds (seeds), with 3 spacings.
 """
 import verify_ep_thin
 
@@ -41,6 +42,14 @@ def study(R, build, threads, quick, table):
     h_step = 0.5 if quick else 0.15
     cfls = [0.5, 0.25] if quick else [1, 0.5, 0.25, 0.125, 0.0625]
     steps = [(cfl, run(R, h_step, "entropic", 2.5, ["ep.cfl=%g" % cfl])) for cfl in cfls]
+    strang = [(cfl, run(R, h_step, "entropic", 2.5, ["ep.cfl=%g" % cfl, "ep.splitting=strang"]))
+              for cfl in cfls[:-1]]
+    # (spacing, support in spacings, splitting): each on the clouds of seeds 1 to 3
+    h_seed = 0.5 if quick else 0.115
+    seeded = [(h_seed, k, sp, [run(R, h_seed, "entropic", k,
+                                   ["geometry.seed=%d" % seed, "ep.splitting=%s" % sp])
+                               for seed in (1, 2, 3)])
+              for k, sp in ((2.5, "lie"), (3, "lie"), (3, "strang"))]
 
     def err(v, ref_):
         return "%+.2f%%" % (100 * (v - ref_) / ref_)
@@ -112,4 +121,33 @@ def study(R, build, threads, quick, table):
     d = steps[[c for c, _ in steps].index(0.5)][1] if 0.5 in cfls else steps[0][1]
     out.append("\nAt the default cfl 0.5 the step's error is %s (P8) and %s (P9) against the "
                "limit.\n" % (err(d["p8"], g8), err(d["p9"], g9)))
+    out.append("With `ep.splitting=strang` (the reaction over half the step on each side of the "
+               "diffusion), against the same limit (lie's):\n")
+    trows = [["%g" % cfl, "%.3g" % (1e3 * r["dt"]), "%.1f" % r["wall"], "%.3f" % r["p8"],
+              err(r["p8"], g8), "%.3f" % r["p9"], err(r["p9"], g9), "`%s`" % r["command"]]
+             for cfl, r in strang]
+    out.append(table(["cfl", "step (ms)", "wall (s)", "P8 - P1 (ms)", "against lie's limit",
+                      "P9 - P1 (ms)", "against lie's limit", "command"], trows))
+    out.append("\nStrang removes the splitting's first-order error, which slows the front, and "
+               "keeps forward Euler's in the diffusion, which speeds it up: its error has the "
+               "other sign, and is still first order.\n")
+    out.append("## Three clouds\n")
+    out.append("Correction entropic at %g mm, on the random clouds of seeds 1 to 3 "
+               "(`geometry.seed`), at the default cfl 0.5: P8 - P1 and P9 - P1 against the "
+               "reference, and the wall time on %d threads.\n" % (h_seed, threads))
+    crows = []
+    for h, k, sp, rs in seeded:
+        crows.append(["%g" % k, sp] +
+                     ["%s, %s" % (err(r["p8"], r8), err(r["p9"], r9)) for r in rs] +
+                     ["%.1f" % max(r["wall"] for r in rs), "`%s`" % rs[-1]["command"]])
+    out.append(table(["support (spacings)", "splitting", "seed 1: P8, P9", "seed 2", "seed 3",
+                      "longest wall (s)", "command (seed 3)"], crows))
+    good = [(k, sp, max(r["wall"] for r in rs)) for h, k, sp, rs in seeded
+            if all(abs(r["p8"] - r8) <= 0.03 * r8 and abs(r["p9"] - r9) <= 0.03 * r9
+                   for r in rs)]
+    if good:
+        out.append("\nWithin 3%% of the reference on all three clouds: %s.\n" % "; ".join(
+            "%g spacings with %s, at most %.1f s" % g for g in good))
+    else:
+        out.append("\nNo setting here is within 3% of the reference on all three clouds.\n")
     return "\n".join(out) + "\n"
