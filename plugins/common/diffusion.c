@@ -1072,10 +1072,9 @@ int diff_split_stiff(diff_matrix *m, double row_limit, diff_stiff *out) {
   diff_matrix *st = &out->m;
   unsigned char *take = calloc((size_t)(total ? total : 1), 1);
   unsigned char *closed = calloc((size_t)(total ? total : 1), 1);
-  unsigned char *took = calloc((size_t)(n ? n : 1), 1);
   csph_index *loc = malloc(sizeof *loc * (size_t)(n ? n : 1));
-  if (!take || !closed || !took || !loc) {
-    free(take), free(closed), free(took), free(loc);
+  if (!take || !closed || !loc) {
+    free(take), free(closed), free(loc);
     return CSPH_ERR_NOMEM;
   }
 #pragma omp parallel for schedule(dynamic, 256)
@@ -1092,19 +1091,22 @@ int diff_split_stiff(diff_matrix *m, double row_limit, diff_stiff *out) {
       if (best < 0) break;
       take[best] = 1;
       sum -= m->a[best];
-      took[i] = 1;
     }
   }
-  /* The reverse pairs (positive too): each row writes only its own entries, and looks only
-     into the rows that took a pair. */
+  /* The reverse pairs (positive too): closed = take, and the reverse of each taken pair. */
+#pragma omp parallel for schedule(static)
+  for (int64_t p = 0; p < total; p++) closed[p] = take[p];
+    /* from each taken pair (j, i) to its reverse in row i: one scan of row i per taken pair */
 #pragma omp parallel for schedule(dynamic, 256)
-  for (csph_index i = 0; i < n; i++)
-    for (int64_t p = m->row[i]; p < m->row[i + 1]; p++) {
-      closed[p] = take[p];
-      csph_index j = m->col[p];
-      if (closed[p] || !took[j] || !(m->a[p] > 0)) continue;
-      for (int64_t q = m->row[j]; !closed[p] && q < m->row[j + 1]; q++)
-        if (m->col[q] == i && take[q]) closed[p] = 1;
+  for (csph_index j = 0; j < n; j++)
+    for (int64_t q = m->row[j]; q < m->row[j + 1]; q++) {
+      if (!take[q]) continue;
+      csph_index i = m->col[q];
+      for (int64_t p = m->row[i]; p < m->row[i + 1]; p++)
+        if (m->col[p] == j && m->a[p] > 0) {
+#pragma omp atomic write
+          closed[p] = 1;
+        }
     }
   /* The rows the stiff pairs touch, numbered: both ends of each pair (a neighbour list that
      is not symmetric may lack the reverse pair; that row is then an identity row). */
@@ -1126,7 +1128,7 @@ int diff_split_stiff(diff_matrix *m, double row_limit, diff_stiff *out) {
   st->own_col = malloc(sizeof *st->own_col * (size_t)(moved ? moved : 1));
   st->a = malloc(sizeof *st->a * (size_t)(moved ? moved : 1));
   if (!out->rows || !st->own_row || !st->own_col || !st->a) {
-    free(take), free(closed), free(took), free(loc);
+    free(take), free(closed), free(loc);
     diff_stiff_free(out);
     return CSPH_ERR_NOMEM;
   }
@@ -1160,7 +1162,7 @@ int diff_split_stiff(diff_matrix *m, double row_limit, diff_stiff *out) {
   }
   st->gersh = gersh_stiff;
   m->gersh = gersh;
-  free(take), free(closed), free(took), free(loc);
+  free(take), free(closed), free(loc);
   return CSPH_OK;
 }
 
