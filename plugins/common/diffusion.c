@@ -1093,10 +1093,10 @@ int diff_split_stiff(diff_matrix *m, double row_limit, diff_stiff *out) {
       sum -= m->a[best];
     }
   }
-  /* The reverse pairs (positive too): closed = take, and the reverse of each taken pair. */
+  /* The reverse pairs (positive too): closed = take, then from each taken pair (j, i) to its
+     reverse in row i, one scan of row i per taken pair. */
 #pragma omp parallel for schedule(static)
   for (int64_t p = 0; p < total; p++) closed[p] = take[p];
-    /* from each taken pair (j, i) to its reverse in row i: one scan of row i per taken pair */
 #pragma omp parallel for schedule(dynamic, 256)
   for (csph_index j = 0; j < n; j++)
     for (int64_t q = m->row[j]; q < m->row[j + 1]; q++) {
