@@ -84,6 +84,77 @@ static void check_fd(law *l, const double *F) {
   }
 }
 
+/* The largest eigenvalue of the symmetric part of a 3x3 matrix, by Jacobi rotations. */
+static double sym3_max_eig(const double *Q) {
+  double a[3][3];
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++) a[i][j] = 0.5 * (Q[3 * i + j] + Q[3 * j + i]);
+  for (int sweep = 0; sweep < 50; sweep++) {
+    double off = fabs(a[0][1]) + fabs(a[0][2]) + fabs(a[1][2]);
+    if (off <= 1e-15 * (fabs(a[0][0]) + fabs(a[1][1]) + fabs(a[2][2]))) break;
+    for (int p = 0; p < 2; p++)
+      for (int q = p + 1; q < 3; q++) {
+        if (a[p][q] == 0) continue;
+        double th = 0.5 * atan2(2 * a[p][q], a[q][q] - a[p][p]), c = cos(th), s = sin(th);
+        for (int k = 0; k < 3; k++) { /* columns p, q */
+          double akp = a[k][p], akq = a[k][q];
+          a[k][p] = c * akp - s * akq, a[k][q] = s * akp + c * akq;
+        }
+        for (int k = 0; k < 3; k++) { /* rows p, q */
+          double apk = a[p][k], aqk = a[q][k];
+          a[p][k] = c * apk - s * aqk, a[q][k] = s * apk + c * aqk;
+        }
+      }
+  }
+  return fmax(a[0][0], fmax(a[1][1], a[2][2]));
+}
+
+/* The largest eigenvalue of the reference acoustic tensor Q_ik(N) = dP_iJ/dF_kL N_J N_L over
+   unit directions N: rho0 c^2 of the fastest plane wave in the reference configuration, which
+   sets TL-SPH's explicit step (reference spacing / c). The tangent by central differences of
+   the stress; the directions a Fibonacci sphere of 2,000 points, then a local refinement. */
+static double acoustic_max(law *l, const double *F, const double *M) {
+  double A[81];
+  size_t bad;
+  for (int k = 0; k < 9; k++) {
+    double Fp[9], Fm[9], Pp[9], Pm[9], h = 1e-6 * (1 + fabs(F[k]));
+    memcpy(Fp, F, sizeof Fp);
+    memcpy(Fm, F, sizeof Fm);
+    Fp[k] += h;
+    Fm[k] -= h;
+    ck_assert_int_eq(l->fn->stress(l->cfg, 1, Fp, M, Pp, NULL, &bad), CSPH_OK);
+    ck_assert_int_eq(l->fn->stress(l->cfg, 1, Fm, M, Pm, NULL, &bad), CSPH_OK);
+    for (int q = 0; q < 9; q++) A[9 * q + k] = (Pp[q] - Pm[q]) / (2 * h); /* dP_q / dF_k */
+  }
+  double best = -INFINITY, bestN[3] = {0, 0, 1};
+  for (int pass = 0; pass < 2; pass++) {
+    int n = 2000;
+    double c[3] = {bestN[0], bestN[1], bestN[2]};
+    for (int p = 0; p < n; p++) {
+      double N[3];
+      if (pass == 0) { /* the sphere */
+        double z = 1 - (2 * p + 1.0) / n, r = sqrt(1 - z * z), phi = p * 2.399963229728653;
+        N[0] = r * cos(phi), N[1] = r * sin(phi), N[2] = z;
+      } else { /* around the best direction, within 0.05 */
+        double z = 1 - (2 * p + 1.0) / n, r = sqrt(1 - z * z), phi = p * 2.399963229728653;
+        for (int q = 0; q < 3; q++)
+          N[q] = c[q] + 0.05 * (q == 0 ? r * cos(phi) : q == 1 ? r * sin(phi) : z);
+        double m = sqrt(N[0] * N[0] + N[1] * N[1] + N[2] * N[2]);
+        for (int q = 0; q < 3; q++) N[q] /= m;
+      }
+      double Q[9] = {0};
+      for (int i = 0; i < 3; i++)
+        for (int k = 0; k < 3; k++)
+          for (int J = 0; J < 3; J++)
+            for (int L = 0; L < 3; L++)
+              Q[3 * i + k] += A[9 * (3 * i + J) + 3 * k + L] * N[J] * N[L];
+      double lam = sym3_max_eig(Q);
+      if (lam > best) best = lam, memcpy(bestN, N, sizeof bestN);
+    }
+  }
+  return best;
+}
+
 static const char *variants[] = {NULL, "{isochoric: true}", "{volumetric: quadratic}",
                                  "{kappa: 1 MPa, isochoric: true, volumetric: quadratic}"};
 
@@ -95,6 +166,38 @@ START_TEST(stress_is_energy_derivative) {
   for (int v = 0; v < nv; v++) {
     law l = load(variants[v]);
     for (int k = 0; k < 3; k++) check_fd(&l, Fs[k]);
+  }
+}
+END_TEST
+
+/* The moduli against the fastest wave: kappa + 4 mu / 3 against the largest eigenvalue of the
+   reference acoustic tensor. At rest, every law within [0.97, 1.5] of it. Strained (a beat's
+   strains, and the elastodynamics benchmark's apex: fibre compressed or stretched, the sheet
+   stretched by 24%, fibre-sheet shear), Holzapfel-Ogden bounds it from above and within 1.5
+   times. The other laws' estimates still fall below it at large strain (to 0.45 of it for F2
+   and F3): their step relies on cfl's margin there. */
+START_TEST(moduli_bound_the_waves) {
+  const double Fs[6][9] = {{1, 0, 0, 0, 1, 0, 0, 0, 1},
+                           {1.05, 0.02, -0.01, 0.03, 0.97, 0.04, -0.02, 0.01, 1.02},
+                           {1.3, 0.2, -0.1, 0.05, 0.85, 0.15, 0.1, -0.2, 1.1},
+                           {0.8, -0.3, 0.2, 0.25, 1.4, -0.1, 0.0, 0.3, 0.9},
+                           {0.99, 0.02, 0.01, 0.21, 1.0, 0.01, -0.07, 0, 1.01},
+                           {0.75, 0.35, 0, 0, 1.24, 0, 0, 0, 1.08}};
+  int nv = strstr(current, "svk") || strstr(current, "linear") ? 1 : 4;
+  int bounded = strstr(current, "holzapfel") != NULL;
+  for (int v = 0; v < nv; v++) {
+    law l = load(variants[v]);
+    for (int k = 0; k < (bounded ? 6 : 1); k++) {
+      double M[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, kappa, mu;
+      if (k < 4) frame(M);
+      double truth = acoustic_max(&l, Fs[k], M);
+      l.fn->moduli(l.cfg, k == 0 ? NULL : Fs[k], M, &kappa, &mu);
+      double ratio = (kappa + 4 * mu / 3) / truth;
+      ck_assert_msg(ratio >= (k == 0 ? 0.97 : 1 - 1e-6) && ratio <= 1.5,
+                    "%s %s F%d: kappa + 4 mu / 3 = %.6g, the acoustic tensor's largest eigenvalue "
+                    "%.6g (ratio %.4f)",
+                    current, variants[v] ? variants[v] : "{}", k, kappa + 4 * mu / 3, truth, ratio);
+    }
   }
 }
 END_TEST
@@ -231,6 +334,7 @@ static Suite *law_suite(const char *name, void (*setup)(void), const TTest *extr
   tcase_add_checked_fixture(tc, setup, NULL);
   tcase_add_test(tc, stress_is_energy_derivative);
   tcase_add_test(tc, objective);
+  tcase_add_test(tc, moduli_bound_the_waves);
   tcase_add_test(tc, zero_strain_zero_stress);
   tcase_add_test(tc, inversion_reported);
   if (extra) tcase_add_test(tc, extra);

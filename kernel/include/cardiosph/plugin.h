@@ -301,8 +301,11 @@ typedef struct csph_law_fn {
      with *bad the first point where the law is undefined (e.g. J <= 0). */
   int (*stress)(const void *config, size_t n, const double *F, const double *frame, double *P,
                 double *psi, size_t *bad);
-  /* Tangent bulk and shear moduli (Pa) at F (NULL: the reference state), for the wave
-     speed sqrt((kappa + 4 mu / 3) / rho0), hourglass control and damping. */
+  /* Tangent bulk and shear moduli (Pa). F NULL: the linearised law's, for hourglass control
+     and damping. At F: kappa + 4 mu / 3 estimates the largest eigenvalue of the reference
+     acoustic tensor dP_iJ/dF_kL N_J N_L over unit N, rho0 c^2 of the fastest wave, which sets
+     the explicit step (spacing / c); best an upper bound that is tight where one term
+     dominates (law_holzapfel_ogden's, tests/plugins/test_laws.c). */
   void (*moduli)(const void *config, const double *F, const double *frame, double *kappa,
                  double *mu);
 } csph_law_fn;

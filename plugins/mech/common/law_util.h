@@ -114,4 +114,33 @@ static inline double law_vol_tangent(const law_vol *v, double J) {
   return v->log_form ? 0.5 * v->kappa * (1 + 1 / (J * J)) : v->kappa;
 }
 
+/* The eigenvalues of a symmetric 3x3 matrix, ascending (the trigonometric closed form). */
+static inline void law_sym3_eigenvalues(const double *A, double ev[3]) {
+  double p1 = A[1] * A[1] + A[2] * A[2] + A[5] * A[5], q = (A[0] + A[4] + A[8]) / 3;
+  if (p1 <= 1e-30 * (q * q + 1e-300)) { /* diagonal */
+    double a = A[0], b = A[4], c = A[8], t;
+    if (a > b) t = a, a = b, b = t;
+    if (b > c) t = b, b = c, c = t;
+    if (a > b) t = a, a = b, b = t;
+    ev[0] = a, ev[1] = b, ev[2] = c;
+    return;
+  }
+  double d0 = A[0] - q, d1 = A[4] - q, d2 = A[8] - q;
+  double p = sqrt((d0 * d0 + d1 * d1 + d2 * d2 + 2 * p1) / 6);
+  double B[9];
+  for (int k = 0; k < 9; k++) B[k] = (A[k] - (k % 4 == 0 ? q : 0)) / p;
+  const double pi = 3.14159265358979323846;
+  double r = 0.5 * csph_m3_det(B), phi = r <= -1 ? pi / 3 : r >= 1 ? 0 : acos(r) / 3;
+  ev[2] = q + 2 * p * cos(phi);
+  ev[0] = q + 2 * p * cos(phi + 2 * pi / 3);
+  ev[1] = 3 * q - ev[0] - ev[2];
+}
+
+/* The penalty's part of the largest eigenvalue of the reference acoustic tensor at F: for a
+   rank-one change g (x) N, d^2 J = 0, so it is U''(J) (g . cof(F) N)^2, at most
+   U''(J) J^2 / lambda_min(C). c_min is lambda_min(C). */
+static inline double law_vol_wave(const law_vol *v, double J, double c_min) {
+  return law_vol_tangent(v, J) * J * J / c_min;
+}
+
 #endif

@@ -116,20 +116,66 @@ static int stress(const void *config, size_t n, const double *F, const double *f
   return CSPH_OK;
 }
 
+/* A fibre or sheet term's psi(I4) = H(I4) a/(2b) (exp(b (I4 - 1)^2) - 1): its first and
+   second derivatives in I4. */
+static void fibre_derivs(const cfg *c, double a, double b, double I4, double *d1, double *d2) {
+  double d = I4 - 1, e = exp(b * d * d);
+  double f0 = a / (2 * b) * (e - 1), f1 = a * d * e, f2 = a * e * (1 + 2 * b * d * d);
+  if (c->tension == SWITCH_NONE || (c->tension == SWITCH_SHARP && d > 0)) {
+    *d1 = f1, *d2 = f2;
+  } else if (c->tension == SWITCH_SHARP) {
+    *d1 = *d2 = 0;
+  } else {
+    double H = 1 / (1 + exp(-c->k * d)), H1 = c->k * H * (1 - H), H2 = c->k * H1 * (1 - 2 * H);
+    *d1 = H * f1 + H1 * f0;
+    *d2 = H * f2 + 2 * H1 * f1 + H2 * f0;
+  }
+}
+
+/* At rest: the moduli of the linearised law (hourglass control, damping). At F: the largest
+   eigenvalue of the reference acoustic tensor, bounded term by term (for a rank-one change
+   H = g (x) N of F, |g| = |N| = 1, with C's eigenvalues c1 <= c2 <= c3):
+   - psi(I4): d I4 = 2 (F f0 . g)(f0 . N), d^2 I4 = 2 (f0 . N)^2, so psi'' 4 I4 + psi' 2 (positive
+     parts);
+   - psi(I8): d I8^2 <= I4f + I4s, |d^2 I8| <= 1;
+   - psi(I1_bar): |d I1_bar| <= 2 J^(-2/3) max_i |sqrt(c_i) - I1 / (3 sqrt(c_i))|,
+     |d^2 I1_bar| <= J^(-2/3) (10 I1 / (9 c1) + 8 sqrt(c3 / c1) / 3 + 2);
+   - the penalty: U'' J^2 / c1 (law_vol_wave).
+   Each term's bound is reached for its own g and N, so the sum bounds the whole; the fibre
+   and sheet terms are no longer lumped under one exponent (on the elastodynamics benchmark's
+   apex that overstated the fastest wave's modulus up to 30 times). kappa: the penalty's part;
+   mu: 3/4 of the rest. */
 static void moduli(const void *config, const double *F, const double *frame, double *kappa,
                    double *mu) {
   const cfg *c = config;
   law_vol v = law_vol_from(&c->vol, c->a);
-  double J = 1, grow = 1;
-  if (F) {
-    double C[9];
-    J = csph_m3_det(F);
-    csph_m3_tmul(F, F, C);
-    double I4 = fmax(dot_c(C, frame, frame), dot_c(C, frame + 3, frame + 3)) - 1;
-    grow = I4 > 0 ? exp(fmax(c->bf, c->bs) * I4 * I4) * (1 + 4 * fmax(c->bf, c->bs) * I4 * I4) : 1;
+  if (F == NULL || frame == NULL) {
+    *mu = c->a + 2 * (c->af + c->as) + c->afs;
+    *kappa = law_vol_tangent(&v, 1);
+    return;
   }
-  *mu = (c->a + 2 * (c->af + c->as) + c->afs) * grow; /* an upper bound, for the time step */
-  *kappa = law_vol_tangent(&v, J > 0 ? J : 1);
+  double C[9], ev[3], J = csph_m3_det(F);
+  if (!(J > 0)) J = 1;
+  csph_m3_tmul(F, F, C);
+  law_sym3_eigenvalues(C, ev);
+  double c1 = fmax(ev[0], 1e-12), I1 = C[0] + C[4] + C[8], j = pow(J, -2.0 / 3.0);
+  double e = exp(c->b * (j * I1 - 3)), dmax = 0;
+  for (int k = 0; k < 3; k++) {
+    double sk = sqrt(fmax(ev[k], 1e-12));
+    dmax = fmax(dmax, fabs(sk - I1 / (3 * sk)));
+  }
+  dmax *= 2 * j;
+  double d2max = j * (10 * I1 / (9 * c1) + 8 * sqrt(fmax(ev[2], 0) / c1) / 3 + 2);
+  double iso = 0.5 * c->a * e * (c->b * dmax * dmax + d2max);
+  const double *f = frame, *s = frame + 3;
+  double I4f = dot_c(C, f, f), I4s = dot_c(C, s, s), I8 = dot_c(C, f, s), p1, p2, q1, q2;
+  fibre_derivs(c, c->af, c->bf, I4f, &p1, &p2);
+  fibre_derivs(c, c->as, c->bs, I4s, &q1, &q2);
+  double ani = 4 * fmax(p2, 0) * I4f + 2 * fmax(p1, 0) + 4 * fmax(q2, 0) * I4s + 2 * fmax(q1, 0);
+  double efs = exp(c->bfs * I8 * I8);
+  ani += c->afs * efs * ((1 + 2 * c->bfs * I8 * I8) * (I4f + I4s) + fabs(I8));
+  *kappa = law_vol_wave(&v, J, c1);
+  *mu = 0.75 * (iso + ani);
 }
 
 static const csph_law_fn fn = {CSPH_LAW_FIBRES, stress, moduli};
@@ -140,7 +186,7 @@ static const csph_plugin desc = {
     .name = "mech/law_holzapfel_ogden",
     .kind = CSPH_KIND_LAW,
     .summary = "Holzapfel-Ogden 2009 orthotropic myocardium law with a volumetric penalty",
-    .version = "1.0",
+    .version = "1.1",
     .config_size = sizeof(cfg),
     .params = params,
     .requires = requires,
