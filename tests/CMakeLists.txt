@@ -115,6 +115,11 @@ set_tests_properties(test_sensitivity PROPERTIES LABELS unit)
 add_test(NAME test_verify_runs COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_verify_runs.py)
 set_tests_properties(test_verify_runs PROPERTIES LABELS unit)
 
+# tools/wave_limit.py (which particle sets a run's step) against the run.h5 it reads.
+add_test(NAME test_wave_limit COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_wave_limit.py
+  $<TARGET_FILE:cardiosph_cli> ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/tests/wave_limit)
+set_tests_properties(test_wave_limit PROPERTIES LABELS integration ENVIRONMENT "${CSPH_TEST_ENV}" TIMEOUT 300)
+
 add_test(NAME plugin_symbols COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/plugin_symbols.sh ${CSPH_PLUGIN_BUILD_DIR})
 set_tests_properties(plugin_symbols PROPERTIES LABELS unit)
 

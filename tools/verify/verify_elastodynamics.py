@@ -31,6 +31,7 @@ CASES = [("step0a", "step 0A: active stress only"), ("step0b", "step 0B: pressur
          ("variant_b", "variant B: passive a's x 5, sigma0 = 100 kPa"),
          ("variant_c", "variant C: passive a's / 3, sigma0 = 200 kPa")]
 RESOLUTIONS = ["10mm", "5mm", "4mm"]
+FINEST_STEP1 = "2.5mm"  # step 1 only: 5 layers across the wall
 TIMES_0B = [0.2, 0.25, 0.3, 0.35]
 
 
@@ -454,6 +455,10 @@ def study(R, quick, figdir, plt, table):
                                                       "mech.cfl=0.5"] +
                          (extra if quick else ["time.end=0.35s"]))
             half0b = dict(s, curves=curves(s["series"]))
+    # step 1 alone once more at 5 layers across the wall, the finest run of the study
+    if not quick:
+        s = case_run(R, records, path, "step1", ["geometry.resolution=" + FINEST_STEP1])
+        six["step1"].append((FINEST_STEP1, dict(s, curves=curves(s["series"]))))
     runs0b = list(six["step0b"])
 
     L = ["# Mechanics: the cardiac elastodynamics benchmark\n",
@@ -464,7 +469,7 @@ def study(R, quick, figdir, plt, table):
          "t = -(alpha u.N + beta v.N) N (`bc/robin`, `components: normal`); on the base in "
          "every component (`bc/robin`); the follower pressure of the cavity on the "
          "endocardium. The resolution gives the particle layers across the 10 mm wall: 2 at "
-         "10 mm, 3 at 5 mm, 4 at 4 mm. p0 = (25, 30, 0) mm and p1 = (0, 30, 0) mm "
+         "10 mm, 3 at 5 mm, 4 at 4 mm, and 5 at 2.5 mm (step 1 only: the study's finest run). p0 = (25, 30, 0) mm and p1 = (0, 30, 0) mm "
          "are sampled at those material points (`sample: mls`). The paper's curves are not in "
          "this repository; the features below are what anyone holding it can check: p1's "
          "turn about the long axis, p0's axial slide, the largest and smallest volume and "
@@ -584,12 +589,9 @@ def study(R, quick, figdir, plt, table):
         L += ["The target of a default that finishes in under 10 minutes on 2 threads within "
               "2%% of the finest run %s.%s\n" %
               ("holds" if met else "does not hold",
-               "" if met else " The finest run here has only 4 particle layers across the "
-               "wall, and a finer one costs hours. The tissue viscosity no longer sets the "
-               "step (mech/tlsph 1.2 takes its limit from the viscous operator's largest "
-               "rate, and splits it off where that pays: docs/BENCHMARKS.md, \"Tissue "
-               "viscosity\"); what does, in systole, is the wave limit of the particles at "
-               "the epicardial apex, which the pressure squeezes to J = 0.7 (64 sub-steps of "
-               "the kernel step at 5 mm). A finer default waits on that; the finest run "
-               "should have at least 5 layers (2.5 mm).")]
+               " What sets the step in systole is the wave limit of the particles at the "
+               "apex, which the pressure and the active stress stretch along the fibre and "
+               "the sheet: there the Holzapfel-Ogden law's exponential terms stiffen it to "
+               "tens of times its bulk modulus (`tools/wave_limit.py`; docs/BENCHMARKS.md, "
+               "\"The wave limit's estimate\").")]
     return "\n".join(L) + "\n"
