@@ -377,7 +377,7 @@ def case_figure(case, label, runs, fem, path, plt):
     the resolution, broad pale lines for the finite elements; one legend under the axes."""
     from matplotlib.lines import Line2D
     fig, ax = plt.subplots(1, 3, figsize=(13, 4.2))
-    styles = {"10mm": ":", "5mm": "--", "4mm": "-"}
+    styles = {"10mm": ":", "5mm": "--", "4mm": "-.", "2.5mm": "-"}
     colours = ("tab:blue", "tab:orange", "tab:green")
     keys = []
     for res, s in runs:
@@ -542,7 +542,8 @@ def study(R, quick, figdir, plt, table):
           "Each case at %s. Extrema: min (time) / max (time) of each curve, in mm, degrees, "
           "mL and s (p0 x is the axial slide; p1's turn is its angle about the long axis from "
           "its reference position); `stopped` where a run ended on a numerical failure (its "
-          "curves end there).\n" % ", ".join(resolutions)]
+          "curves end there).\n" % (", ".join(resolutions) +
+                                     ("" if quick else ", and step 1 also at " + FINEST_STEP1))]
     for case, label in CASES:
         rows = []
         for res, s in six[case]:
@@ -586,12 +587,19 @@ def study(R, quick, figdir, plt, table):
            full["wall_seconds"], R.threads,
            six["step1"][-1][0], f0, f1, fv, f_end, rel[0], rel[1], rel[2])]
     if not quick:
+        # the two finest runs against each other: is the finest itself converged?
+        prev_res, prev = six["step1"][-2]
+        (p0d, p1d, pvd), _ = curve_difference(finest["curves"], prev["curves"])
+        prel = [100 * d / sc for d, sc in zip((p0d, p1d, pvd), scales)]
         L += ["The target of a default that finishes in under 10 minutes on 2 threads within "
-              "2%% of the finest run %s.%s\n" %
-              ("holds" if met else "does not hold",
-               " What sets the step in systole is the wave limit of the particles at the "
-               "apex, which the pressure and the active stress stretch along the fibre and "
-               "the sheet: there the Holzapfel-Ogden law's exponential terms stiffen it to "
-               "tens of times its bulk modulus (`tools/wave_limit.py`; docs/BENCHMARKS.md, "
-               "\"The wave limit's estimate\").")]
+              "2%% of the finest run %s. The two finest runs differ from each other by up to "
+              "%.2f mm (p0), %.2f mm (p1) and %.2f mL (%s against %s: %.1f%%, %.1f%% and "
+              "%.1f%%), so the finest run is not a converged reference yet either; it took "
+              "%.0f s. What sets the step in systole is the wave limit of the particle at the "
+              "endocardial apex, on the long axis, which the pressure and the active stress "
+              "stretch along the fibre and the sheet until the Holzapfel-Ogden law's "
+              "exponential terms make it tens of times stiffer than at rest "
+              "(`tools/wave_limit.py`; docs/BENCHMARKS.md, \"The wave limit's estimate\").\n" %
+              ("holds" if met else "does not hold", p0d, p1d, pvd, prev_res,
+               six["step1"][-1][0], prel[0], prel[1], prel[2], finest["wall_seconds"])]
     return "\n".join(L) + "\n"
