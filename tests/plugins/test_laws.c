@@ -1,11 +1,14 @@
 /* Constitutive-law plug-ins, one suite each: the stress against a finite-difference
    derivative of the strain energy (relative error below 1e-6), objectivity
-   P(QF) = Q P(F), zero stress at zero strain, inversion reported, a closed form. */
+   P(QF) = Q P(F), the wave moduli against the acoustic tensor, zero stress at zero strain,
+   inversion reported, a closed form; and law_util.h's closed-form eigenvalues. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "../../plugins/mech/common/law_util.h"
 #include "loader/loader.h"
 #include "scene/params.h"
 #include "testutil.h"
@@ -227,6 +230,42 @@ START_TEST(objective) {
 }
 END_TEST
 
+/* The closed-form eigenvalues of law_util.h (the laws' wave bound takes C's smallest): known
+   spectra, a repeated and a nearly repeated one, and random symmetric matrices against their
+   trace, determinant and Jacobi's largest eigenvalue. */
+START_TEST(sym3_eigenvalues) {
+  const double cases[4][9] = {{3, 0, 0, 0, 1, 0, 0, 0, 2},
+                              {2, 1, 0, 1, 2, 0, 0, 0, 5},
+                              {1, 0, 0, 0, 1, 0, 0, 0, 1},
+                              {1, 1e-9, 0, 1e-9, 1, 0, 0, 0, 1}};
+  const double want[4][3] = {{1, 2, 3}, {1, 3, 5}, {1, 1, 1}, {1 - 1e-9, 1, 1 + 1e-9}};
+  for (int k = 0; k < 4; k++) {
+    double ev[3];
+    law_sym3_eigenvalues(cases[k], ev);
+    for (int q = 0; q < 3; q++)
+      ck_assert_msg(fabs(ev[q] - want[k][q]) <= 1e-12, "case %d: eigenvalue %d = %.15g, not %.15g",
+                    k, q, ev[q], want[k][q]);
+  }
+  uint64_t r = 12345;
+  for (int t = 0; t < 1000; t++) {
+    double A[9];
+    for (int i = 0; i < 3; i++)
+      for (int j = i; j < 3; j++) {
+        r = r * 6364136223846793005ull + 1442695040888963407ull;
+        A[3 * i + j] = A[3 * j + i] = (double)(r >> 11) / 9007199254740992.0 * 4 - 2;
+      }
+    double ev[3];
+    law_sym3_eigenvalues(A, ev);
+    double tr = A[0] + A[4] + A[8], scale = fabs(ev[0]) + fabs(ev[2]) + 1e-300;
+    ck_assert(ev[0] <= ev[1] && ev[1] <= ev[2]);
+    ck_assert_msg(fabs(ev[0] + ev[1] + ev[2] - tr) <= 1e-12 * scale, "trace, matrix %d", t);
+    ck_assert_msg(fabs(ev[0] * ev[1] * ev[2] - csph_m3_det(A)) <= 1e-11 * scale * scale * scale,
+                  "determinant, matrix %d", t);
+    ck_assert_msg(fabs(ev[2] - sym3_max_eig(A)) <= 1e-10 * scale, "largest, matrix %d", t);
+  }
+}
+END_TEST
+
 START_TEST(zero_strain_zero_stress) {
   for (int v = 0; v < 2; v++) {
     law l = load(strstr(current, "svk") || strstr(current, "linear") ? NULL : variants[v]);
@@ -342,8 +381,16 @@ static Suite *law_suite(const char *name, void (*setup)(void), const TTest *extr
   return s;
 }
 
+static Suite *util_suite(void) {
+  Suite *s = suite_create("law_util");
+  TCase *tc = tcase_create("core");
+  tcase_add_test(tc, sym3_eigenvalues);
+  suite_add_tcase(s, tc);
+  return s;
+}
+
 int main(void) {
-  return tu_main(law_suite("mech/law_guccione", use_guccione, guccione_fibre_stretch),
+  return tu_main(util_suite(), law_suite("mech/law_guccione", use_guccione, guccione_fibre_stretch),
                  law_suite("mech/law_neo_hookean", use_neo, neo_hookean_uniaxial),
                  law_suite("mech/law_holzapfel_ogden", use_ho, ho_tension_switches),
                  law_suite("mech/law_svk", use_svk, NULL),
