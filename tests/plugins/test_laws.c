@@ -130,18 +130,14 @@ static double acoustic_max(law *l, const double *F, const double *M) {
     for (int q = 0; q < 9; q++) A[9 * q + k] = (Pp[q] - Pm[q]) / (2 * h); /* dP_q / dF_k */
   }
   double best = -INFINITY, bestN[3] = {0, 0, 1};
-  for (int pass = 0; pass < 2; pass++) {
+  for (int pass = 0; pass < 2; pass++) { /* the sphere, then within 0.05 of the best */
     int n = 2000;
-    double c[3] = {bestN[0], bestN[1], bestN[2]};
+    double c[3] = {bestN[0], bestN[1], bestN[2]}, w = pass == 0 ? 1 : 0.05;
     for (int p = 0; p < n; p++) {
-      double N[3];
-      if (pass == 0) { /* the sphere */
-        double z = 1 - (2 * p + 1.0) / n, r = sqrt(1 - z * z), phi = p * 2.399963229728653;
-        N[0] = r * cos(phi), N[1] = r * sin(phi), N[2] = z;
-      } else { /* around the best direction, within 0.05 */
-        double z = 1 - (2 * p + 1.0) / n, r = sqrt(1 - z * z), phi = p * 2.399963229728653;
-        for (int q = 0; q < 3; q++)
-          N[q] = c[q] + 0.05 * (q == 0 ? r * cos(phi) : q == 1 ? r * sin(phi) : z);
+      double z = 1 - (2 * p + 1.0) / n, r = sqrt(1 - z * z), phi = p * 2.399963229728653;
+      double N[3] = {r * cos(phi), r * sin(phi), z};
+      if (pass == 1) {
+        for (int q = 0; q < 3; q++) N[q] = c[q] + w * N[q];
         double m = sqrt(N[0] * N[0] + N[1] * N[1] + N[2] * N[2]);
         for (int q = 0; q < 3; q++) N[q] /= m;
       }

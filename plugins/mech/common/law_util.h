@@ -129,10 +129,9 @@ static inline void law_sym3_eigenvalues(const double *A, double ev[3]) {
   double p = sqrt((d0 * d0 + d1 * d1 + d2 * d2 + 2 * p1) / 6);
   double B[9];
   for (int k = 0; k < 9; k++) B[k] = (A[k] - (k % 4 == 0 ? q : 0)) / p;
-  const double pi = 3.14159265358979323846;
-  double r = 0.5 * csph_m3_det(B), phi = r <= -1 ? pi / 3 : r >= 1 ? 0 : acos(r) / 3;
+  double r = 0.5 * csph_m3_det(B), phi = r <= -1 ? CSPH_PI / 3 : r >= 1 ? 0 : acos(r) / 3;
   ev[2] = q + 2 * p * cos(phi);
-  ev[0] = q + 2 * p * cos(phi + 2 * pi / 3);
+  ev[0] = q + 2 * p * cos(phi + 2 * CSPH_PI / 3);
   ev[1] = 3 * q - ev[0] - ev[2];
 }
 
